@@ -1,0 +1,1 @@
+//! vt-marl (placeholder; see ARCHITECTURE.md).

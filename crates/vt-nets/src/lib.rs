@@ -1,0 +1,1 @@
+//! vt-nets (placeholder; see ARCHITECTURE.md).

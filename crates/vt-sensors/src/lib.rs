@@ -1,0 +1,1 @@
+//! vt-sensors (placeholder; see ARCHITECTURE.md).

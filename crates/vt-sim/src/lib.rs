@@ -1,0 +1,1 @@
+//! vt-sim (placeholder; see ARCHITECTURE.md).

@@ -1,0 +1,1 @@
+//! vt-tasks (placeholder; see ARCHITECTURE.md).

@@ -1,0 +1,52 @@
+//! The `vt-magic` command-line interface: one subcommand per job (see README.md and
+//! ../shared/DESIGN.md section 6). Every subcommand with `--json` prints exactly one JSON
+//! object on stdout; logs and progress bars go to stderr.
+//!
+//! Exit status: 0 on success, 2 on any error (bad arguments, bad input files, failed runs),
+//! with a one-line message on stderr naming the file and element at fault.
+
+mod cmd;
+
+use clap::{Parser, Subcommand};
+
+/// Visuo-tactile multi-agent reinforcement learning for dexterous grasping.
+#[derive(Parser, Debug)]
+#[command(name = "vt-magic", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Load and validate a URDF robot model and summarise it.
+    Model(cmd::model::Args),
+    /// Benchmark the physics backend on the full grasp scene.
+    BenchSim(cmd::bench_sim::Args),
+    /// Benchmark the networks (inference and training steps).
+    BenchNets(cmd::bench_nets::Args),
+    /// Train a learner on a physics-free validation task and report its return.
+    LearnCheck(cmd::learn_check::Args),
+}
+
+fn main() {
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Model(a) => cmd::model::run(a),
+        Command::BenchSim(a) => cmd::bench_sim::run(a),
+        Command::BenchNets(a) => cmd::bench_nets::run(a),
+        Command::LearnCheck(a) => cmd::learn_check::run(a),
+    };
+    if let Err(e) = result {
+        // One line: the anyhow chain joined with ": ".
+        eprintln!("error: {e:#}");
+        std::process::exit(2);
+    }
+}
