@@ -1,0 +1,675 @@
+//! Reduced-coordinate dynamics of the *carrier chain*: the serial joints from the robot's root
+//! to its base link (for the hand: the arm's 6 joints and the wrist's 2, ending at the palm).
+//!
+//! Why our own model: rapier rebuilds and factorises every multibody's dense mass matrix at
+//! every substep (cost ~ links × DoF²), so a 30-DoF hand+arm multibody runs at ~1,000 steps/s.
+//! Simulating the fingers as separate small multibodies carried by the palm is ~10× faster, but
+//! then the arm and wrist are not rapier joints and their dynamics must be integrated here
+//! (ARCHITECTURE.md, "Simulation"). This module is backend-free: it knows rigid-body dynamics of
+//! a serial chain (recursive Newton–Euler in the world frame), PD servos, torque commands, joint
+//! damping, armature, limits, gravity compensation and external wrenches, nothing of rapier.
+//!
+//! Integration is semi-implicit Euler with implicit PD stiffness and damping:
+//! `(M + h(D + K_d) + h² K_p) q̇' = M q̇ + h (τ − b(q, q̇) − K_p (q − q*))`, `q' = q + h q̇'`,
+//! which is unconditionally stable for any gains (K_p, K_d only on position-controlled joints).
+//!
+//! Units: SI; every vector is in the world frame unless its name says otherwise.
+
+use crate::model::{JointId, JointKind, RobotModel};
+use crate::simulator::CommandMode;
+use crate::{Result, SimError};
+use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Point3, Vector3, Vector6};
+
+/// One movable joint of the chain and the rigid body it moves (all links up to the next
+/// movable joint, merged).
+#[derive(Debug, Clone)]
+struct Stage {
+    /// Pose of the joint frame in the previous stage's body frame at zero position.
+    origin: Isometry3<f64>,
+    /// Joint kind (revolute/continuous/prismatic).
+    kind: JointKind,
+    /// Unit axis in the joint frame.
+    axis: Vector3<f64>,
+    /// The model DoF this joint is.
+    dof: JointId,
+    /// Mass (kg) of the merged body.
+    mass: f64,
+    /// Centre of mass in the body (= joint) frame.
+    com: Vector3<f64>,
+    /// Inertia about the centre of mass, body frame (kg·m²).
+    inertia: Matrix3<f64>,
+    kp: f64,
+    kd: f64,
+    damping: f64,
+    armature: f64,
+    lower: f64,
+    upper: f64,
+    effort: f64,
+}
+
+/// A force applied to a point of a stage's body.
+#[derive(Debug, Clone, Copy)]
+struct PointForce {
+    stage: usize,
+    force: Vector3<f64>,
+    point: Point3<f64>,
+}
+
+/// The carrier chain's state and dynamics. See the module docs.
+#[derive(Debug, Clone)]
+pub struct Carrier {
+    stages: Vec<Stage>,
+    /// Pose of the base link's frame in the last stage's body frame (folded fixed joints).
+    base_offset: Isometry3<f64>,
+    /// Joint positions (rad or m), one per stage.
+    pub q: DVector<f64>,
+    /// Joint velocities.
+    pub qd: DVector<f64>,
+    modes: Vec<CommandMode>,
+    commands: Vec<f64>,
+    gravity: Vector3<f64>,
+    gravity_compensation: bool,
+    /// Extra static loads compensated with gravity: (mass, COM in base-link frame).
+    carried_masses: Vec<(f64, Vector3<f64>)>,
+    external: Vec<PointForce>,
+    // Workspace, sized at build: no allocation per step.
+    ws: Workspace,
+}
+
+#[derive(Debug, Clone)]
+struct Workspace {
+    pose: Vec<Isometry3<f64>>,
+    axis_w: Vec<Vector3<f64>>,
+    omega: Vec<Vector3<f64>>,
+    alpha: Vec<Vector3<f64>>,
+    acc: Vec<Vector3<f64>>,
+    f: Vec<Vector3<f64>>,
+    n: Vec<Vector3<f64>>,
+    tau: DVector<f64>,
+    mass: DMatrix<f64>,
+    jac: nalgebra::OMatrix<f64, nalgebra::U6, nalgebra::Dyn>,
+}
+
+/// Which terms a Newton–Euler pass includes.
+#[derive(Clone, Copy)]
+struct RneaInputs<'a> {
+    qdd: Option<&'a DVector<f64>>,
+    with_velocity: bool,
+    gravity: bool,
+    external: bool,
+}
+
+impl Carrier {
+    /// Builds the chain from the model's root to `base` (a link id). Fixed joints are folded;
+    /// links hanging off the chain must be attached by fixed joints only (merged into the chain).
+    /// `exclude` lists joints (model joint indices) whose subtrees are simulated elsewhere and so
+    /// are not part of the chain's bodies (the branches from the base link).
+    pub fn new(
+        model: &RobotModel,
+        base: crate::LinkId,
+        gravity: Vector3<f64>,
+        gravity_compensation: bool,
+    ) -> Result<Self> {
+        // Path of joints from the root to the base.
+        let mut path = Vec::new();
+        let mut cur = base;
+        while let Some(j) = model.links[cur.0].parent_joint {
+            path.push(j);
+            cur = model.joints[j].parent;
+        }
+        path.reverse();
+        let on_path: std::collections::HashSet<usize> = path.iter().copied().collect();
+
+        let mut stages: Vec<Stage> = Vec::new();
+        // Pose of the current joint frame in the current stage's body frame, accumulated over
+        // fixed joints.
+        let mut pending = Isometry3::identity();
+        // Accumulator for the current body's mass properties (in the stage body frame).
+        let mut acc_mass: Vec<(f64, Vector3<f64>, Matrix3<f64>)> = Vec::new();
+        let flush = |stage: Option<&mut Stage>,
+                     acc: &mut Vec<(f64, Vector3<f64>, Matrix3<f64>)>| {
+            if let Some(s) = stage {
+                let (m, c, i) = combine(acc);
+                s.mass = m;
+                s.com = c;
+                s.inertia = i;
+            }
+            acc.clear();
+        };
+        // Walk: root link, then each joint on the path.
+        let mut link = model.root;
+        let add_link_mass = |link: crate::LinkId,
+                             frame: &Isometry3<f64>,
+                             acc: &mut Vec<(f64, Vector3<f64>, Matrix3<f64>)>|
+         -> Result<()> {
+            // The link itself and everything attached to it by fixed joints off the path.
+            let mut stack = vec![(link, *frame)];
+            while let Some((l, t)) = stack.pop() {
+                if let Some(inr) = &model.links[l.0].inertial {
+                    let pose = t * inr.origin;
+                    let r = pose.rotation.to_rotation_matrix();
+                    acc.push((
+                        inr.mass,
+                        pose.translation.vector,
+                        r.matrix() * inr.inertia * r.matrix().transpose(),
+                    ));
+                }
+                for &cj in &model.links[l.0].child_joints {
+                    let joint = &model.joints[cj];
+                    if on_path.contains(&cj) || l == base {
+                        continue;
+                    }
+                    if joint.kind.is_movable() {
+                        return Err(SimError::BadScene {
+                            message: format!(
+                                "the chain from the root to the base link `{}` branches at link `{}` (movable joint `{}`); choose a base link where the branches start",
+                                model.links[base.0].name, model.links[l.0].name, joint.name
+                            ),
+                        });
+                    }
+                    stack.push((joint.child, t * joint.origin));
+                }
+            }
+            Ok(())
+        };
+        // Root body is fixed: its mass does not matter; skip it.
+        let _ = link;
+        for &j in &path {
+            let joint = &model.joints[j];
+            link = joint.child;
+            if joint.kind.is_movable() {
+                flush(stages.last_mut(), &mut acc_mass);
+                let lim = joint.limits.expect("movable joints have limits");
+                let dof = joint.dof.expect("movable joints have a dof");
+                stages.push(Stage {
+                    origin: pending * joint.origin,
+                    kind: joint.kind,
+                    axis: joint.axis.into_inner(),
+                    dof,
+                    mass: 0.0,
+                    com: Vector3::zeros(),
+                    inertia: Matrix3::zeros(),
+                    kp: joint.servo.kp,
+                    kd: joint.servo.kd,
+                    damping: joint.damping,
+                    armature: joint.servo.armature,
+                    lower: lim.lower,
+                    upper: lim.upper,
+                    effort: lim.effort,
+                });
+                pending = Isometry3::identity();
+                if link != base {
+                    add_link_mass(link, &Isometry3::identity(), &mut acc_mass)?;
+                } else if let Some(inr) = &model.links[link.0].inertial {
+                    let r = inr.origin.rotation.to_rotation_matrix();
+                    acc_mass.push((
+                        inr.mass,
+                        inr.origin.translation.vector,
+                        r.matrix() * inr.inertia * r.matrix().transpose(),
+                    ));
+                }
+            } else {
+                pending *= joint.origin;
+                if !stages.is_empty() {
+                    if link != base {
+                        add_link_mass(link, &pending, &mut acc_mass)?;
+                    } else if let Some(inr) = &model.links[link.0].inertial {
+                        let pose = pending * inr.origin;
+                        let r = pose.rotation.to_rotation_matrix();
+                        acc_mass.push((
+                            inr.mass,
+                            pose.translation.vector,
+                            r.matrix() * inr.inertia * r.matrix().transpose(),
+                        ));
+                    }
+                }
+            }
+        }
+        flush(stages.last_mut(), &mut acc_mass);
+        let n = stages.len();
+        for s in &stages {
+            if s.mass + s.armature <= 0.0 {
+                return Err(SimError::BadScene {
+                    message: format!(
+                        "carrier joint `{}` moves no mass and has no armature: its dynamics are singular",
+                        model.dof(s.dof).name
+                    ),
+                });
+            }
+        }
+        let ws = Workspace {
+            pose: vec![Isometry3::identity(); n],
+            axis_w: vec![Vector3::zeros(); n],
+            omega: vec![Vector3::zeros(); n],
+            alpha: vec![Vector3::zeros(); n],
+            acc: vec![Vector3::zeros(); n],
+            f: vec![Vector3::zeros(); n],
+            n: vec![Vector3::zeros(); n],
+            tau: DVector::zeros(n),
+            mass: DMatrix::zeros(n, n),
+            jac: nalgebra::OMatrix::<f64, nalgebra::U6, nalgebra::Dyn>::zeros(n),
+        };
+        let mut c = Carrier {
+            stages,
+            base_offset: pending,
+            q: DVector::zeros(n),
+            qd: DVector::zeros(n),
+            modes: vec![CommandMode::Position; n],
+            commands: vec![0.0; n],
+            gravity,
+            gravity_compensation,
+            carried_masses: Vec::new(),
+            external: Vec::new(),
+            ws,
+        };
+        c.forward_kinematics();
+        Ok(c)
+    }
+
+    /// Number of joints.
+    pub fn len(&self) -> usize {
+        self.stages.len()
+    }
+
+    /// Whether the chain has no joints.
+    pub fn is_empty(&self) -> bool {
+        self.stages.is_empty()
+    }
+
+    /// The model DoF of stage `i`.
+    pub fn dof(&self, i: usize) -> JointId {
+        self.stages[i].dof
+    }
+
+    /// Sets positions (clamped into limits) and zero velocities.
+    pub fn set_state(&mut self, q: &[f64]) {
+        for (i, s) in self.stages.iter().enumerate() {
+            self.q[i] = q[i].clamp(s.lower, s.upper);
+            self.commands[i] = if self.modes[i] == CommandMode::Position {
+                self.q[i]
+            } else {
+                0.0
+            };
+        }
+        self.qd.fill(0.0);
+        self.forward_kinematics();
+    }
+
+    /// Sets stage `i`'s command.
+    pub fn set_command(&mut self, i: usize, mode: CommandMode, value: f64) {
+        self.modes[i] = mode;
+        self.commands[i] = value;
+    }
+
+    /// Declares masses carried by the base link (kg, COM in the base-link frame) whose weight
+    /// gravity compensation should cancel (the branches' links).
+    pub fn set_carried_masses(&mut self, masses: Vec<(f64, Vector3<f64>)>) {
+        self.carried_masses = masses;
+    }
+
+    /// Adds a force (N) at a world point (m) on stage `i`'s body, kept until cleared.
+    pub fn add_external_force(&mut self, i: usize, force: Vector3<f64>, point: Point3<f64>) {
+        self.external.push(PointForce {
+            stage: i,
+            force,
+            point,
+        });
+    }
+
+    /// Removes all external forces.
+    pub fn clear_external_forces(&mut self) {
+        self.external.clear();
+    }
+
+    /// World pose of stage `i`'s body frame (valid after the last update).
+    pub fn stage_pose(&self, i: usize) -> Isometry3<f64> {
+        self.ws.pose[i]
+    }
+
+    /// World pose of the base link.
+    pub fn base_pose(&self) -> Isometry3<f64> {
+        match self.ws.pose.last() {
+            Some(p) => p * self.base_offset,
+            None => self.base_offset,
+        }
+    }
+
+    /// World twist (linear velocity of `point`, angular velocity) of stage `i`'s body.
+    pub fn stage_twist(&self, i: usize, point: &Point3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        let mut v = Vector3::zeros();
+        let mut w = Vector3::zeros();
+        for k in 0..=i {
+            let a = self.ws.axis_w[k];
+            let o = self.ws.pose[k].translation.vector;
+            match self.stages[k].kind {
+                JointKind::Prismatic => v += a * self.qd[k],
+                _ => {
+                    w += a * self.qd[k];
+                    v += a.cross(&(point.coords - o)) * self.qd[k];
+                }
+            }
+        }
+        (v, w)
+    }
+
+    /// World twist of the base link's frame origin.
+    pub fn base_twist(&self) -> (Vector3<f64>, Vector3<f64>) {
+        match self.stages.len() {
+            0 => (Vector3::zeros(), Vector3::zeros()),
+            n => self.stage_twist(n - 1, &Point3::from(self.base_pose().translation.vector)),
+        }
+    }
+
+    fn forward_kinematics(&mut self) {
+        let mut parent = Isometry3::identity();
+        for (i, s) in self.stages.iter().enumerate() {
+            let joint_frame = parent * s.origin;
+            self.ws.axis_w[i] = joint_frame.rotation * s.axis;
+            let motion = match s.kind {
+                JointKind::Prismatic => Isometry3::translation(
+                    s.axis.x * self.q[i],
+                    s.axis.y * self.q[i],
+                    s.axis.z * self.q[i],
+                ),
+                _ => Isometry3::from_parts(
+                    Default::default(),
+                    nalgebra::UnitQuaternion::from_scaled_axis(s.axis * self.q[i]),
+                ),
+            };
+            self.ws.pose[i] = joint_frame * motion;
+            parent = self.ws.pose[i];
+        }
+    }
+
+    /// Recursive Newton–Euler: the joint torques that produce `qdd` given the current state,
+    /// optionally with velocity terms, gravity and external forces, into `ws.tau`.
+    /// `extra` is an additional wrench (force, torque about the base origin) exerted on the last
+    /// body; `external` adds the user's point forces.
+    fn rnea(&mut self, inp: RneaInputs, extra: Option<(&Vector3<f64>, &Vector3<f64>)>) {
+        let n = self.stages.len();
+        let g = if inp.gravity {
+            self.gravity
+        } else {
+            Vector3::zeros()
+        };
+        let (mut w_p, mut al_p, mut acc_p) = (Vector3::zeros(), Vector3::zeros(), -g);
+        let mut o_p = Vector3::zeros();
+        for i in 0..n {
+            let s = &self.stages[i];
+            let a = self.ws.axis_w[i];
+            let o = self.ws.pose[i].translation.vector;
+            let qd = if inp.with_velocity { self.qd[i] } else { 0.0 };
+            let qdd = inp.qdd.map_or(0.0, |v| v[i]);
+            let r = o - o_p;
+            let mut acc = acc_p + al_p.cross(&r) + w_p.cross(&w_p.cross(&r));
+            let (w, al);
+            match s.kind {
+                JointKind::Prismatic => {
+                    w = w_p;
+                    al = al_p;
+                    acc += a * qdd + 2.0 * w_p.cross(&(a * qd));
+                }
+                _ => {
+                    w = w_p + a * qd;
+                    al = al_p + a * qdd + w_p.cross(&(a * qd));
+                }
+            }
+            self.ws.omega[i] = w;
+            self.ws.alpha[i] = al;
+            self.ws.acc[i] = acc;
+            (w_p, al_p, acc_p, o_p) = (w, al, acc, o);
+        }
+        // Backward pass.
+        let (mut f_c, mut n_c, mut o_c) = (Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
+        for i in (0..n).rev() {
+            let s = &self.stages[i];
+            let pose = &self.ws.pose[i];
+            let o = pose.translation.vector;
+            let rot = pose.rotation.to_rotation_matrix();
+            let c = rot * s.com;
+            let iw = rot.matrix() * s.inertia * rot.matrix().transpose();
+            let (w, al) = (self.ws.omega[i], self.ws.alpha[i]);
+            let acc_c = self.ws.acc[i] + al.cross(&c) + w.cross(&w.cross(&c));
+            let big_f = acc_c * s.mass;
+            let big_n = iw * al + w.cross(&(iw * w));
+            let mut f = big_f + f_c;
+            let mut m = big_n + c.cross(&big_f) + n_c + (o_c - o).cross(&f_c);
+            if inp.external {
+                for e in self.external.iter().filter(|e| e.stage == i) {
+                    f -= e.force;
+                    m -= (e.point.coords - o).cross(&e.force);
+                }
+            }
+            if i + 1 == n {
+                if let Some((ef, et)) = extra {
+                    let bo = self.base_pose().translation.vector;
+                    f -= ef;
+                    m -= et + (bo - o).cross(ef);
+                }
+            }
+            self.ws.f[i] = f;
+            self.ws.n[i] = m;
+            let a = self.ws.axis_w[i];
+            self.ws.tau[i] = match s.kind {
+                JointKind::Prismatic => a.dot(&f),
+                _ => a.dot(&m),
+            };
+            (f_c, n_c, o_c) = (f, m, o);
+        }
+    }
+
+    /// Joint-space mass matrix at the current configuration (armature included), into `ws.mass`.
+    fn mass_matrix(&mut self) {
+        let n = self.stages.len();
+        let mut e = DVector::zeros(n);
+        for j in 0..n {
+            e.fill(0.0);
+            e[j] = 1.0;
+            self.rnea(
+                RneaInputs {
+                    qdd: Some(&e),
+                    with_velocity: false,
+                    gravity: false,
+                    external: false,
+                },
+                None,
+            );
+            for i in 0..n {
+                self.ws.mass[(i, j)] = self.ws.tau[i];
+            }
+            self.ws.mass[(j, j)] += self.stages[j].armature;
+        }
+        // Symmetrise away round-off.
+        let m = &mut self.ws.mass;
+        for i in 0..n {
+            for j in 0..i {
+                let v = 0.5 * (m[(i, j)] + m[(j, i)]);
+                m[(i, j)] = v;
+                m[(j, i)] = v;
+            }
+        }
+    }
+
+    /// The 6×n Jacobian of the base frame origin (rows: linear, angular), into `ws.jac`.
+    fn base_jacobian(&mut self) {
+        let p = self.base_pose().translation.vector;
+        for k in 0..self.stages.len() {
+            let a = self.ws.axis_w[k];
+            let o = self.ws.pose[k].translation.vector;
+            let col = match self.stages[k].kind {
+                JointKind::Prismatic => Vector6::new(a.x, a.y, a.z, 0.0, 0.0, 0.0),
+                _ => {
+                    let v = a.cross(&(p - o));
+                    Vector6::new(v.x, v.y, v.z, a.x, a.y, a.z)
+                }
+            };
+            self.ws.jac.set_column(k, &col);
+        }
+    }
+
+    /// Advances the chain by `dt` under its commands, gravity (and compensation), external
+    /// forces and `base_wrench` (force N, torque N·m about the base-link origin, world frame)
+    /// exerted on the base link by what it carries.
+    pub fn step(&mut self, dt: f64, base_force: &Vector3<f64>, base_torque: &Vector3<f64>) {
+        let n = self.stages.len();
+        if n == 0 {
+            return;
+        }
+        self.forward_kinematics();
+        self.mass_matrix();
+        // Gravity compensation: the static torque that holds the chain and the carried masses.
+        let mut tau_ff = DVector::zeros(n);
+        if self.gravity_compensation {
+            let base = self.base_pose();
+            let mut f_sum = Vector3::zeros();
+            let mut t_sum = Vector3::zeros();
+            for (m, c) in &self.carried_masses {
+                let wf = self.gravity * *m;
+                let p = base * Point3::from(*c);
+                f_sum += wf;
+                t_sum += (p.coords - base.translation.vector).cross(&wf);
+            }
+            self.rnea(
+                RneaInputs {
+                    qdd: None,
+                    with_velocity: false,
+                    gravity: true,
+                    external: false,
+                },
+                Some((&f_sum, &t_sum)),
+            );
+            tau_ff.copy_from(&self.ws.tau);
+        }
+        // Bias: velocity terms, gravity, external forces and the base wrench.
+        self.rnea(
+            RneaInputs {
+                qdd: None,
+                with_velocity: true,
+                gravity: true,
+                external: true,
+            },
+            Some((base_force, base_torque)),
+        );
+        let bias = self.ws.tau.clone();
+        let mut a = self.ws.mass.clone();
+        let mut rhs = &self.ws.mass * &self.qd;
+        for i in 0..n {
+            let s = &self.stages[i];
+            let mut kp = 0.0;
+            let mut kd = 0.0;
+            let tau;
+            match self.modes[i] {
+                CommandMode::Position => {
+                    let target = self.commands[i].clamp(s.lower, s.upper);
+                    // Saturate: if the PD torque would exceed the effort, apply the limit
+                    // explicitly this step.
+                    let pd = s.kp * (target - self.q[i]) - s.kd * self.qd[i];
+                    if pd.abs() > s.effort {
+                        tau = pd.signum() * s.effort;
+                    } else {
+                        kp = s.kp;
+                        kd = s.kd;
+                        tau = kp * (target - self.q[i]);
+                    }
+                }
+                CommandMode::Torque => tau = self.commands[i].clamp(-s.effort, s.effort),
+            }
+            a[(i, i)] += dt * (s.damping + kd) + dt * dt * kp;
+            rhs[i] += dt * (tau + tau_ff[i] - bias[i]);
+        }
+        let qd_new = match a.clone().cholesky() {
+            Some(ch) => ch.solve(&rhs),
+            None => a.lu().solve(&rhs).unwrap_or_else(|| self.qd.clone()),
+        };
+        self.qd = qd_new;
+        self.q += &self.qd * dt;
+        self.enforce_limits();
+        self.forward_kinematics();
+    }
+
+    /// Applies an impulse (N·s, about the base origin, world frame) to the base link during the
+    /// step just taken, changing joint velocities by `Δq̇ = M⁻¹ Jᵀ p` and, as semi-implicit Euler
+    /// would have, positions by `dt Δq̇` (how contacts on the base proxy feed back).
+    pub fn apply_base_impulse(&mut self, linear: &Vector3<f64>, angular: &Vector3<f64>, dt: f64) {
+        let n = self.stages.len();
+        if n == 0 {
+            return;
+        }
+        self.mass_matrix();
+        self.base_jacobian();
+        let p = Vector6::new(
+            linear.x, linear.y, linear.z, angular.x, angular.y, angular.z,
+        );
+        let jt_p = self.ws.jac.transpose() * p;
+        if let Some(ch) = self.ws.mass.clone().cholesky() {
+            let dqd = ch.solve(&jt_p);
+            self.qd += &dqd;
+            self.q += dqd * dt;
+            self.enforce_limits();
+            self.forward_kinematics();
+        }
+    }
+
+    fn enforce_limits(&mut self) {
+        for (i, s) in self.stages.iter().enumerate() {
+            if self.q[i] < s.lower {
+                self.q[i] = s.lower;
+                self.qd[i] = self.qd[i].max(0.0);
+            } else if self.q[i] > s.upper {
+                self.q[i] = s.upper;
+                self.qd[i] = self.qd[i].min(0.0);
+            }
+        }
+    }
+
+    /// The base link's effective inverse inertia `J M⁻¹ Jᵀ` (6×6; linear rows first, about the
+    /// base origin, world frame) at the current configuration.
+    pub fn base_inverse_inertia(&mut self) -> nalgebra::Matrix6<f64> {
+        let n = self.stages.len();
+        if n == 0 {
+            return nalgebra::Matrix6::zeros();
+        }
+        self.mass_matrix();
+        self.base_jacobian();
+        match self.ws.mass.clone().cholesky() {
+            Some(ch) => {
+                let minv_jt = ch.solve(&self.ws.jac.transpose());
+                &self.ws.jac * minv_jt
+            }
+            None => nalgebra::Matrix6::zeros(),
+        }
+    }
+
+    /// Kinetic energy (J) — used by tests of energy conservation.
+    pub fn kinetic_energy(&mut self) -> f64 {
+        self.forward_kinematics();
+        self.mass_matrix();
+        0.5 * self.qd.dot(&(&self.ws.mass * &self.qd))
+    }
+
+    /// Gravitational potential energy (J) of the chain's bodies (excluding carried masses).
+    pub fn potential_energy(&self) -> f64 {
+        let mut e = 0.0;
+        for (i, s) in self.stages.iter().enumerate() {
+            let c = self.ws.pose[i] * Point3::from(s.com);
+            e -= s.mass * self.gravity.dot(&c.coords);
+        }
+        e
+    }
+}
+
+/// Combines point masses with inertias (mass, COM, inertia about own COM in a common frame)
+/// into one body: total mass, COM, inertia about the COM.
+fn combine(parts: &[(f64, Vector3<f64>, Matrix3<f64>)]) -> (f64, Vector3<f64>, Matrix3<f64>) {
+    let m: f64 = parts.iter().map(|p| p.0).sum();
+    if m <= 0.0 {
+        return (0.0, Vector3::zeros(), Matrix3::zeros());
+    }
+    let c = parts.iter().map(|p| p.1 * p.0).sum::<Vector3<f64>>() / m;
+    let mut i = Matrix3::zeros();
+    for (pm, pc, pi) in parts {
+        let d = pc - c;
+        i += pi + (Matrix3::identity() * d.dot(&d) - d * d.transpose()) * *pm;
+    }
+    (m, c, i)
+}
