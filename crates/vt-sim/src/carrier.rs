@@ -86,8 +86,69 @@ struct Workspace {
     f: Vec<Vector3<f64>>,
     n: Vec<Vector3<f64>>,
     tau: DVector<f64>,
+    /// Mass matrix at the start of the step (armature included).
     mass: DMatrix<f64>,
+    /// Its Cholesky factor (lower), valid when `chol_ok`.
+    chol: DMatrix<f64>,
+    chol_ok: bool,
+    /// Scratch matrix for the implicit integration system.
+    sys: DMatrix<f64>,
+    rhs: DVector<f64>,
+    tau_ff: DVector<f64>,
+    bias: DVector<f64>,
+    /// Base Jacobian at the start of the step (6×n, linear rows first).
     jac: nalgebra::OMatrix<f64, nalgebra::U6, nalgebra::Dyn>,
+    /// `M⁻¹ Jᵀ` (n×6) and `J M⁻¹ Jᵀ` (6×6) at the start of the step.
+    minv_jt: nalgebra::OMatrix<f64, nalgebra::Dyn, nalgebra::U6>,
+    inv_inertia: nalgebra::Matrix6<f64>,
+}
+
+/// In-place Cholesky factorisation `A = L Lᵀ` of a symmetric positive-definite matrix into its
+/// lower triangle. Returns `false` if `A` is not positive definite. (n ≤ ~10 here: a dense
+/// hand-written loop is faster than any general routine and allocates nothing.)
+fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
+    let n = a.nrows();
+    for j in 0..n {
+        let mut d = a[(j, j)];
+        for k in 0..j {
+            d -= a[(j, k)] * a[(j, k)];
+        }
+        if d <= 0.0 || !d.is_finite() {
+            return false;
+        }
+        let d = d.sqrt();
+        a[(j, j)] = d;
+        for i in j + 1..n {
+            let mut v = a[(i, j)];
+            for k in 0..j {
+                v -= a[(i, k)] * a[(j, k)];
+            }
+            a[(i, j)] = v / d;
+        }
+        for i in 0..j {
+            a[(i, j)] = 0.0;
+        }
+    }
+    true
+}
+
+/// Solves `L Lᵀ x = b` in place given the factor from [`cholesky_in_place`].
+fn cholesky_solve(l: &DMatrix<f64>, b: &mut [f64]) {
+    let n = l.nrows();
+    for i in 0..n {
+        let mut v = b[i];
+        for k in 0..i {
+            v -= l[(i, k)] * b[k];
+        }
+        b[i] = v / l[(i, i)];
+    }
+    for i in (0..n).rev() {
+        let mut v = b[i];
+        for k in i + 1..n {
+            v -= l[(k, i)] * b[k];
+        }
+        b[i] = v / l[(i, i)];
+    }
 }
 
 /// Which terms a Newton–Euler pass includes.
@@ -247,7 +308,15 @@ impl Carrier {
             n: vec![Vector3::zeros(); n],
             tau: DVector::zeros(n),
             mass: DMatrix::zeros(n, n),
+            chol: DMatrix::zeros(n, n),
+            chol_ok: false,
+            sys: DMatrix::zeros(n, n),
+            rhs: DVector::zeros(n),
+            tau_ff: DVector::zeros(n),
+            bias: DVector::zeros(n),
             jac: nalgebra::OMatrix::<f64, nalgebra::U6, nalgebra::Dyn>::zeros(n),
+            minv_jt: nalgebra::OMatrix::<f64, nalgebra::Dyn, nalgebra::U6>::zeros(n),
+            inv_inertia: nalgebra::Matrix6::zeros(),
         };
         let mut c = Carrier {
             stages,
@@ -458,35 +527,42 @@ impl Carrier {
         }
     }
 
-    /// Joint-space mass matrix at the current configuration (armature included), into `ws.mass`.
+    /// Joint-space mass matrix at the current configuration (armature included), into `ws.mass`:
+    /// `M = Σ_bodies m Jvᵀ Jv + Jωᵀ I Jω` with the bodies' COM Jacobians (n ≤ ~10: O(n² bodies)).
     fn mass_matrix(&mut self) {
         let n = self.stages.len();
-        let mut e = DVector::zeros(n);
-        for j in 0..n {
-            e.fill(0.0);
-            e[j] = 1.0;
-            self.rnea(
-                RneaInputs {
-                    qdd: Some(&e),
-                    with_velocity: false,
-                    gravity: false,
-                    external: false,
-                },
-                None,
-            );
-            for i in 0..n {
-                self.ws.mass[(i, j)] = self.ws.tau[i];
+        self.ws.mass.fill(0.0);
+        for k in 0..n {
+            let s = &self.stages[k];
+            let pose = &self.ws.pose[k];
+            let rot = pose.rotation.to_rotation_matrix();
+            let c = pose * Point3::from(s.com);
+            let iw = rot.matrix() * s.inertia * rot.matrix().transpose();
+            for i in 0..=k {
+                let (vi, wi) = self.column(i, &c);
+                let iwi = iw * wi;
+                for j in 0..=i {
+                    let (vj, wj) = self.column(j, &c);
+                    let v = s.mass * vi.dot(&vj) + wj.dot(&iwi);
+                    self.ws.mass[(i, j)] += v;
+                    if i != j {
+                        self.ws.mass[(j, i)] += v;
+                    }
+                }
             }
+        }
+        for j in 0..n {
             self.ws.mass[(j, j)] += self.stages[j].armature;
         }
-        // Symmetrise away round-off.
-        let m = &mut self.ws.mass;
-        for i in 0..n {
-            for j in 0..i {
-                let v = 0.5 * (m[(i, j)] + m[(j, i)]);
-                m[(i, j)] = v;
-                m[(j, i)] = v;
-            }
+    }
+
+    /// Jacobian column of joint `i` at world point `p`: (linear, angular).
+    #[inline]
+    fn column(&self, i: usize, p: &Point3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        let a = self.ws.axis_w[i];
+        match self.stages[i].kind {
+            JointKind::Prismatic => (a, Vector3::zeros()),
+            _ => (a.cross(&(p.coords - self.ws.pose[i].translation.vector)), a),
         }
     }
 
@@ -508,8 +584,10 @@ impl Carrier {
     }
 
     /// Advances the chain by `dt` under its commands, gravity (and compensation), external
-    /// forces and `base_wrench` (force N, torque N·m about the base-link origin, world frame)
-    /// exerted on the base link by what it carries.
+    /// forces and the wrench (force N, torque N·m about the base-link origin, world frame)
+    /// exerted on the base link by what it carries. Also caches, at the start-of-step
+    /// configuration, the mass matrix, its factor and the base's effective inverse inertia used
+    /// by [`Carrier::base_inverse_inertia`] and [`Carrier::apply_base_impulse`].
     pub fn step(&mut self, dt: f64, base_force: &Vector3<f64>, base_torque: &Vector3<f64>) {
         let n = self.stages.len();
         if n == 0 {
@@ -517,8 +595,11 @@ impl Carrier {
         }
         self.forward_kinematics();
         self.mass_matrix();
+        self.ws.chol.copy_from(&self.ws.mass);
+        self.ws.chol_ok = cholesky_in_place(&mut self.ws.chol);
+        self.update_base_inertia();
         // Gravity compensation: the static torque that holds the chain and the carried masses.
-        let mut tau_ff = DVector::zeros(n);
+        self.ws.tau_ff.fill(0.0);
         if self.gravity_compensation {
             let base = self.base_pose();
             let mut f_sum = Vector3::zeros();
@@ -538,7 +619,7 @@ impl Carrier {
                 },
                 Some((&f_sum, &t_sum)),
             );
-            tau_ff.copy_from(&self.ws.tau);
+            self.ws.tau_ff.copy_from(&self.ws.tau);
         }
         // Bias: velocity terms, gravity, external forces and the base wrench.
         self.rnea(
@@ -550,9 +631,9 @@ impl Carrier {
             },
             Some((base_force, base_torque)),
         );
-        let bias = self.ws.tau.clone();
-        let mut a = self.ws.mass.clone();
-        let mut rhs = &self.ws.mass * &self.qd;
+        self.ws.bias.copy_from(&self.ws.tau);
+        self.ws.sys.copy_from(&self.ws.mass);
+        self.ws.mass.mul_to(&self.qd, &mut self.ws.rhs);
         for i in 0..n {
             let s = &self.stages[i];
             let mut kp = 0.0;
@@ -574,40 +655,62 @@ impl Carrier {
                 }
                 CommandMode::Torque => tau = self.commands[i].clamp(-s.effort, s.effort),
             }
-            a[(i, i)] += dt * (s.damping + kd) + dt * dt * kp;
-            rhs[i] += dt * (tau + tau_ff[i] - bias[i]);
+            self.ws.sys[(i, i)] += dt * (s.damping + kd) + dt * dt * kp;
+            self.ws.rhs[i] += dt * (tau + self.ws.tau_ff[i] - self.ws.bias[i]);
         }
-        let qd_new = match a.clone().cholesky() {
-            Some(ch) => ch.solve(&rhs),
-            None => a.lu().solve(&rhs).unwrap_or_else(|| self.qd.clone()),
-        };
-        self.qd = qd_new;
-        self.q += &self.qd * dt;
+        // The system matrix is the SPD mass matrix plus a non-negative diagonal.
+        if cholesky_in_place(&mut self.ws.sys) {
+            cholesky_solve(&self.ws.sys, self.ws.rhs.as_mut_slice());
+            self.qd.copy_from(&self.ws.rhs);
+        }
+        self.q.axpy(dt, &self.qd, 1.0);
         self.enforce_limits();
         self.forward_kinematics();
     }
 
-    /// Applies an impulse (N·s, about the base origin, world frame) to the base link during the
-    /// step just taken, changing joint velocities by `Δq̇ = M⁻¹ Jᵀ p` and, as semi-implicit Euler
-    /// would have, positions by `dt Δq̇` (how contacts on the base proxy feed back).
-    pub fn apply_base_impulse(&mut self, linear: &Vector3<f64>, angular: &Vector3<f64>, dt: f64) {
+    /// Base Jacobian, `M⁻¹ Jᵀ` and `J M⁻¹ Jᵀ` from the current mass-matrix factor.
+    fn update_base_inertia(&mut self) {
+        self.base_jacobian();
         let n = self.stages.len();
-        if n == 0 {
+        if !self.ws.chol_ok {
+            self.ws.minv_jt.fill(0.0);
+            self.ws.inv_inertia.fill(0.0);
             return;
         }
-        self.mass_matrix();
-        self.base_jacobian();
+        let mut col = [0.0f64; 16];
+        for r in 0..6 {
+            for i in 0..n {
+                col[i] = self.ws.jac[(r, i)];
+            }
+            cholesky_solve(&self.ws.chol, &mut col[..n]);
+            for i in 0..n {
+                self.ws.minv_jt[(i, r)] = col[i];
+            }
+        }
+        self.ws
+            .jac
+            .mul_to(&self.ws.minv_jt, &mut self.ws.inv_inertia);
+    }
+
+    /// Applies an impulse (N·s, about the base origin, world frame) to the base link during the
+    /// step just taken, changing joint velocities by `Δq̇ = M⁻¹ Jᵀ p` and, as semi-implicit Euler
+    /// would have, positions by `dt Δq̇` (how contacts on the base proxy feed back). Uses the
+    /// start-of-step inertia cached by [`Carrier::step`].
+    pub fn apply_base_impulse(&mut self, linear: &Vector3<f64>, angular: &Vector3<f64>, dt: f64) {
+        let n = self.stages.len();
+        if n == 0 || !self.ws.chol_ok {
+            return;
+        }
         let p = Vector6::new(
             linear.x, linear.y, linear.z, angular.x, angular.y, angular.z,
         );
-        let jt_p = self.ws.jac.transpose() * p;
-        if let Some(ch) = self.ws.mass.clone().cholesky() {
-            let dqd = ch.solve(&jt_p);
-            self.qd += &dqd;
-            self.q += dqd * dt;
-            self.enforce_limits();
-            self.forward_kinematics();
+        for i in 0..n {
+            let dqd = self.ws.minv_jt.row(i).dot(&p.transpose());
+            self.qd[i] += dqd;
+            self.q[i] += dqd * dt;
         }
+        self.enforce_limits();
+        self.forward_kinematics();
     }
 
     fn enforce_limits(&mut self) {
@@ -623,21 +726,9 @@ impl Carrier {
     }
 
     /// The base link's effective inverse inertia `J M⁻¹ Jᵀ` (6×6; linear rows first, about the
-    /// base origin, world frame) at the current configuration.
-    pub fn base_inverse_inertia(&mut self) -> nalgebra::Matrix6<f64> {
-        let n = self.stages.len();
-        if n == 0 {
-            return nalgebra::Matrix6::zeros();
-        }
-        self.mass_matrix();
-        self.base_jacobian();
-        match self.ws.mass.clone().cholesky() {
-            Some(ch) => {
-                let minv_jt = ch.solve(&self.ws.jac.transpose());
-                &self.ws.jac * minv_jt
-            }
-            None => nalgebra::Matrix6::zeros(),
-        }
+    /// base origin, world frame) at the start of the last step.
+    pub fn base_inverse_inertia(&self) -> nalgebra::Matrix6<f64> {
+        self.ws.inv_inertia
     }
 
     /// Kinetic energy (J) — used by tests of energy conservation.

@@ -173,6 +173,25 @@ enum DofLoc {
     },
 }
 
+/// A movable joint of a branch, with its servo (f32, ready for the step loop).
+#[derive(Debug, Clone)]
+struct BranchDof {
+    dof: usize,
+    body: usize,
+    parent: Option<usize>,
+    branch: usize,
+    kind: JointKind,
+    /// Axis in the child body frame.
+    axis: Vector3<f64>,
+    kp: f32,
+    kd: f32,
+    effort: f32,
+    lower: f32,
+    upper: f32,
+    /// Whether the joint has finite limits (not continuous).
+    limited: bool,
+}
+
 /// A rigid body of a branch (a finger link plus links fixed to it).
 #[derive(Clone)]
 struct BranchBodyProto {
@@ -214,6 +233,7 @@ pub struct RapierSim {
     dof_loc: Vec<DofLoc>,
     base_colliders: Vec<(ColliderProto, LinkId)>,
     branch_protos: Vec<BranchBodyProto>,
+    branch_dofs: Vec<BranchDof>,
     num_branches: usize,
     object_protos: Vec<(Vec<ColliderProto>, MassProperties, f64)>,
     modes: Vec<CommandMode>,
@@ -225,6 +245,21 @@ pub struct RapierSim {
     branch_wrench: (Vector3<f64>, Vector3<f64>),
     time: f64,
     world: World,
+    proxy: ProxyInertia,
+}
+
+/// Steps between refreshes of the base proxy's mass properties.
+const PROXY_REFRESH_STEPS: u32 = 8;
+
+/// The base proxy's current mass properties: a rigid-body approximation of the carrier's
+/// effective inertia at the base, on the light side in every direction (so that the impulse
+/// fed back never over-corrects the carrier: see `refresh_proxy_inertia`).
+#[derive(Debug, Clone, Copy)]
+struct ProxyInertia {
+    mass: f64,
+    /// Inertia about the base origin in the base frame (kg·m²).
+    inertia_local: Matrix3<f64>,
+    age: u32,
 }
 
 impl RapierSim {
@@ -406,6 +441,37 @@ impl RapierSim {
                 (cs, mp, o.min_z())
             })
             .collect();
+        let branch_dofs = dof_loc
+            .iter()
+            .enumerate()
+            .filter_map(|(d, loc)| match *loc {
+                DofLoc::Branch {
+                    body,
+                    parent,
+                    branch,
+                    kind,
+                    axis,
+                } => {
+                    let j = model.dof(JointId(d));
+                    let lim = j.limits.expect("movable joints have limits");
+                    Some(BranchDof {
+                        dof: d,
+                        body,
+                        parent,
+                        branch,
+                        kind,
+                        axis,
+                        kp: j.servo.kp as f32,
+                        kd: j.servo.kd as f32,
+                        effort: lim.effort.min(f32::MAX as f64) as f32,
+                        lower: lim.lower.max(f32::MIN as f64) as f32,
+                        upper: lim.upper.min(f32::MAX as f64) as f32,
+                        limited: j.kind != JointKind::Continuous,
+                    })
+                }
+                _ => None,
+            })
+            .collect();
         let n = model.num_dofs();
         let world = World {
             phys: PhysicsWorld::new(),
@@ -425,6 +491,7 @@ impl RapierSim {
             dof_loc,
             base_colliders,
             branch_protos,
+            branch_dofs,
             num_branches,
             object_protos,
             modes: vec![CommandMode::Position; n],
@@ -433,6 +500,11 @@ impl RapierSim {
             branch_wrench: (Vector3::zeros(), Vector3::zeros()),
             time: 0.0,
             world,
+            proxy: ProxyInertia {
+                mass: 1.0,
+                inertia_local: Matrix3::from_diagonal_element(0.01),
+                age: 0,
+            },
             spec,
         };
         sim.reset(0)?;
@@ -609,19 +681,10 @@ impl RapierSim {
             let mut b = GenericJointBuilder::new(locked)
                 .local_frame1(to_pose(&f1))
                 .local_frame2(to_pose(&f2))
-                .contacts_enabled(false)
-                .motor_model(ax, MotorModel::ForceBased)
-                .motor_max_force(ax, lim.effort.min(1e9) as f32);
+                .contacts_enabled(false);
             if joint.kind != JointKind::Continuous {
                 b = b.limits(ax, [lim.lower as f32, lim.upper as f32]);
             }
-            let d = joint.dof.expect("movable").0;
-            b = b.motor_position(
-                ax,
-                q0[d] as f32,
-                joint.servo.kp as f32,
-                joint.servo.kd as f32,
-            );
             let jh = phys
                 .multibody_joints
                 .insert(parent_h, bodies[i], b.build(), true)
@@ -746,6 +809,33 @@ impl RapierSim {
         Ok(())
     }
 
+    /// Sets the base proxy's mass properties from the carrier's effective inverse inertia
+    /// `A = J M⁻¹ Jᵀ`: mass `1/λ_max(A_lin)` and inertia `A_rot⁻¹`. Both are lower bounds of the
+    /// true effective inertia (`A_rot⁻¹` ≤ the Schur complement), so a contact impulse computed
+    /// on the proxy changes the carrier's base velocity by at most what rapier assumed.
+    fn refresh_proxy_inertia(&mut self) {
+        let inv = self.carrier.base_inverse_inertia();
+        let lin_block = inv.fixed_view::<3, 3>(0, 0).into_owned();
+        let rot_block = inv.fixed_view::<3, 3>(3, 3).into_owned();
+        let lin_max = nalgebra::SymmetricEigen::new(lin_block)
+            .eigenvalues
+            .max()
+            .max(1e-6);
+        let mass = (1.0 / lin_max).min(1e4);
+        let rot_eig = nalgebra::SymmetricEigen::new(rot_block);
+        let inertia_world = rot_eig.eigenvectors
+            * Matrix3::from_diagonal(&rot_eig.eigenvalues.map(|v| 1.0 / v.max(1e-4)))
+            * rot_eig.eigenvectors.transpose();
+        let w = &mut self.world;
+        if let Some(rb) = w.phys.bodies.get_mut(w.base) {
+            let r = to_iso(rb.position()).rotation.to_rotation_matrix();
+            let local = r.matrix().transpose() * inertia_world * r.matrix();
+            rb.set_additional_mass_properties(mass_props(mass, &Vector3::zeros(), &local), false);
+            self.proxy.mass = mass;
+            self.proxy.inertia_local = local;
+        }
+    }
+
     /// Joint coordinate and velocity of a branch DoF.
     fn branch_joint_state(&self, jh: MultibodyJointHandle, kind: JointKind) -> (f32, f32) {
         match self.world.phys.multibody_joints.get(jh) {
@@ -762,39 +852,6 @@ impl RapierSim {
                 None => (0.0, 0.0),
             },
             None => (0.0, 0.0),
-        }
-    }
-
-    fn apply_branch_command(&mut self, dof: usize) {
-        let DofLoc::Branch { body, kind, .. } = self.dof_loc[dof] else {
-            return;
-        };
-        let jh = self.world.joints[body];
-        let model = &self.spec.robot;
-        let joint = model.dof(JointId(dof));
-        let ax = match kind {
-            JointKind::Prismatic => JointAxis::LinX,
-            _ => JointAxis::AngX,
-        };
-        if let Some((mb, link_id)) = self.world.phys.multibody_joints.get_mut(jh) {
-            if let Some(link) = mb.link_mut(link_id) {
-                let data = &mut link.joint.data;
-                match self.modes[dof] {
-                    CommandMode::Position => {
-                        let lim = joint.limits.expect("movable");
-                        let target = (self.commands[dof] as f64).clamp(lim.lower, lim.upper) as f32;
-                        data.set_motor_position(
-                            ax,
-                            target,
-                            joint.servo.kp as f32,
-                            joint.servo.kd as f32,
-                        );
-                    }
-                    CommandMode::Torque => {
-                        data.set_motor(ax, 0.0, 0.0, 0.0, 0.0);
-                    }
-                }
-            }
         }
     }
 }
@@ -873,6 +930,13 @@ fn branch_mass(model: &RobotModel, link: LinkId) -> (f64, Vector3<f64>, Matrix3<
     (m, c, i)
 }
 
+/// How close (rad or m) to a limit a branch joint must be for its limit constraint to be
+/// enabled: 0.02 plus three steps of travel. Far from its limits a joint has no constraint,
+/// which saves an `M⁻¹ Jᵀ` solve per joint and step (rapier builds limit rows even when inactive).
+fn limit_margin(qd: f32, dt: f32) -> f32 {
+    0.02 + 3.0 * qd.abs() * dt
+}
+
 /// Twist that moves `from` onto `to` in `dt`: (linear, angular), world frame.
 fn drive_twist(from: &Pose, to: &Pose, dt: f32) -> (V3, V3) {
     let lin = (to.translation - from.translation) / dt;
@@ -908,13 +972,11 @@ impl Simulator for RapierSim {
         self.link_forces.clear();
         self.branch_wrench = (Vector3::zeros(), Vector3::zeros());
         self.build_world(seed)?;
+        self.proxy.age = 0;
         let q0 = self.initial_q();
         for (d, q) in q0.iter().enumerate() {
             self.modes[d] = CommandMode::Position;
             self.commands[d] = *q as f32;
-        }
-        for d in 0..q0.len() {
-            self.apply_branch_command(d);
         }
         Ok(())
     }
@@ -959,16 +1021,12 @@ impl Simulator for RapierSim {
                 message: "must be finite".into(),
             });
         }
-        let changed = self.modes[joint.0] != mode || self.commands[joint.0] != value;
         self.modes[joint.0] = mode;
         self.commands[joint.0] = value;
         match self.dof_loc[joint.0] {
             DofLoc::Carrier(i) => self.carrier.set_command(i, mode, value as f64),
-            DofLoc::Branch { .. } => {
-                if changed {
-                    self.apply_branch_command(joint.0)
-                }
-            }
+            // Branch joints read their command at every step (explicit servo).
+            DofLoc::Branch { .. } => {}
         }
         Ok(())
     }
@@ -981,27 +1039,15 @@ impl Simulator for RapierSim {
         self.carrier.step(dtd, &bf, &bt);
         let target = to_pose(&self.carrier.base_pose());
 
-        // 2. Base proxy: effective inertia and the velocity that reaches the target.
-        let inv = self.carrier.base_inverse_inertia();
+        // 2. Base proxy: effective inertia (refreshed every few steps: it changes with the arm's
+        //    configuration, slowly) and the velocity that reaches the target.
+        if self.proxy.age == 0 {
+            self.refresh_proxy_inertia();
+        }
+        self.proxy.age = (self.proxy.age + 1) % PROXY_REFRESH_STEPS;
         let w = &mut self.world;
-        let lin_block = inv.fixed_view::<3, 3>(0, 0).into_owned();
-        let rot_block = inv.fixed_view::<3, 3>(3, 3).into_owned();
-        let lin_max = nalgebra::SymmetricEigen::new(lin_block)
-            .eigenvalues
-            .max()
-            .max(1e-6);
-        let base_mass = (1.0 / lin_max).min(1e4);
-        let rot_eig = nalgebra::SymmetricEigen::new(rot_block);
-        let inertia_world = rot_eig.eigenvectors
-            * Matrix3::from_diagonal(&rot_eig.eigenvalues.map(|v| 1.0 / v.max(1e-4)))
-            * rot_eig.eigenvectors.transpose();
+        let (base_mass, inertia_local) = (self.proxy.mass, self.proxy.inertia_local);
         if let Some(rb) = w.phys.bodies.get_mut(w.base) {
-            let r = to_iso(rb.position()).rotation.to_rotation_matrix();
-            let local = r.matrix().transpose() * inertia_world * r.matrix();
-            rb.set_additional_mass_properties(
-                mass_props(base_mass, &Vector3::zeros(), &local),
-                false,
-            );
             let (lin, ang) = drive_twist(rb.position(), &target, dt);
             rb.set_linvel(lin, false);
             rb.set_angvel(ang, false);
@@ -1032,50 +1078,74 @@ impl Simulator for RapierSim {
             }
         }
         // 4. Forces on branch bodies: torque commands and user forces.
-        for &h in w.bodies.iter().chain(&w.objects) {
+        for &h in w.bodies.iter().chain(&w.objects).chain(&w.drivers) {
             if let Some(rb) = w.phys.bodies.get_mut(h) {
                 rb.reset_forces(false);
                 rb.reset_torques(false);
             }
         }
-        for (d, loc) in self.dof_loc.iter().enumerate() {
-            if self.modes[d] != CommandMode::Torque {
+        // Branch joints: explicit PD servo or torque command, applied as equal and opposite
+        // torques on the joint's two bodies (so the reaction reaches the driver and the base);
+        // limit constraints only where a joint is near a limit (see `limit_margin`).
+        for bd in &self.branch_dofs {
+            let jh = w.joints[bd.body];
+            let Some((mb, link_id)) = w.phys.multibody_joints.get_mut(jh) else {
+                continue;
+            };
+            let Some(link) = mb.link(link_id) else {
+                continue;
+            };
+            let c = link.joint().coords();
+            let q = match bd.kind {
+                JointKind::Prismatic => c[0],
+                _ => c[3],
+            };
+            let v = mb.joint_velocity(link);
+            let qd = if v.len() > 0 { v[0] } else { 0.0 };
+            let tau = match self.modes[bd.dof] {
+                CommandMode::Position => {
+                    let target = self.commands[bd.dof].clamp(bd.lower, bd.upper);
+                    bd.kp * (target - q) - bd.kd * qd
+                }
+                CommandMode::Torque => self.commands[bd.dof],
+            }
+            .clamp(-bd.effort, bd.effort);
+            if bd.limited {
+                let m = limit_margin(qd, dt);
+                let near = q < bd.lower + m || q > bd.upper - m;
+                if let Some(link) = mb.link_mut(link_id) {
+                    let bit = match bd.kind {
+                        JointKind::Prismatic => JointAxesMask::LIN_X,
+                        _ => JointAxesMask::ANG_X,
+                    };
+                    link.joint.data.limit_axes.set(bit, near);
+                }
+            }
+            if tau == 0.0 {
                 continue;
             }
-            if let DofLoc::Branch {
-                body,
-                parent,
-                branch,
-                kind,
-                axis,
-            } = *loc
-            {
-                let joint = self.spec.robot.dof(JointId(d));
-                let eff = joint.limits.map_or(f64::INFINITY, |l| l.effort) as f32;
-                let tau = self.commands[d].clamp(-eff, eff);
-                let child_h = w.bodies[body];
-                let parent_h = parent.map_or(w.drivers[branch], |p| w.bodies[p]);
-                let Some(child) = w.phys.bodies.get(child_h) else {
-                    continue;
-                };
-                let axis_w = child.position().rotation * v3(&axis);
-                let anchor = child.position().translation;
-                match kind {
-                    JointKind::Prismatic => {
-                        if let Some(c) = w.phys.bodies.get_mut(child_h) {
-                            c.add_force_at_point(axis_w * tau, anchor, false);
-                        }
-                        if let Some(p) = w.phys.bodies.get_mut(parent_h) {
-                            p.add_force_at_point(-axis_w * tau, anchor, false);
-                        }
+            let child_h = w.bodies[bd.body];
+            let parent_h = bd.parent.map_or(w.drivers[bd.branch], |p| w.bodies[p]);
+            let Some(child) = w.phys.bodies.get(child_h) else {
+                continue;
+            };
+            let axis_w = child.position().rotation * v3(&bd.axis);
+            let anchor = child.position().translation;
+            match bd.kind {
+                JointKind::Prismatic => {
+                    if let Some(c) = w.phys.bodies.get_mut(child_h) {
+                        c.add_force_at_point(axis_w * tau, anchor, false);
                     }
-                    _ => {
-                        if let Some(c) = w.phys.bodies.get_mut(child_h) {
-                            c.add_torque(axis_w * tau, false);
-                        }
-                        if let Some(p) = w.phys.bodies.get_mut(parent_h) {
-                            p.add_torque(-axis_w * tau, false);
-                        }
+                    if let Some(p) = w.phys.bodies.get_mut(parent_h) {
+                        p.add_force_at_point(-axis_w * tau, anchor, false);
+                    }
+                }
+                _ => {
+                    if let Some(c) = w.phys.bodies.get_mut(child_h) {
+                        c.add_torque(axis_w * tau, false);
+                    }
+                    if let Some(p) = w.phys.bodies.get_mut(parent_h) {
+                        p.add_torque(-axis_w * tau, false);
                     }
                 }
             }
@@ -1100,10 +1170,7 @@ impl Simulator for RapierSim {
             let dw = na3(rb.angvel() - w.base_cmd.1);
             let r = to_iso(rb.position()).rotation.to_rotation_matrix();
             let p_lin = dv * base_mass;
-            let inertia_now = r.matrix()
-                * (r.matrix().transpose() * inertia_world * r.matrix())
-                * r.matrix().transpose();
-            let p_ang = inertia_now * dw;
+            let p_ang = r.matrix() * (inertia_local * (r.matrix().transpose() * dw));
             // External user forces on the base act through rapier too, so they are in dv.
             self.carrier.apply_base_impulse(&p_lin, &p_ang, dtd);
         }
