@@ -91,8 +91,9 @@ struct Workspace {
     /// Its Cholesky factor (lower), valid when `chol_ok`.
     chol: DMatrix<f64>,
     chol_ok: bool,
-    /// Scratch matrix for the implicit integration system.
+    /// The implicit integration system `M + h(D + K_d) + h² K_p` of the last step, factorised.
     sys: DMatrix<f64>,
+    sys_ok: bool,
     rhs: DVector<f64>,
     tau_ff: DVector<f64>,
     bias: DVector<f64>,
@@ -311,6 +312,7 @@ impl Carrier {
             chol: DMatrix::zeros(n, n),
             chol_ok: false,
             sys: DMatrix::zeros(n, n),
+            sys_ok: false,
             rhs: DVector::zeros(n),
             tau_ff: DVector::zeros(n),
             bias: DVector::zeros(n),
@@ -659,7 +661,8 @@ impl Carrier {
             self.ws.rhs[i] += dt * (tau + self.ws.tau_ff[i] - self.ws.bias[i]);
         }
         // The system matrix is the SPD mass matrix plus a non-negative diagonal.
-        if cholesky_in_place(&mut self.ws.sys) {
+        self.ws.sys_ok = cholesky_in_place(&mut self.ws.sys);
+        if self.ws.sys_ok {
             cholesky_solve(&self.ws.sys, self.ws.rhs.as_mut_slice());
             self.qd.copy_from(&self.ws.rhs);
         }
@@ -693,21 +696,26 @@ impl Carrier {
     }
 
     /// Applies an impulse (N·s, about the base origin, world frame) to the base link during the
-    /// step just taken, changing joint velocities by `Δq̇ = M⁻¹ Jᵀ p` and, as semi-implicit Euler
-    /// would have, positions by `dt Δq̇` (how contacts on the base proxy feed back). Uses the
-    /// start-of-step inertia cached by [`Carrier::step`].
+    /// step just taken, as if its force `p / dt` had been part of that step's implicit solve:
+    /// `Δq̇ = (M + h(D + K_d) + h² K_p)⁻¹ Jᵀ p`, `Δq = h Δq̇` (how contacts and forces on the base
+    /// proxy feed back). Solving with the step's system matrix rather than `M` keeps a constant
+    /// force's steady state exact (`F / k_p`) instead of biased by the damping split `h c / M`.
     pub fn apply_base_impulse(&mut self, linear: &Vector3<f64>, angular: &Vector3<f64>, dt: f64) {
         let n = self.stages.len();
-        if n == 0 || !self.ws.chol_ok {
+        if n == 0 || !self.ws.sys_ok {
             return;
         }
         let p = Vector6::new(
             linear.x, linear.y, linear.z, angular.x, angular.y, angular.z,
         );
+        let mut dqd = [0.0f64; 16];
         for i in 0..n {
-            let dqd = self.ws.minv_jt.row(i).dot(&p.transpose());
-            self.qd[i] += dqd;
-            self.q[i] += dqd * dt;
+            dqd[i] = self.ws.jac.column(i).dot(&p);
+        }
+        cholesky_solve(&self.ws.sys, &mut dqd[..n]);
+        for i in 0..n {
+            self.qd[i] += dqd[i];
+            self.q[i] += dqd[i] * dt;
         }
         self.enforce_limits();
         self.forward_kinematics();

@@ -212,6 +212,8 @@ struct BranchBodyProto {
 struct World {
     phys: PhysicsWorld,
     base: RigidBodyHandle,
+    /// Kinematic bodies of the carrier stages that have colliders: (stage, body).
+    stage_bodies: Vec<(usize, RigidBodyHandle)>,
     drivers: Vec<RigidBodyHandle>,
     /// Multibody index of each branch (found through its driver).
     bodies: Vec<RigidBodyHandle>,
@@ -232,6 +234,11 @@ pub struct RapierSim {
     link_loc: Vec<LinkLoc>,
     dof_loc: Vec<DofLoc>,
     base_colliders: Vec<(ColliderProto, LinkId)>,
+    /// Colliders on each carrier stage (moved kinematically: contacts on them do not feed back
+    /// into the carrier, a documented limitation — the arm rarely touches anything).
+    carrier_colliders: Vec<Vec<(ColliderProto, LinkId)>>,
+    /// Colliders of links fixed to the world.
+    world_colliders: Vec<(ColliderProto, LinkId)>,
     branch_protos: Vec<BranchBodyProto>,
     branch_dofs: Vec<BranchDof>,
     num_branches: usize,
@@ -304,8 +311,15 @@ impl RapierSim {
         let mut num_branches = 0;
         let mut carried = Vec::new();
         // DFS from the root.
-        let mut stack: Vec<(LinkId, LinkLoc)> =
-            vec![(model.root, LinkLoc::World(Isometry3::identity()))];
+        let mut carrier_colliders: Vec<Vec<(ColliderProto, LinkId)>> =
+            vec![Vec::new(); carrier.len()];
+        let mut world_colliders: Vec<(ColliderProto, LinkId)> = Vec::new();
+        let root_loc = if model.root == base_link {
+            LinkLoc::Base(Isometry3::identity())
+        } else {
+            LinkLoc::World(Isometry3::identity())
+        };
+        let mut stack: Vec<(LinkId, LinkLoc)> = vec![(model.root, root_loc)];
         let mut stage_of_dof = std::collections::HashMap::new();
         for (i, &d) in carrier_to_dof.iter().enumerate() {
             stage_of_dof.insert(d, i);
@@ -313,26 +327,14 @@ impl RapierSim {
         while let Some((l, loc)) = stack.pop() {
             link_loc[l.0] = loc;
             let link = &model.links[l.0];
-            if l == base_link {
-                for c in &link.collisions {
-                    let at = match loc {
-                        LinkLoc::Base(o) => o,
-                        _ => Isometry3::identity(),
-                    };
-                    base_colliders.extend(robot_collider(c, &at).into_iter().map(|c| (c, l)));
-                }
-            } else if let LinkLoc::Base(o) = loc {
-                // Fixed to the base.
-                for c in &link.collisions {
-                    base_colliders.extend(robot_collider(c, &o).into_iter().map(|c| (c, l)));
-                }
-            } else if let LinkLoc::Branch(b, o) = loc {
-                for c in &link.collisions {
-                    let protos = robot_collider(c, &o);
-                    branch_protos[b]
-                        .colliders
-                        .extend(protos.into_iter().map(|c| (c, l)));
-                }
+            for c in &link.collisions {
+                let (list, at) = match loc {
+                    LinkLoc::Base(o) => (&mut base_colliders, o),
+                    LinkLoc::Branch(b, o) => (&mut branch_protos[b].colliders, o),
+                    LinkLoc::Carrier(st, o) => (&mut carrier_colliders[st], o),
+                    LinkLoc::World(o) => (&mut world_colliders, o),
+                };
+                list.extend(robot_collider(c, &at).into_iter().map(|c| (c, l)));
             }
             for &j in &link.child_joints {
                 let joint = &model.joints[j];
@@ -476,6 +478,7 @@ impl RapierSim {
         let world = World {
             phys: PhysicsWorld::new(),
             base: RigidBodyHandle::invalid(),
+            stage_bodies: Vec::new(),
             drivers: Vec::new(),
             bodies: Vec::new(),
             joints: Vec::new(),
@@ -490,6 +493,8 @@ impl RapierSim {
             link_loc,
             dof_loc,
             base_colliders,
+            carrier_colliders,
+            world_colliders,
             branch_protos,
             branch_dofs,
             num_branches,
@@ -610,8 +615,13 @@ impl RapierSim {
         }
 
         // Base proxy.
-        let base = phys.bodies.insert(
+        let base_builder = if self.carrier.is_empty() {
+            RigidBodyBuilder::fixed()
+        } else {
             RigidBodyBuilder::dynamic()
+        };
+        let base = phys.bodies.insert(
+            base_builder
                 .pose(to_pose(&base_pose))
                 .gravity_scale(0.0)
                 .can_sleep(false)
@@ -621,6 +631,23 @@ impl RapierSim {
                 .build(),
         );
         insert_colliders(&mut phys, base, &self.base_colliders);
+        if !self.world_colliders.is_empty() {
+            let fixed = phys.bodies.insert(RigidBodyBuilder::fixed().build());
+            insert_colliders(&mut phys, fixed, &self.world_colliders);
+        }
+        let mut stage_bodies = Vec::new();
+        for (st, cs) in self.carrier_colliders.iter().enumerate() {
+            if cs.is_empty() {
+                continue;
+            }
+            let h = phys.bodies.insert(
+                RigidBodyBuilder::kinematic_position_based()
+                    .pose(to_pose(&self.carrier.stage_pose(st)))
+                    .build(),
+            );
+            insert_colliders(&mut phys, h, cs);
+            stage_bodies.push((st, h));
+        }
 
         // Branches: a driver per branch, a body per movable joint.
         let dm = p.driver_mass.max(1e-3);
@@ -799,6 +826,7 @@ impl RapierSim {
         self.world = World {
             phys,
             base,
+            stage_bodies,
             drivers,
             bodies,
             joints,
@@ -937,6 +965,23 @@ fn limit_margin(qd: f32, dt: f32) -> f32 {
     0.02 + 3.0 * qd.abs() * dt
 }
 
+/// The limits to give rapier for a joint at `q` predicted to reach `next` this step: the true
+/// limits, except that a limit about to be crossed (and not yet violated) moves to `q` itself,
+/// so the limit row engages now and the joint stops short instead of overshooting.
+fn predictive_limits(q: f32, next: f32, lower: f32, upper: f32) -> (f32, f32) {
+    let hi = if next > upper && q <= upper {
+        q.max(lower) - 1e-6
+    } else {
+        upper
+    };
+    let lo = if next < lower && q >= lower {
+        q.min(upper) + 1e-6
+    } else {
+        lower
+    };
+    (lo.min(hi), hi.max(lo))
+}
+
 /// Twist that moves `from` onto `to` in `dt`: (linear, angular), world frame.
 fn drive_twist(from: &Pose, to: &Pose, dt: f32) -> (V3, V3) {
     let lin = (to.translation - from.translation) / dt;
@@ -1055,6 +1100,11 @@ impl Simulator for RapierSim {
             rb.reset_forces(false);
             rb.reset_torques(false);
         }
+        for &(st, h) in &w.stage_bodies {
+            if let Some(rb) = w.phys.bodies.get_mut(h) {
+                rb.set_next_kinematic_position(to_pose(&self.carrier.stage_pose(st)));
+            }
+        }
         // 3. Drivers follow the target.
         for (k, &dh) in w.drivers.iter().enumerate() {
             let cur = w
@@ -1114,11 +1164,21 @@ impl Simulator for RapierSim {
                 let m = limit_margin(qd, dt);
                 let near = q < bd.lower + m || q > bd.upper - m;
                 if let Some(link) = mb.link_mut(link_id) {
-                    let bit = match bd.kind {
-                        JointKind::Prismatic => JointAxesMask::LIN_X,
-                        _ => JointAxesMask::ANG_X,
+                    let (bit, ax) = match bd.kind {
+                        JointKind::Prismatic => (JointAxesMask::LIN_X, 0),
+                        _ => (JointAxesMask::ANG_X, 3),
                     };
-                    link.joint.data.limit_axes.set(bit, near);
+                    let data = &mut link.joint.data;
+                    data.limit_axes.set(bit, near);
+                    if near {
+                        // rapier's multibody limits act only once violated, so a fast joint
+                        // would overshoot by up to q̇·dt. Predict: if this step would cross a
+                        // limit, stop at the current position instead.
+                        let next = q + qd * dt;
+                        let (lo, hi) = predictive_limits(q, next, bd.lower, bd.upper);
+                        data.limits[ax].min = lo;
+                        data.limits[ax].max = hi;
+                    }
                 }
             }
             if tau == 0.0 {

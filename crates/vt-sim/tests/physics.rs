@@ -1,0 +1,267 @@
+//! Physics of the rapier backend on small robots: free fall, resting contact force, PD tracking,
+//! external forces, gravity compensation, the carrier's energy conservation, limits, conformance.
+
+mod common;
+
+use common::*;
+use nalgebra::{Point3, Vector3};
+use vt_sim::*;
+
+fn lift_hand_scene() -> SceneSpec {
+    let mut s = SceneSpec::new(robot(LIFT_HAND));
+    s.articulation.base_link = Some("palm".into());
+    s
+}
+
+#[test]
+fn default_split_is_where_the_fingers_branch() {
+    let sim = RapierSim::new(SceneSpec::new(robot(LIFT_HAND))).unwrap();
+    assert_eq!(sim.model().links[sim.base_link().0].name, "palm");
+}
+
+#[test]
+fn free_fall_matches_half_g_t_squared() {
+    let scene = lift_hand_scene().with_object(ball(0.1, 0.02), still([1.0, 1.0]));
+    let mut sim = RapierSim::new(scene).unwrap();
+    let z0 = sim.object_pose(ObjectId(0)).translation.z as f64;
+    let t = 0.5;
+    run_for(&mut sim, t);
+    let drop = z0 - sim.object_pose(ObjectId(0)).translation.z as f64;
+    let expected = 0.5 * 9.81 * t * t;
+    assert!(
+        ((drop - expected) / expected).abs() < 0.01,
+        "fell {drop} m, expected {expected} m"
+    );
+}
+
+#[test]
+fn resting_object_contact_force_equals_weight() {
+    let m = 0.2;
+    let scene = SceneSpec::new(robot(PLATE)).with_object(cube(m, 0.05), still([0.0, 0.0]));
+    let mut sim = RapierSim::new(scene).unwrap();
+    run_for(&mut sim, 1.0);
+    let mut contacts = Vec::new();
+    sim.contacts(&mut contacts);
+    let f: f32 = contacts
+        .iter()
+        .filter(|c| c.other == Body::Object(ObjectId(0)))
+        .map(|c| c.normal_force)
+        .sum();
+    let w = (m * 9.81) as f32;
+    assert!(
+        ((f - w) / w).abs() < 0.05,
+        "contact force {f} N vs weight {w} N"
+    );
+    let c = contacts[0];
+    assert!(
+        c.normal.z > 0.99,
+        "normal from the plate into the cube: {:?}",
+        c.normal
+    );
+    assert!(c.penetration < 0.002, "penetration {} m", c.penetration);
+    // A link touching nothing reads nothing.
+    let scene = SceneSpec::new(robot(PLATE)).with_object(cube(m, 0.05), still([1.0, 1.0]));
+    let mut sim = RapierSim::new(scene).unwrap();
+    run_for(&mut sim, 0.2);
+    sim.contacts(&mut contacts);
+    assert!(contacts.is_empty());
+}
+
+#[test]
+fn pd_servo_tracks_a_step_target() {
+    let mut sim = RapierSim::new(lift_hand_scene()).unwrap();
+    let lift = sim.model().joint_id("lift").unwrap();
+    let f1 = sim.model().joint_id("f1").unwrap();
+    sim.set_joint_command(lift, CommandMode::Position, 0.05)
+        .unwrap();
+    sim.set_joint_command(f1, CommandMode::Position, 0.8)
+        .unwrap();
+    let mut q = vec![0.0; 4];
+    let mut peak = 0.0f32;
+    for _ in 0..1000 {
+        sim.step();
+        sim.joint_positions(&mut q);
+        peak = peak.max(q[lift.0]);
+    }
+    assert!((q[lift.0] - 0.05).abs() < 1e-3, "lift at {} m", q[lift.0]);
+    assert!(
+        peak < 0.055,
+        "lift overshoot to {peak} m (critically damped gains)"
+    );
+    assert!((q[f1.0] - 0.8).abs() < 0.03, "finger at {} rad", q[f1.0]);
+    // The palm moved with the lift.
+    let palm = sim.model().link_id("palm").unwrap();
+    let z = sim.link_pose(palm).translation.z;
+    assert!((z - (0.5 - 0.1 + 0.05)).abs() < 2e-3, "palm at z = {z}");
+}
+
+#[test]
+fn external_forces_deflect_the_servo_by_f_over_kp() {
+    for link in ["arm", "palm"] {
+        let mut sim = RapierSim::new(lift_hand_scene()).unwrap();
+        let id = sim.model().link_id(link).unwrap();
+        let at = Point3::from(sim.link_pose(id).translation.vector);
+        sim.apply_link_force(id, Vector3::new(0.0, 0.0, 20.0), at)
+            .unwrap();
+        run_for(&mut sim, 2.0);
+        let mut q = vec![0.0; 4];
+        sim.joint_positions(&mut q);
+        let expected = 20.0 / 400.0;
+        assert!(
+            ((q[0] - expected) / expected).abs() < 0.05,
+            "{link}: lift {} vs {expected}",
+            q[0]
+        );
+        sim.clear_external_forces();
+        run_for(&mut sim, 2.0);
+        sim.joint_positions(&mut q);
+        assert!(q[0].abs() < 2e-3, "{link}: back to {} after clearing", q[0]);
+    }
+}
+
+#[test]
+fn gravity_compensation_holds_the_chain() {
+    let mut scene = lift_hand_scene();
+    let mut sim = RapierSim::new(scene.clone()).unwrap();
+    run_for(&mut sim, 1.5);
+    let mut q = vec![0.0; 4];
+    sim.joint_positions(&mut q);
+    assert!(q[0].abs() < 5e-4, "compensated lift sags to {}", q[0]);
+    scene.physics.gravity_compensation = false;
+    let mut sim = RapierSim::new(scene).unwrap();
+    run_for(&mut sim, 1.5);
+    sim.joint_positions(&mut q);
+    let expected = -(1.0 + 0.2 + 0.04) * 9.81 / 400.0;
+    assert!(
+        ((q[0] as f64 - expected) / expected).abs() < 0.1,
+        "sag {} vs {expected}",
+        q[0]
+    );
+}
+
+#[test]
+fn carrier_conserves_energy_without_damping_or_gravity() {
+    let urdf = r#"<robot name="triple"><link name="w"/>
+      <link name="a"><inertial><origin xyz="0 0 0.1"/><mass value="1"/><inertia ixx="0.003" ixy="0" ixz="0" iyy="0.003" iyz="0" izz="0.001"/></inertial></link>
+      <link name="b"><inertial><origin xyz="0 0.05 0.1"/><mass value="0.5"/><inertia ixx="0.002" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.002"/></inertial></link>
+      <link name="c"><inertial><origin xyz="0.05 0 0.05"/><mass value="0.3"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/></inertial></link>
+      <joint name="j1" type="revolute"><parent link="w"/><child link="a"/><axis xyz="0 0 1"/><limit lower="-100" upper="100" effort="100" velocity="9"/></joint>
+      <joint name="j2" type="revolute"><parent link="a"/><child link="b"/><origin xyz="0 0 0.2"/><axis xyz="1 0 0"/><limit lower="-100" upper="100" effort="100" velocity="9"/></joint>
+      <joint name="j3" type="prismatic"><parent link="b"/><child link="c"/><origin xyz="0 0.1 0.2"/><axis xyz="0 1 0"/><limit lower="-100" upper="100" effort="100" velocity="9"/></joint>
+    </robot>"#;
+    let m = robot(urdf);
+    let base = m.link_id("c").unwrap();
+    let mut c = Carrier::new(&m, base, Vector3::zeros(), false).unwrap();
+    for i in 0..3 {
+        c.set_command(i, CommandMode::Torque, 0.0);
+    }
+    c.qd[0] = 2.0;
+    c.qd[1] = -1.5;
+    c.qd[2] = 0.3;
+    let e0 = c.kinetic_energy();
+    let zero = Vector3::zeros();
+    for _ in 0..2000 {
+        c.step(1e-4, &zero, &zero);
+    }
+    let e1 = c.kinetic_energy();
+    assert!(((e1 - e0) / e0).abs() < 0.01, "energy {e0} → {e1}");
+    assert!(c.q[1].abs() > 0.05, "the chain moved: q = {:?}", c.q);
+}
+
+#[test]
+fn limits_hold_under_maximal_torques() {
+    let mut sim = RapierSim::new(lift_hand_scene()).unwrap();
+    let n = sim.model().num_dofs();
+    let lim = sim.model().dof_limits();
+    let mut q = vec![0.0; n];
+    for sign in [1.0f32, -1.0] {
+        sim.set_joint_commands(CommandMode::Torque, &vec![1e6 * sign; n])
+            .unwrap();
+        for _ in 0..1000 {
+            sim.step();
+            sim.joint_positions(&mut q);
+            for (i, (lo, hi)) in lim.iter().enumerate() {
+                let v = q[i] as f64;
+                assert!(
+                    v.is_finite() && v >= lo - 0.01 && v <= hi + 0.01,
+                    "joint {i} at {v} outside [{lo}, {hi}]"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn rapier_and_scripted_backends_pass_conformance() {
+    let scene = lift_hand_scene()
+        .with_table(TableSpec {
+            top_z: 0.3,
+            ..Default::default()
+        })
+        .with_object(ball(0.05, 0.02), Placement::default());
+    let mut sim = RapierSim::new(scene).unwrap();
+    check_simulator(&mut sim, 400).unwrap();
+    let mut dummy = ScriptedSim::new(
+        robot(LIFT_HAND),
+        0.002,
+        vec![nalgebra::Isometry3::identity()],
+    );
+    check_simulator(&mut dummy, 100).unwrap();
+}
+
+#[test]
+fn same_seed_same_world_other_seed_other_placement() {
+    let scene = lift_hand_scene()
+        .with_table(TableSpec {
+            top_z: 0.3,
+            ..Default::default()
+        })
+        .with_object(ball(0.05, 0.02), Placement::default());
+    let mut sim = RapierSim::new(scene).unwrap();
+    sim.reset(11).unwrap();
+    let a = sim.object_pose(ObjectId(0));
+    sim.reset(12).unwrap();
+    let b = sim.object_pose(ObjectId(0));
+    sim.reset(11).unwrap();
+    let c = sim.object_pose(ObjectId(0));
+    assert_eq!(a, c);
+    assert_ne!(a, b);
+    let d = (a.translation.vector - b.translation.vector).xy().norm();
+    assert!(
+        d <= 0.02 * 2f32.sqrt() * 2.0 + 1e-6,
+        "placements within the noise box: {d}"
+    );
+}
+
+#[test]
+fn bad_commands_are_typed_errors() {
+    let mut sim = RapierSim::new(lift_hand_scene()).unwrap();
+    let e = sim
+        .set_joint_commands(CommandMode::Position, &[0.0; 3])
+        .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            SimError::WrongLength {
+                expected: 4,
+                got: 3,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    let e = sim
+        .set_joint_command(JointId(1), CommandMode::Torque, f32::INFINITY)
+        .unwrap_err();
+    assert!(e.to_string().contains("wrist"), "{e}");
+    let e = sim
+        .apply_link_force(LinkId(99), Vector3::zeros(), Point3::origin())
+        .unwrap_err();
+    assert!(matches!(e, SimError::UnknownName { .. }));
+    let mut scene = lift_hand_scene();
+    scene.articulation.base_link = Some("nope".into());
+    assert!(matches!(
+        RapierSim::new(scene),
+        Err(SimError::UnknownName { .. })
+    ));
+}
