@@ -1,1 +1,16 @@
-//! vt-tasks (placeholder; see ARCHITECTURE.md).
+//! vt-tasks: the hand tasks. It composes the simulator, sensors, networks and learners into the
+//! paper's approach and grasp phases, baselines, ablations and evaluation. It is the only crate
+//! that knows there is a hand (see [`hand`]).
+#![warn(missing_docs)]
+
+mod assets;
+mod bench;
+mod error;
+pub mod hand;
+mod scene;
+
+pub use assets::{asset_path, default_urdf, object_path, PAPER_OBJECTS};
+pub use bench::{bench_sim, grasp_ball, BenchSimReport, HeldBall, StabilityReport};
+pub use error::{Result, TaskError};
+pub use hand::{Finger, HandLayout, Part};
+pub use scene::{GraspScene, SceneConfig};

@@ -1,0 +1,49 @@
+//! The crate's one error type.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in vt-tasks.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum TaskError {
+    /// An error from the simulator crate (model, objects, scene).
+    #[error(transparent)]
+    Sim(#[from] vt_sim::SimError),
+    /// The robot model lacks a joint, link or frame the hand tasks need.
+    #[error("{model:?} is not the vt-magic hand: it has no {what}")]
+    NotTheHand {
+        /// The model file.
+        model: PathBuf,
+        /// What is missing, e.g. "joint `FFJ3`".
+        what: String,
+    },
+    /// A file could not be read or written.
+    #[error("{path:?}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// A configuration or data file is invalid.
+    #[error("{path:?}: {element}: {message}")]
+    Config {
+        /// The file (or `<inline>`).
+        path: PathBuf,
+        /// The element at fault (TOML key, object name, ...).
+        element: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A value given by the caller is invalid.
+    #[error("{what}: {message}")]
+    Invalid {
+        /// What the value is.
+        what: String,
+        /// Why it is invalid.
+        message: String,
+    },
+}
+
+/// Shorthand for results in this crate.
+pub type Result<T, E = TaskError> = std::result::Result<T, E>;
