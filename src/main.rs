@@ -27,6 +27,12 @@ enum Command {
     BenchNets(cmd::bench_nets::Args),
     /// Train a learner on a physics-free validation task and report its return.
     LearnCheck(cmd::learn_check::Args),
+    /// Reference grasps: synthesis.
+    Grasps(cmd::grasps::Args),
+    /// Run the scripted grasp executor on the reference grasps (success rate).
+    Scripted(cmd::scripted::Args),
+    /// Evaluate the scripted executor: success rate, shake test, the paper's tables.
+    EvalScripted(cmd::scripted::Args),
 }
 
 fn main() {
@@ -43,6 +49,9 @@ fn main() {
         Command::BenchSim(a) => cmd::bench_sim::run(a),
         Command::BenchNets(a) => cmd::bench_nets::run(a),
         Command::LearnCheck(a) => cmd::learn_check::run(a),
+        Command::Grasps(a) => cmd::grasps::run(a),
+        Command::Scripted(a) => cmd::scripted::run(a, false),
+        Command::EvalScripted(a) => cmd::scripted::run(a, true),
     };
     if let Err(e) = result {
         // One line: the anyhow chain joined with ": ".

@@ -2,5 +2,7 @@
 
 pub mod bench_nets;
 pub mod bench_sim;
+pub mod grasps;
 pub mod learn_check;
 pub mod model;
+pub mod scripted;

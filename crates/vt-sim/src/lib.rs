@@ -17,6 +17,7 @@ mod carrier;
 mod conformance;
 mod dummy;
 mod error;
+mod ik;
 mod mesh;
 mod model;
 mod object;
@@ -30,6 +31,7 @@ pub use carrier::Carrier;
 pub use conformance::check_simulator;
 pub use dummy::ScriptedSim;
 pub use error::{Result, SimError};
+pub use ik::{solve_ik, IkOptions, IkSolution};
 pub use model::{
     joint_motion, Collision, Frame, Inertial, Joint, JointId, JointKind, Limits, Link, LinkId,
     RobotModel, Servo, Shape,

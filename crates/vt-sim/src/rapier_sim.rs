@@ -264,6 +264,8 @@ const PROXY_REFRESH_STEPS: u32 = 8;
 #[derive(Debug, Clone, Copy)]
 struct ProxyInertia {
     mass: f64,
+    /// Fraction of the proxy's mass properties each branch driver gets.
+    driver_share: f64,
     /// Inertia about the base origin in the base frame (kg·m²).
     inertia_local: Matrix3<f64>,
     age: u32,
@@ -507,6 +509,7 @@ impl RapierSim {
             world,
             proxy: ProxyInertia {
                 mass: 1.0,
+                driver_share: 1.0,
                 inertia_local: Matrix3::from_diagonal_element(0.01),
                 age: 0,
             },
@@ -521,8 +524,8 @@ impl RapierSim {
         self.base_link
     }
 
-    /// The wrench (force N, torque N·m about the base origin, world frame) the branches
-    /// exerted on the base link during the last step, as measured by their drivers.
+    /// The mean wrench (force N, torque N·m about the base origin, world frame) the hand
+    /// (base proxy and branches) received during the last step and passed to the carrier.
     pub fn branch_wrench(&self) -> (Vector3<f64>, Vector3<f64>) {
         self.branch_wrench
     }
@@ -650,8 +653,6 @@ impl RapierSim {
         }
 
         // Branches: a driver per branch, a body per movable joint.
-        let dm = p.driver_mass.max(1e-3);
-        let driver_inertia = dm * 0.01; // (0.1 m)² radius of gyration: see PhysicsConfig::driver_mass.
         let mut drivers = Vec::with_capacity(self.num_branches);
         for _ in 0..self.num_branches {
             drivers.push(
@@ -660,10 +661,11 @@ impl RapierSim {
                         .pose(to_pose(&base_pose))
                         .gravity_scale(0.0)
                         .can_sleep(false)
+                        // Placeholder: refresh_proxy_inertia sets the share before the first step.
                         .additional_mass_properties(MassProperties::new(
                             V3::ZERO,
-                            dm,
-                            V3::splat(driver_inertia),
+                            1.0,
+                            V3::splat(0.01),
                         ))
                         .build(),
                 ),
@@ -861,6 +863,21 @@ impl RapierSim {
             rb.set_additional_mass_properties(mass_props(mass, &Vector3::zeros(), &local), false);
             self.proxy.mass = mass;
             self.proxy.inertia_local = local;
+        }
+        let share = match self.spec.physics.driver_share {
+            Some(s) => s as f64,
+            None => 1.0 / w.drivers.len().max(1) as f64,
+        };
+        self.proxy.driver_share = share;
+        let props = mass_props(
+            mass * share,
+            &Vector3::zeros(),
+            &(self.proxy.inertia_local * share),
+        );
+        for &dh in &w.drivers {
+            if let Some(rb) = w.phys.bodies.get_mut(dh) {
+                rb.set_additional_mass_properties(props, false);
+            }
         }
     }
 
@@ -1079,9 +1096,9 @@ impl Simulator for RapierSim {
     fn step(&mut self) {
         let dt = self.spec.physics.dt;
         let dtd = dt as f64;
-        // 1. Carrier: integrate with the branches' wrench from the last step.
-        let (bf, bt) = self.branch_wrench;
-        self.carrier.step(dtd, &bf, &bt);
+        // 1. Carrier: integrate its own dynamics (what the hand does to it arrives in step 6).
+        let zero = Vector3::zeros();
+        self.carrier.step(dtd, &zero, &zero);
         let target = to_pose(&self.carrier.base_pose());
 
         // 2. Base proxy: effective inertia (refreshed every few steps: it changes with the arm's
@@ -1224,22 +1241,20 @@ impl Simulator for RapierSim {
         // 5. Physics.
         w.phys.step();
 
-        // 6. Feedback: base proxy impulse into the carrier (implicit contacts on the base).
+        // 6. Feedback: the impulses that contacts, gravity and the branches' joints gave the
+        //    base proxy and the drivers during this step, into the carrier (same step,
+        //    semi-implicit; see `Carrier::apply_base_impulse`).
+        let base_origin = self.carrier.base_pose().translation.vector;
+        let mut p_lin = Vector3::zeros();
+        let mut p_ang = Vector3::zeros();
         if let Some(rb) = w.phys.bodies.get(w.base) {
             let dv = na3(rb.linvel() - w.base_cmd.0);
             let dw = na3(rb.angvel() - w.base_cmd.1);
             let r = to_iso(rb.position()).rotation.to_rotation_matrix();
-            let p_lin = dv * base_mass;
-            let p_ang = r.matrix() * (inertia_local * (r.matrix().transpose() * dw));
-            // External user forces on the base act through rapier too, so they are in dv.
-            self.carrier.apply_base_impulse(&p_lin, &p_ang, dtd);
+            p_lin += dv * base_mass;
+            p_ang += r.matrix() * (inertia_local * (r.matrix().transpose() * dw));
         }
-        // 7. Branch wrench for the next carrier step, from the drivers' change of velocity.
-        let base_origin = self.carrier.base_pose().translation.vector;
-        let dm = self.spec.physics.driver_mass.max(1e-3) as f64;
-        let di = dm * 0.01;
-        let mut f_sum = Vector3::zeros();
-        let mut t_sum = Vector3::zeros();
+        let share = self.proxy.driver_share;
         for (k, &dh) in w.drivers.iter().enumerate() {
             let Some(&lid) = w.phys.multibody_joints.rigid_body_link(dh) else {
                 continue;
@@ -1250,17 +1265,18 @@ impl Simulator for RapierSim {
             let gv = mb.generalized_velocity();
             let dv = na3(V3::new(gv[0], gv[1], gv[2]) - w.driver_cmd[k].0);
             let dw = na3(V3::new(gv[3], gv[4], gv[5]) - w.driver_cmd[k].1);
-            let f = dv * (dm / dtd);
-            let t = dw * (di / dtd);
-            let o = w
-                .phys
-                .bodies
-                .get(dh)
-                .map_or(base_origin, |rb| na3(rb.position().translation));
-            f_sum += f;
-            t_sum += t + (o - base_origin).cross(&f);
+            let Some(rb) = w.phys.bodies.get(dh) else {
+                continue;
+            };
+            let r = to_iso(rb.position()).rotation.to_rotation_matrix();
+            let f = dv * (base_mass * share);
+            let t = r.matrix() * (inertia_local * (r.matrix().transpose() * dw)) * share;
+            let o = na3(rb.position().translation);
+            p_lin += f;
+            p_ang += t + (o - base_origin).cross(&f);
         }
-        self.branch_wrench = (f_sum, t_sum);
+        self.branch_wrench = (p_lin / dtd, p_ang / dtd);
+        self.carrier.apply_base_impulse(&p_lin, &p_ang, dtd);
         self.time += dtd;
     }
 

@@ -27,10 +27,13 @@ pub struct PhysicsConfig {
     pub contact_damping_ratio: f32,
     /// Length unit hint for the solver's tolerances (m) (default: 0.1: the hand's scale).
     pub length_unit: f32,
-    /// Mass (kg) of the invisible driven bodies that carry each branch of the robot (default:
-    /// 100; DESIGN.md §3: 10–1000 kg behaved the same). They make the carried links follow the
-    /// carrier exactly while contacts cannot push them.
-    pub driver_mass: f32,
+    /// Fraction of the base's effective inertia given to each invisible *driver* body that
+    /// carries a branch (a finger) (default: `None` = 1 / number of branches). The drivers and
+    /// the base proxy together stand for the arm at the base: a contact stopping one of them is
+    /// resisted with a realistic inertia, so its impulse fed back to the arm is realistic. (The
+    /// 100 kg drivers of DESIGN.md §3 track the palm exactly but turn any stiff finger contact,
+    /// e.g. a fingertip on the table, into a 100 kg impulse on a 5 kg arm.)
+    pub driver_share: Option<f32>,
     /// Compensate gravity on the carrier chain and the robot's own links (default: true), as a
     /// position-controlled arm's controller does; payload weight is not compensated.
     pub gravity_compensation: bool,
@@ -47,7 +50,7 @@ impl Default for PhysicsConfig {
             contact_natural_frequency: 400.0,
             contact_damping_ratio: 1.0,
             length_unit: 0.1,
-            driver_mass: 100.0,
+            driver_share: None,
             gravity_compensation: true,
         }
     }

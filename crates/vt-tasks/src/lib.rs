@@ -6,11 +6,19 @@
 mod assets;
 mod bench;
 mod error;
+pub mod eval;
+pub mod grasp;
 pub mod hand;
+mod io;
+pub mod quality;
+mod runner;
 mod scene;
+pub mod scripted;
 
 pub use assets::{asset_path, default_urdf, object_path, PAPER_OBJECTS};
 pub use bench::{bench_sim, grasp_ball, BenchSimReport, HeldBall, StabilityReport};
 pub use error::{Result, TaskError};
 pub use hand::{Finger, HandLayout, Part};
+pub use io::write_atomic;
+pub use runner::{eval_scripted, grasp_path, EvalReport};
 pub use scene::{GraspScene, SceneConfig};

@@ -1,0 +1,668 @@
+//! Reference-grasp synthesis: one static grasp per object (palm pose in the object frame, the 24
+//! hand joint angles, the five fingertip targets), found by search against the object's
+//! geometry — any object, meshes included — without physics.
+//!
+//! Method (documented in ARCHITECTURE.md, "Reference grasps"):
+//! 1. Candidate palm poses: palm down (the paper's approach is a vertical descent onto a
+//!    pre-grasp 5 cm above the grasp), fingers pointing at a yaw ψ, offset (x, y) from the
+//!    object's centre of mass; the palm is lowered until the open hand is `gap` from the object
+//!    (or the table), within the heights the arm can reach and still lift 10 cm.
+//! 2. Each finger closes along a synergy (proportional flexion of its joints; thumb: one of a
+//!    few opposition postures) until one of its links touches the object or the table.
+//! 3. The touching links give contacts (points, inward normals); the grasp's quality is the
+//!    Ferrari–Canny ε of their soft-finger friction cones ([`crate::quality`]).
+//! 4. The best candidate of the grid is refined by a seeded local random search.
+
+use super::geometry::{
+    hand_primitives, primitive_distance, probe_points, HandPrimitive, ObjectField,
+};
+use super::reference::{GraspContact, GraspQuality, ReferenceGrasp};
+use crate::hand::{HandLayout, Part};
+use crate::quality::{self, Friction};
+use crate::Result;
+use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use rand::{Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+use vt_sim::{LinkId, ObjectSpec, RobotModel};
+
+/// Configuration of [`synthesize`] (defaults in brackets, chosen on the paper's 8 objects).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SynthConfig {
+    /// Palm yaws tried, evenly over `yaw_center_deg ± yaw_half_range_deg` [5].
+    pub yaw_steps: usize,
+    /// Yaw of the fingers' direction in the object frame around which to search (deg) [90:
+    /// the arm's natural pointing direction, world +y, for an object at zero yaw].
+    pub yaw_center_deg: f64,
+    /// Half-width of the yaw search (deg) [30]: with the object's ±15° placement noise the arm
+    /// (ARRy ±43°, WRJ1 −30°…+10°) must still reach ±45°.
+    pub yaw_half_range_deg: f64,
+    /// Half-width of the (x, y) grid of offsets of the hand's grasp point (4 cm below the palm
+    /// centre) from the object's centre of mass (m) [0.03].
+    pub xy_half_range: f64,
+    /// Grid step (m) [0.015].
+    pub xy_step: f64,
+    /// Palm–object gaps tried (m) [0, 0.01, 0.02]: 0 is a power grasp with palm contact.
+    pub palm_gaps: Vec<f64>,
+    /// Tilts of the fingers below the horizontal tried (deg) [0, 20, 35]: a tilted hand reaches
+    /// lower with its fingertips (flat objects).
+    pub pitches_deg: Vec<f64>,
+    /// Friction model of the quality metric [μ = 1 (Adroit's geom friction), soft finger].
+    pub friction: Friction,
+    /// Iterations of local refinement [150].
+    pub refine_iterations: usize,
+    /// Seed of the refinement [0].
+    pub seed: u64,
+}
+
+impl Default for SynthConfig {
+    fn default() -> Self {
+        Self {
+            yaw_steps: 5,
+            yaw_center_deg: 90.0,
+            yaw_half_range_deg: 30.0,
+            xy_half_range: 0.03,
+            xy_step: 0.015,
+            palm_gaps: vec![0.0, 0.01, 0.02],
+            pitches_deg: vec![0.0, 20.0, 35.0],
+            friction: Friction::default(),
+            refine_iterations: 150,
+            seed: 0,
+        }
+    }
+}
+
+/// Closed postures of the thumb (THJ4, THJ3, THJ2, THJ1, THJ0; rad) the search may close to.
+const THUMB_POSTURES: [[f64; 5]; 9] = [
+    [0.5, 1.0, 0.0, 0.3, -0.6],
+    [1.0, 1.2, 0.0, 0.5, -0.5],
+    [0.8, 1.3, 0.2, 0.0, -1.0],
+    [1.0, 0.6, 0.2, 0.5, -0.3],
+    [0.3, 0.6, 0.0, 0.3, -0.5],
+    [0.3, 1.3, 0.0, 0.3, -0.5],
+    [0.7, 0.8, 0.0, 0.3, -0.8],
+    [1.0, 1.0, 0.0, 0.2, -1.2],
+    [0.6, 1.2, -0.2, 0.5, -0.2],
+];
+
+/// A candidate's free parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Params {
+    x: f64,
+    y: f64,
+    yaw: f64,
+    /// Tilt of the fingers below the horizontal (rad).
+    pitch: f64,
+    gap: f64,
+    /// Abduction spread of the fingers (J3, rad; index +, ring/little −).
+    spread: f64,
+}
+
+/// Closure synergies of the four fingers: the (J2, J1, J0) flexion reached at closure 1 (rad).
+/// Wrap curls all joints (power grasp), pinch flexes the knuckle with straighter distal joints
+/// (fingertips reach under the palm: flat objects), hook curls the distal joints.
+const FINGER_SYNERGIES: [[f64; 3]; 3] = [[1.5, 1.5, 1.5], [1.5, 0.7, 0.35], [0.7, 1.5, 1.5]];
+
+/// An evaluated candidate.
+#[derive(Debug, Clone)]
+struct Candidate {
+    params: Params,
+    /// Chosen finger synergy and thumb posture.
+    synergy: usize,
+    thumb: usize,
+    /// Palm pose in the object frame.
+    palm: Isometry3<f64>,
+    /// Joint positions (one per model DoF; arm and wrist zero).
+    q: Vec<f64>,
+    contacts: Vec<GraspContact>,
+    force_closure: bool,
+    epsilon: f64,
+    score: f64,
+}
+
+struct Ctx<'a> {
+    model: &'a RobotModel,
+    hand: &'a HandLayout,
+    field: ObjectField<'a>,
+    com: Point3<f64>,
+    scale: f64,
+    table_z: f64,
+    cfg: &'a SynthConfig,
+    /// Probe points of each collision primitive of each link (by link index order of
+    /// `hand_primitives`).
+    prims: Vec<HandPrimitive>,
+    probes: Vec<(Vec<Point3<f64>>, f64)>,
+    /// The grasp point in the palm frame.
+    grasp_point: Vector3<f64>,
+    /// The object's nominal pose in the world (scene placement, zero yaw).
+    object_world: Isometry3<f64>,
+    /// Arm and wrist joints (moved by IK).
+    carrier: Vec<vt_sim::JointId>,
+    /// The scene's start posture.
+    q_start: Vec<f64>,
+    /// The object's highest z in its frame.
+    top: f64,
+    /// Cached reach bounds per rounded (yaw, pitch, x, y).
+    reach_cache: std::collections::HashMap<(i64, i64, i64, i64), Option<(f64, f64)>>,
+}
+
+/// Palm-down orientation with the fingers pointing at `yaw` in the object's xy plane:
+/// palm +y up, palm +z (fingers) horizontal.
+fn palm_rotation(yaw: f64, pitch: f64) -> UnitQuaternion<f64> {
+    let z = Vector3::new(yaw.cos(), yaw.sin(), 0.0);
+    let y = Vector3::z();
+    let x = y.cross(&z);
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_basis_unchecked(&[x, y, z]))
+        * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), pitch)
+}
+
+impl<'a> Ctx<'a> {
+    fn finger_parts(&self, part: Part) -> Vec<usize> {
+        let links: Vec<LinkId> = self.link_set(part);
+        self.prims
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| links.contains(&p.link))
+            .map(|(i, _)| i)
+            .collect()
+    }
+
+    fn link_set(&self, part: Part) -> Vec<LinkId> {
+        // Every link whose parent joint belongs to the part.
+        let joints: Vec<usize> = self
+            .hand
+            .joints(part)
+            .iter()
+            .map(|j| self.model.dofs[j.0])
+            .collect();
+        (0..self.model.links.len())
+            .filter(|&l| {
+                self.model.links[l]
+                    .parent_joint
+                    .is_some_and(|pj| joints.contains(&pj))
+            })
+            .map(LinkId)
+            .collect()
+    }
+
+    /// Sets the closure `c` ∈ [0, 1] of a part's synergy in `q`.
+    fn set_closure(&self, part: Part, c: f64, p: &Params, variant: usize, q: &mut [f64]) {
+        let j = self.hand.joints(part);
+        match part {
+            Part::Thumb => {
+                for (id, v) in j.iter().zip(THUMB_POSTURES[variant]) {
+                    q[id.0] = v * c;
+                }
+            }
+            Part::Index | Part::Middle | Part::Ring => {
+                let spread = match part {
+                    Part::Index => p.spread,
+                    Part::Ring => -p.spread,
+                    _ => 0.0,
+                };
+                q[j[0].0] = spread;
+                for (id, v) in j[1..].iter().zip(FINGER_SYNERGIES[variant]) {
+                    q[id.0] = v * c;
+                }
+            }
+            Part::Little => {
+                q[j[0].0] = 0.4 * c;
+                q[j[1].0] = -p.spread;
+                for (id, v) in j[2..].iter().zip(FINGER_SYNERGIES[variant]) {
+                    q[id.0] = v * c;
+                }
+            }
+            _ => {}
+        }
+    }
+
+    /// Distances of the primitives `idx` (after re-posing at `q`) to the object and the table.
+    fn distances(
+        &mut self,
+        q: &[f64],
+        idx: &[usize],
+        palm: &Isometry3<f64>,
+    ) -> (f64, f64, usize, Point3<f64>) {
+        let mut prims = Vec::new();
+        hand_primitives(self.model, q, self.hand.palm, &mut prims);
+        let mut best_obj = (f64::INFINITY, 0, Point3::origin());
+        let mut best_table = f64::INFINITY;
+        for &i in idx {
+            let (d, w) = primitive_distance(&self.field, palm, &prims[i].pose, &self.probes[i]);
+            if d < best_obj.0 {
+                best_obj = (d, i, w);
+            }
+            let t = palm * prims[i].pose;
+            for p in &self.probes[i].0 {
+                best_table = best_table.min((t * p).z - self.probes[i].1 - self.table_z);
+            }
+        }
+        (best_obj.0, best_table, best_obj.1, best_obj.2)
+    }
+
+    /// Closes one part until it touches the object or the table; returns (closure, contact).
+    fn close(
+        &mut self,
+        part: Part,
+        p: &Params,
+        variant: usize,
+        palm: &Isometry3<f64>,
+        q: &mut Vec<f64>,
+    ) -> (f64, Option<GraspContact>) {
+        let idx = self.finger_parts(part);
+        let mut prev = 0.0;
+        let steps = 25;
+        for k in 1..=steps {
+            let c = k as f64 / steps as f64;
+            self.set_closure(part, c, p, variant, q);
+            let (d_obj, d_tab, _, _) = self.distances(q, &idx, palm);
+            if d_obj <= 0.0 || d_tab <= 0.0 {
+                // Bisect between prev and c.
+                let (mut lo, mut hi) = (prev, c);
+                for _ in 0..14 {
+                    let mid = 0.5 * (lo + hi);
+                    self.set_closure(part, mid, p, variant, q);
+                    let (dob, dt, _, _) = self.distances(q, &idx, palm);
+                    if dob <= 0.0 || dt <= 0.0 {
+                        hi = mid;
+                    } else {
+                        lo = mid;
+                    }
+                }
+                self.set_closure(part, lo, p, variant, q);
+                let (dob, _dt, i, w) = self.distances(q, &idx, palm);
+                if dob < 1e-3 {
+                    let point = self.field.project(&w);
+                    let normal = -self.field.normal(&point);
+                    return (
+                        lo,
+                        Some(GraspContact {
+                            link: self.model.links[self.prims[i].link.0].name.clone(),
+                            point,
+                            normal,
+                        }),
+                    );
+                }
+                return (lo, None);
+            }
+            prev = c;
+        }
+        (1.0, None)
+    }
+
+    /// The palm-origin heights (object frame) between which the arm can hold the palm at `rot`
+    /// over the offset (x, y) and still lift 10 cm (+ margins): found by inverse kinematics
+    /// aimed far below and far above, whose joint limits stop it at the reachable extremes.
+    fn reach(&mut self, rot: &UnitQuaternion<f64>, x: f64, y: f64) -> Option<(f64, f64)> {
+        let (yaw, pitch, _) = rot.euler_angles();
+        let key = (
+            (yaw * 100.0).round() as i64,
+            (pitch * 100.0).round() as i64,
+            (x * 200.0).round() as i64,
+            (y * 200.0).round() as i64,
+        );
+        if let Some(v) = self.reach_cache.get(&key) {
+            return *v;
+        }
+        let g = rot * self.grasp_point;
+        let (cx, cy) = (self.com.x + x - g.x, self.com.y + y - g.y);
+        let opts = vt_sim::IkOptions {
+            orientation_weight: 1.0,
+            ..Default::default()
+        };
+        let feasible = |z: f64| {
+            let target =
+                self.object_world * Isometry3::from_parts(Translation3::new(cx, cy, z), *rot);
+            let sol = vt_sim::solve_ik(
+                self.model,
+                self.hand.palm,
+                &target,
+                &self.q_start,
+                &self.carrier,
+                &opts,
+            );
+            sol.position_error < 1e-3 && sol.orientation_error < 0.01
+        };
+        // A height the arm surely reaches if any: mid-range above the object's top.
+        let top = self.field_top();
+        let (z0, z1) = (self.table_z - 0.05, top + 0.35);
+        let n = 24;
+        let zs: Vec<f64> = (0..=n)
+            .map(|k| z0 + (z1 - z0) * k as f64 / n as f64)
+            .collect();
+        let ok: Vec<bool> = zs.iter().map(|&z| feasible(z)).collect();
+        let (Some(first), Some(last)) = (ok.iter().position(|&o| o), ok.iter().rposition(|&o| o))
+        else {
+            self.reach_cache.insert(key, None);
+            return None;
+        };
+        // Refine both ends by bisection.
+        let refine = |mut good: f64, mut bad: f64| {
+            for _ in 0..8 {
+                let mid = 0.5 * (good + bad);
+                if feasible(mid) {
+                    good = mid;
+                } else {
+                    bad = mid;
+                }
+            }
+            good
+        };
+        let lo = if first == 0 {
+            zs[0]
+        } else {
+            refine(zs[first], zs[first - 1])
+        };
+        let hi = if last == n {
+            zs[n]
+        } else {
+            refine(zs[last], zs[last + 1])
+        };
+        let (ok_lo, ok_hi) = (true, true);
+        let bounds = (lo + 0.005, hi - 0.115 - 0.005);
+        let v = (ok_lo && ok_hi && bounds.0 < bounds.1).then_some(bounds);
+        self.reach_cache.insert(key, v);
+        v
+    }
+
+    /// Highest point of the object (object frame z, m).
+    fn field_top(&self) -> f64 {
+        self.top
+    }
+
+    fn evaluate(&mut self, p: Params) -> Option<Candidate> {
+        let rot = palm_rotation(p.yaw, p.pitch);
+        let q = vec![0.0; self.model.num_dofs()];
+        let all: Vec<usize> = (0..self.prims.len()).collect();
+        // Lower the open hand to the gap, within what the arm reaches (and can still lift from).
+        let (zlo, zhi) = self.reach(&rot, p.x, p.y)?;
+        // Place the grasp point over the centre of mass + offset: palm origin = that − R g.
+        let g = rot * self.grasp_point;
+        let (cx, cy) = (self.com.x + p.x - g.x, self.com.y + p.y - g.y);
+        let at = move |z: f64| Isometry3::from_parts(Translation3::new(cx, cy, z), rot);
+        let clear = |ctx: &mut Self, z: f64, q: &[f64]| {
+            let (d, t, _, _) = ctx.distances(q, &all, &at(z));
+            d >= p.gap && t >= 0.0
+        };
+        if !clear(self, zhi, &q) {
+            return None;
+        }
+        let z = if clear(self, zlo, &q) {
+            zlo
+        } else {
+            let (mut lo, mut hi) = (zlo, zhi);
+            for _ in 0..16 {
+                let mid = 0.5 * (lo + hi);
+                if clear(self, mid, &q) {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            hi
+        };
+        // The descent from the pre-grasp (5 cm above, hand open) must not touch anything.
+        for k in 1..=10 {
+            if !clear(self, z + 0.005 * k as f64, &q) {
+                return None;
+            }
+        }
+        let palm = at(z);
+        let mut contacts = Vec::new();
+        // Palm contact when lowered onto the object.
+        let palm_idx: Vec<usize> = (0..self.prims.len())
+            .filter(|&i| self.prims[i].link == self.hand.palm)
+            .collect();
+        let (dp, _, _, _) = self.distances(&q, &palm_idx, &palm);
+        if dp < 1e-3 {
+            let mut prims = Vec::new();
+            hand_primitives(self.model, &q, self.hand.palm, &mut prims);
+            let mut pts: Vec<Point3<f64>> = Vec::new();
+            for &i in &palm_idx {
+                let t = palm * prims[i].pose;
+                for pr in &self.probes[i].0 {
+                    let w = t * pr;
+                    if self.field.sdf(&w) < 2e-3 && pts.iter().all(|o| (o - w).norm() > 0.01) {
+                        pts.push(w);
+                    }
+                }
+            }
+            for w in pts.into_iter().take(4) {
+                let point = self.field.project(&w);
+                contacts.push(GraspContact {
+                    link: self.model.links[self.hand.palm.0].name.clone(),
+                    point,
+                    normal: -self.field.normal(&point),
+                });
+            }
+        }
+        // Close each finger along each synergy and the thumb into each posture (independent
+        // given the palm pose), then pick the best combination.
+        let fingers = [Part::Index, Part::Middle, Part::Ring, Part::Little];
+        let mut finger_res = Vec::new(); // [synergy][finger] -> (c, contact)
+        for s in 0..FINGER_SYNERGIES.len() {
+            let mut row = Vec::new();
+            for &f in &fingers {
+                let mut qq = q.clone();
+                row.push(self.close(f, &p, s, &palm, &mut qq));
+            }
+            finger_res.push(row);
+        }
+        let mut thumb_res = Vec::new();
+        for t in 0..THUMB_POSTURES.len() {
+            let mut qq = q.clone();
+            thumb_res.push(self.close(Part::Thumb, &p, t, &palm, &mut qq));
+        }
+        let palm_name = self.model.links[self.hand.palm.0].name.clone();
+        let mut best: Option<Candidate> = None;
+        for (s, row) in finger_res.iter().enumerate() {
+            let n_fingers = row.iter().filter(|r| r.1.is_some()).count();
+            for (t, th) in thumb_res.iter().enumerate() {
+                if n_fingers == 0 && th.1.is_none() && contacts.is_empty() {
+                    continue;
+                }
+                let mut cs = contacts.clone();
+                cs.extend(th.1.clone());
+                cs.extend(row.iter().filter_map(|r| r.1.clone()));
+                let (force_closure, epsilon) = quality::ferrari_canny(
+                    &cs.iter().map(|c| (c.point, c.normal)).collect::<Vec<_>>(),
+                    &self.cfg.friction,
+                    &self.com,
+                    self.scale,
+                )
+                .unwrap_or((false, 0.0));
+                let n = cs.iter().filter(|c| c.link != palm_name).count();
+                let score = if force_closure { epsilon } else { 0.0 } + 0.01 * n as f64;
+                if best.as_ref().is_none_or(|b| score > b.score) {
+                    let mut qq = q.clone();
+                    for (k, &f) in fingers.iter().enumerate() {
+                        self.set_closure(f, row[k].0, &p, s, &mut qq);
+                    }
+                    self.set_closure(Part::Thumb, th.0, &p, t, &mut qq);
+                    best = Some(Candidate {
+                        params: p,
+                        synergy: s,
+                        thumb: t,
+                        palm,
+                        q: qq,
+                        contacts: cs,
+                        force_closure,
+                        epsilon,
+                        score,
+                    });
+                }
+            }
+        }
+        best
+    }
+}
+
+/// Synthesises a reference grasp for `object` with the hand of `model`.
+/// The palm's reach is checked by inverse kinematics with the object at its nominal place in
+/// `scene` (the table height and position the tasks use).
+pub fn synthesize(
+    model: &RobotModel,
+    hand: &HandLayout,
+    object: &ObjectSpec,
+    scene: &crate::SceneConfig,
+    cfg: &SynthConfig,
+) -> Result<ReferenceGrasp> {
+    let field = ObjectField::new(object);
+    let com = object.center_of_mass();
+    let pts = object.surface_points(0.005);
+    let scale = pts
+        .iter()
+        .map(|p| (p - com).norm())
+        .fold(0.0f64, f64::max)
+        .max(1e-3);
+    let mut prims = Vec::new();
+    hand_primitives(model, &vec![0.0; model.num_dofs()], hand.palm, &mut prims);
+    let probes = prims.iter().map(|p| probe_points(&p.shape)).collect();
+    let gp = model.frame(hand.grasp_point);
+    let grasp_point = if gp.body == hand.palm {
+        gp.offset.translation.vector
+    } else {
+        Vector3::zeros()
+    };
+    let object_world = Isometry3::translation(
+        scene.object_xy[0],
+        scene.object_xy[1],
+        scene.table_top_z - object.min_z(),
+    );
+    let carrier = hand
+        .joints(Part::Arm)
+        .iter()
+        .chain(hand.joints(Part::Wrist))
+        .copied()
+        .collect();
+    let mut ctx = Ctx {
+        object_world,
+        carrier,
+        q_start: crate::GraspScene::default_initial_q(model, hand),
+        reach_cache: Default::default(),
+        top: object
+            .surface_points(0.005)
+            .iter()
+            .map(|p| p.z)
+            .fold(f64::NEG_INFINITY, f64::max),
+        grasp_point,
+        model,
+        hand,
+        table_z: field.min_z(),
+        field,
+        com,
+        scale,
+        cfg,
+        prims,
+        probes,
+    };
+    let mut best: Option<Candidate> = None;
+    let mut evaluated = 0usize;
+    let n_xy = (cfg.xy_half_range / cfg.xy_step).round() as i64;
+    let yaw_lo = (cfg.yaw_center_deg - cfg.yaw_half_range_deg).to_radians();
+    let yaw_hi = (cfg.yaw_center_deg + cfg.yaw_half_range_deg).to_radians();
+    let n_yaw = cfg.yaw_steps.max(1);
+    for yi in 0..n_yaw {
+        let yaw = if n_yaw == 1 {
+            0.5 * (yaw_lo + yaw_hi)
+        } else {
+            yaw_lo + (yaw_hi - yaw_lo) * yi as f64 / (n_yaw - 1) as f64
+        };
+        for &pitch_deg in &cfg.pitches_deg {
+            for ix in -n_xy..=n_xy {
+                for iy in -n_xy..=n_xy {
+                    for &gap in &cfg.palm_gaps {
+                        let p = Params {
+                            x: ix as f64 * cfg.xy_step,
+                            y: iy as f64 * cfg.xy_step,
+                            yaw,
+                            pitch: pitch_deg.to_radians(),
+                            gap,
+                            spread: 0.0,
+                        };
+                        evaluated += 1;
+                        if let Some(c) = ctx.evaluate(p) {
+                            if best.as_ref().is_none_or(|b| c.score > b.score) {
+                                best = Some(c);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let mut best = best.ok_or_else(|| crate::TaskError::Invalid {
+        what: format!("grasp synthesis for `{}`", object.name),
+        message: "no palm pose within reach clears the object".into(),
+    })?;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(cfg.seed);
+    for _ in 0..cfg.refine_iterations {
+        let mut p = best.params;
+        p.x = (p.x + rng.gen_range(-0.006..0.006)).clamp(-cfg.xy_half_range, cfg.xy_half_range);
+        p.y = (p.y + rng.gen_range(-0.006..0.006)).clamp(-cfg.xy_half_range, cfg.xy_half_range);
+        p.yaw = (p.yaw + rng.gen_range(-0.15..0.15)).clamp(yaw_lo, yaw_hi);
+        p.pitch = (p.pitch + rng.gen_range(-0.1..0.1)).clamp(0.0, 0.8);
+        p.gap = (p.gap + rng.gen_range(-0.004..0.004)).max(0.0);
+        p.spread = (p.spread + rng.gen_range(-0.08..0.08)).clamp(-0.3, 0.3);
+        evaluated += 1;
+        if let Some(c) = ctx.evaluate(p) {
+            if c.score > best.score {
+                best = c;
+            }
+        }
+    }
+    Ok(finish(&mut ctx, object, best, evaluated))
+}
+
+fn finish(ctx: &mut Ctx, object: &ObjectSpec, best: Candidate, evaluated: usize) -> ReferenceGrasp {
+    let model = ctx.model;
+    let hand = ctx.hand;
+    let fk = model.forward_kinematics(&best.q);
+    let palm_inv = fk[hand.palm.0].inverse();
+    let fingertips: Vec<(Part, Point3<f64>)> = hand
+        .fingers
+        .iter()
+        .map(|f| {
+            (
+                f.part,
+                best.palm * Point3::from((palm_inv * fk[f.tip.0]).translation.vector),
+            )
+        })
+        .collect();
+    let fingertip_distance = fingertips
+        .iter()
+        .map(|(p, t)| (*p, ctx.field.sdf(t)))
+        .collect();
+    // Deepest penetration of any hand primitive at the grasp.
+    let all: Vec<usize> = (0..ctx.prims.len()).collect();
+    let (d, _, _, _) = ctx.distances(&best.q, &all, &best.palm);
+    let joints = Part::ALL[1..]
+        .iter()
+        .flat_map(|p| hand.joints(*p).iter())
+        .map(|j| (model.dof(*j).name.clone(), best.q[j.0]))
+        .collect();
+    ReferenceGrasp {
+        object: object.name.clone(),
+        palm: best.palm,
+        joints,
+        fingertips,
+        quality: GraspQuality {
+            fingertip_distance_m: fingertip_distance,
+            max_penetration_m: (-d).max(0.0),
+            epsilon: best.epsilon,
+            force_closure: best.force_closure,
+            contacts: best.contacts,
+        },
+        method: format!(
+            "grid+refine: yaw {:.1}°, pitch {:.1}°, grasp-point offset ({:.3}, {:.3}) m, palm gap {:.3} m, finger synergy {}, thumb posture {}, spread {:.2} rad; {evaluated} palm poses",
+            best.params.yaw.to_degrees(),
+            best.params.pitch.to_degrees(),
+            best.params.x,
+            best.params.y,
+            best.params.gap,
+            best.synergy,
+            best.thumb,
+            best.params.spread
+        ),
+    }
+}

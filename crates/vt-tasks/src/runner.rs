@@ -1,0 +1,73 @@
+//! Running the scripted executor over objects (the `scripted` and `eval-scripted` commands).
+
+use crate::assets::asset_path;
+use crate::eval::{evaluate_object, markdown_tables, EvalConfig, ObjectReport, ShakeConfig};
+use crate::grasp::ReferenceGrasp;
+use crate::scene::{GraspScene, SceneConfig};
+use crate::scripted::{ScriptConfig, ScriptedGrasp};
+use crate::Result;
+use rayon::prelude::*;
+use serde::Serialize;
+use vt_sim::RapierSim;
+
+/// The reference grasp file of an object (`assets/grasps/<name>.toml`).
+pub fn grasp_path(object: &str) -> std::path::PathBuf {
+    asset_path(format!("grasps/{object}.toml"))
+}
+
+/// A full evaluation of one method over objects.
+#[derive(Debug, Clone, Serialize)]
+pub struct EvalReport {
+    /// The method.
+    pub method: String,
+    /// Per object, in the order given.
+    pub objects: Vec<(String, ObjectReport)>,
+    /// Mean success rate over the objects.
+    pub average_success_rate: f64,
+    /// Table 1 layout (Markdown).
+    pub table1_markdown: String,
+    /// Table 2 layout (Markdown), if the shake test ran.
+    pub table2_markdown: String,
+}
+
+/// Evaluates the scripted executor on each object (objects in parallel on rayon's pool).
+/// `progress(object_index, trials_done)` is called as trials finish.
+pub fn eval_scripted(
+    objects: &[String],
+    scene_cfg: &SceneConfig,
+    eval_cfg: &EvalConfig,
+    script: &ScriptConfig,
+    shake: Option<&ShakeConfig>,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<EvalReport> {
+    let reports: Vec<Result<(String, ObjectReport)>> = objects
+        .par_iter()
+        .enumerate()
+        .map(|(i, name)| {
+            let scene = GraspScene::new(scene_cfg, name, None)?;
+            let grasp = ReferenceGrasp::load(grasp_path(&scene.object.name))?;
+            let mut policy = ScriptedGrasp::new(
+                scene.spec.robot.clone(),
+                scene.hand.clone(),
+                grasp,
+                script.clone(),
+            )?;
+            let mut sim = RapierSim::new(scene.spec.clone())?;
+            let r = evaluate_object(&mut sim, &scene.hand, &mut policy, eval_cfg, shake, |k| {
+                progress(i, k)
+            })?;
+            Ok((scene.object.name.clone(), r))
+        })
+        .collect();
+    let objects = reports.into_iter().collect::<Result<Vec<_>>>()?;
+    let avg =
+        objects.iter().map(|(_, r)| r.success_rate).sum::<f64>() / objects.len().max(1) as f64;
+    let (t1, t2) = markdown_tables("Scripted", &objects);
+    Ok(EvalReport {
+        method: "scripted".into(),
+        average_success_rate: avg,
+        table1_markdown: t1,
+        table2_markdown: if shake.is_some() { t2 } else { String::new() },
+        objects,
+    })
+}

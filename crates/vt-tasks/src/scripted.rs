@@ -1,0 +1,215 @@
+//! The scripted grasp executor: the physics sanity check of a reference grasp (issue 3). It
+//! sees the object's true pose (perfect vision) and plays a fixed script under Position control:
+//! move to the pre-grasp (the reference palm pose raised 5 cm, fingers extended), descend, close
+//! to the reference joint angles (plus a squeeze), lift 10 cm, hold. If this cannot lift an object
+//! in our simulator, no learned policy will.
+
+use crate::eval::{GraspPolicy, Observation, Step};
+use crate::grasp::ReferenceGrasp;
+use crate::hand::{HandLayout, Part};
+use crate::{Result, TaskError};
+use nalgebra::{Isometry3, Translation3};
+use serde::{Deserialize, Serialize};
+use vt_sim::{solve_ik, CommandMode, IkOptions, JointId, RobotModel};
+
+/// The script's timing and margins (defaults in brackets).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ScriptConfig {
+    /// Height of the pre-grasp above the grasp (m) [0.05; paper, approach phase].
+    pub pregrasp_height_m: f64,
+    /// Time to move from the start pose to the pre-grasp (s) [1.0].
+    pub approach_s: f64,
+    /// Time to descend from the pre-grasp to the grasp (s) [0.6].
+    pub descend_s: f64,
+    /// Time to close the fingers (s) [0.6].
+    pub close_s: f64,
+    /// Settling time before lifting (s) [0.2].
+    pub settle_s: f64,
+    /// Extra closure beyond the reference (first-contact) joint angles, as a fraction of each
+    /// joint's reference angle [0.35]: the overshoot the position servos turn into grip force.
+    pub squeeze: f64,
+    /// Lift of the palm (m) [0.115]: 10 cm plus the servos' sag under load.
+    pub lift_m: f64,
+    /// Time to lift (s) [1.0].
+    pub lift_s: f64,
+}
+
+impl Default for ScriptConfig {
+    fn default() -> Self {
+        Self {
+            pregrasp_height_m: 0.05,
+            approach_s: 1.0,
+            descend_s: 0.6,
+            close_s: 0.6,
+            settle_s: 0.2,
+            squeeze: 0.35,
+            lift_m: 0.115,
+            lift_s: 1.0,
+        }
+    }
+}
+
+/// The scripted executor of one reference grasp.
+pub struct ScriptedGrasp {
+    model: RobotModel,
+    hand: HandLayout,
+    grasp: ReferenceGrasp,
+    cfg: ScriptConfig,
+    carrier: Vec<JointId>,
+    /// Reference angle per hand joint (id, rad).
+    reference: Vec<(JointId, f64)>,
+    start: Vec<f32>,
+    pregrasp: Vec<f32>,
+    at_grasp: Vec<f32>,
+    /// The arm and wrist lifted by `lift_m` (IK), fingers as at the grasp.
+    lifted: Vec<f32>,
+    name: String,
+}
+
+impl ScriptedGrasp {
+    /// Builds the executor; fails if the grasp names joints the model lacks.
+    pub fn new(
+        model: RobotModel,
+        hand: HandLayout,
+        grasp: ReferenceGrasp,
+        cfg: ScriptConfig,
+    ) -> Result<Self> {
+        let mut reference = Vec::new();
+        for (name, v) in &grasp.joints {
+            let id = model.joint_id(name).map_err(|_| TaskError::Config {
+                path: format!("grasp `{}`", grasp.object).into(),
+                element: format!("joints.{name}"),
+                message: "the robot has no such joint".into(),
+            })?;
+            reference.push((id, *v));
+        }
+        let carrier: Vec<JointId> = hand
+            .joints(Part::Arm)
+            .iter()
+            .chain(hand.joints(Part::Wrist))
+            .copied()
+            .collect();
+        Ok(ScriptedGrasp {
+            name: format!("scripted:{}", grasp.object),
+            model,
+            hand,
+            grasp,
+            cfg,
+            carrier,
+            reference,
+            start: Vec::new(),
+            pregrasp: Vec::new(),
+            at_grasp: Vec::new(),
+            lifted: Vec::new(),
+        })
+    }
+
+    /// Joint positions putting the palm at `palm` (world) with the fingers as in `q0`.
+    fn ik(&self, palm: &Isometry3<f64>, q0: &[f64]) -> Result<Vec<f64>> {
+        let sol = solve_ik(
+            &self.model,
+            self.hand.palm,
+            palm,
+            q0,
+            &self.carrier,
+            &IkOptions::default(),
+        );
+        if sol.position_error > 2e-3 || sol.orientation_error > 0.02 {
+            return Err(TaskError::Invalid {
+                what: format!("reaching the grasp of `{}`", self.grasp.object),
+                message: format!(
+                    "inverse kinematics misses the palm pose by {:.1} mm / {:.3} rad",
+                    sol.position_error * 1e3,
+                    sol.orientation_error
+                ),
+            });
+        }
+        Ok(sol.q)
+    }
+}
+
+fn lerp(a: &[f32], b: &[f32], s: f32, out: &mut [f32]) {
+    let s = s.clamp(0.0, 1.0);
+    for ((o, x), y) in out.iter_mut().zip(a).zip(b) {
+        *o = x + (y - x) * s;
+    }
+}
+
+/// Smoothstep: zero velocity at both ends of each segment.
+fn smooth(s: f64) -> f32 {
+    let s = s.clamp(0.0, 1.0);
+    (s * s * (3.0 - 2.0 * s)) as f32
+}
+
+impl GraspPolicy for ScriptedGrasp {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn reset(&mut self, obs: &Observation, _seed: u64) -> Result<()> {
+        let object = obs.object_pose.cast::<f64>();
+        let palm = object * self.grasp.palm;
+        let pre = Isometry3::from_parts(
+            Translation3::from(
+                palm.translation.vector + nalgebra::Vector3::z() * self.cfg.pregrasp_height_m,
+            ),
+            palm.rotation,
+        );
+        let q0: Vec<f64> = obs.q.iter().map(|&v| v as f64).collect();
+        let open: Vec<f64> = {
+            let mut q = q0.clone();
+            for j in self.hand.finger_joints() {
+                q[j.0] = 0.0;
+            }
+            q
+        };
+        let q_pre = self.ik(&pre, &open)?;
+        let q_grasp = self.ik(&palm, &q_pre)?;
+        let up = Isometry3::from_parts(
+            Translation3::from(palm.translation.vector + nalgebra::Vector3::z() * self.cfg.lift_m),
+            palm.rotation,
+        );
+        let q_up = self.ik(&up, &q_grasp)?;
+        self.lifted = q_up.iter().map(|&v| v as f32).collect();
+        self.start = obs.q.clone();
+        self.pregrasp = q_pre.iter().map(|&v| v as f32).collect();
+        self.at_grasp = q_grasp.iter().map(|&v| v as f32).collect();
+        Ok(())
+    }
+
+    fn act(&mut self, obs: &Observation, cmd: &mut [f32]) -> Result<Step> {
+        let c = &self.cfg;
+        let t = obs.time;
+        let t_pre = c.approach_s;
+        let t_down = t_pre + c.descend_s;
+        let t_close = t_down + c.close_s;
+        let t_lift = t_close + c.settle_s;
+        if t < t_pre {
+            lerp(&self.start, &self.pregrasp, smooth(t / t_pre), cmd);
+        } else if t < t_down {
+            lerp(
+                &self.pregrasp,
+                &self.at_grasp,
+                smooth((t - t_pre) / c.descend_s),
+                cmd,
+            );
+        } else {
+            cmd.copy_from_slice(&self.at_grasp);
+            let s = smooth((t - t_down) / c.close_s);
+            for &(id, v) in &self.reference {
+                if self.carrier.contains(&id) {
+                    continue;
+                }
+                cmd[id.0] = (v * (1.0 + c.squeeze)) as f32 * s;
+            }
+            if t >= t_lift {
+                let s = smooth((t - t_lift) / c.lift_s);
+                for &j in &self.carrier {
+                    cmd[j.0] = self.at_grasp[j.0] + (self.lifted[j.0] - self.at_grasp[j.0]) * s;
+                }
+            }
+        }
+        Ok(Step::Continue(CommandMode::Position))
+    }
+}

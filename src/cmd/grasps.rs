@@ -1,0 +1,101 @@
+//! `vt-magic grasps synth`: synthesise reference grasps and write `assets/grasps/<object>.toml`.
+
+use anyhow::Context;
+use std::path::PathBuf;
+use vt_tasks::grasp::{synthesize, SynthConfig};
+
+/// Arguments of `vt-magic grasps`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    #[command(subcommand)]
+    pub command: Sub,
+}
+
+/// `grasps` subcommands.
+#[derive(clap::Subcommand, Debug)]
+pub enum Sub {
+    /// Find one static reference grasp per object by search against its geometry.
+    Synth {
+        /// Object name (assets/objects/<name>.toml), a TOML path, or `all` (the paper's 8).
+        #[arg(long)]
+        object: String,
+        /// Output directory.
+        #[arg(long, default_value = "assets/grasps")]
+        out_dir: PathBuf,
+        /// Seed of the local refinement.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Print one JSON object summarising the grasps.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// Runs the subcommand.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    match args.command {
+        Sub::Synth {
+            object,
+            out_dir,
+            seed,
+            json,
+        } => {
+            let objects: Vec<String> = if object == "all" {
+                vt_tasks::PAPER_OBJECTS
+                    .iter()
+                    .map(|s| s.to_string())
+                    .collect()
+            } else {
+                vec![object]
+            };
+            let model = vt_sim::load_urdf(vt_tasks::default_urdf())?;
+            let hand = vt_tasks::HandLayout::new(&model)?;
+            let cfg = SynthConfig {
+                seed,
+                ..Default::default()
+            };
+            let mut summary = serde_json::Map::new();
+            for name in objects {
+                let spec = vt_sim::ObjectSpec::load(vt_tasks::object_path(&name))?;
+                let t0 = std::time::Instant::now();
+                let g = synthesize(
+                    &model,
+                    &hand,
+                    &spec,
+                    &vt_tasks::SceneConfig::default(),
+                    &cfg,
+                )
+                .with_context(|| format!("object `{name}`"))?;
+                let path = out_dir.join(format!("{}.toml", spec.name));
+                g.save(&path)?;
+                let q = &g.quality;
+                tracing::info!(
+                    object = %spec.name,
+                    force_closure = q.force_closure,
+                    epsilon = q.epsilon,
+                    contacts = q.contacts.len(),
+                    penetration_mm = q.max_penetration_m * 1e3,
+                    seconds = t0.elapsed().as_secs_f64(),
+                    "wrote {}",
+                    path.display()
+                );
+                summary.insert(
+                    spec.name.clone(),
+                    serde_json::json!({
+                        "path": path,
+                        "force_closure": q.force_closure,
+                        "epsilon": q.epsilon,
+                        "contacts": q.contacts.len(),
+                        "max_penetration_m": q.max_penetration_m,
+                        "fingertip_distance_m": q.fingertip_distance_m.iter().map(|(p, d)| (p.name().to_string(), serde_json::json!(d))).collect::<serde_json::Map<_, _>>(),
+                        "seconds": t0.elapsed().as_secs_f64(),
+                    }),
+                );
+            }
+            if json {
+                println!("{}", serde_json::Value::Object(summary));
+            }
+            Ok(())
+        }
+    }
+}

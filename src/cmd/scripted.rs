@@ -1,0 +1,127 @@
+//! `vt-magic scripted` and `vt-magic eval-scripted`: the scripted grasp executor on the
+//! reference grasps, with the paper's success rate and (optionally) shake test.
+
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+use vt_tasks::eval::{EvalConfig, ShakeConfig};
+use vt_tasks::scripted::ScriptConfig;
+
+/// Arguments shared by both commands.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Object name, a TOML path, or `all` (the paper's 8).
+    #[arg(long, default_value = "all")]
+    pub object: String,
+    /// Trials per object (trial k is seeded k).
+    #[arg(long, default_value_t = 50)]
+    pub trials: usize,
+    /// Also run the shake test (x, y, z) on successful grasps.
+    #[arg(long)]
+    pub shake: bool,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write the JSON report to this file (atomically).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Seed of the first trial.
+    #[arg(long, default_value_t = 0)]
+    pub first_seed: u64,
+}
+
+fn objects(arg: &str) -> Vec<String> {
+    if arg == "all" {
+        vt_tasks::PAPER_OBJECTS
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    } else {
+        arg.split(',').map(|s| s.trim().to_string()).collect()
+    }
+}
+
+/// Runs `scripted` (`with_tables = false`) or `eval-scripted` (`true`).
+pub fn run(args: Args, with_tables: bool) -> anyhow::Result<()> {
+    anyhow::ensure!(args.trials > 0, "--trials must be at least 1");
+    let objs = objects(&args.object);
+    let eval = EvalConfig {
+        trials: args.trials,
+        first_seed: args.first_seed,
+        ..Default::default()
+    };
+    let shake = ShakeConfig::default();
+    let mp = MultiProgress::with_draw_target(indicatif::ProgressDrawTarget::stderr());
+    let style =
+        ProgressStyle::with_template("{prefix:>14} [{bar:30}] {pos}/{len} trials {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> ");
+    let bars: Vec<ProgressBar> = objs
+        .iter()
+        .map(|o| {
+            let b = mp.add(ProgressBar::new(args.trials as u64));
+            b.set_style(style.clone());
+            b.set_prefix(o.clone());
+            b
+        })
+        .collect();
+    let report = vt_tasks::eval_scripted(
+        &objs,
+        &vt_tasks::SceneConfig::default(),
+        &eval,
+        &ScriptConfig::default(),
+        args.shake.then_some(&shake),
+        &|i, k| bars[i].set_position(k as u64),
+    )?;
+    for b in &bars {
+        b.finish();
+    }
+    let mut objects = serde_json::Map::new();
+    for (name, r) in &report.objects {
+        let mut o = serde_json::json!({
+            "success_rate": r.success_rate,
+            "trials": r.trials,
+            "successes": r.successes,
+            "wall_s": r.wall_s,
+            "failures": r.results.iter().filter_map(|t| t.failure.as_ref().map(|f| serde_json::json!({"seed": t.seed, "why": f}))).collect::<Vec<_>>(),
+        });
+        if args.shake {
+            o["shake"] = serde_json::json!(r.shake.iter().map(|s| serde_json::json!({
+                "axis": (["x", "y", "z"])[s.axis],
+                "seed": s.seed,
+                "fell": s.fell,
+                "max_displacement_cm": if s.fell { None } else { Some(s.max_displacement_m * 100.0) },
+                "half_periods_survived": s.half_periods_survived,
+            })).collect::<Vec<_>>());
+        }
+        objects.insert(name.clone(), o);
+    }
+    let mut out = serde_json::json!({
+        "method": report.method,
+        "objects": objects,
+        "average_success_rate": report.average_success_rate,
+    });
+    if with_tables {
+        out["table1_markdown"] = report.table1_markdown.clone().into();
+        out["table2_markdown"] = report.table2_markdown.clone().into();
+    }
+    if let Some(path) = &args.out {
+        vt_tasks::write_atomic(path, serde_json::to_string_pretty(&out)?.as_bytes())?;
+    }
+    if args.json {
+        println!("{out}");
+    } else {
+        for (name, r) in &report.objects {
+            println!(
+                "{name:>14}: {:.0}% ({}/{}) in {:.0} s",
+                r.success_rate * 100.0,
+                r.successes,
+                r.trials,
+                r.wall_s
+            );
+        }
+        if with_tables {
+            println!("\n{}\n{}", report.table1_markdown, report.table2_markdown);
+        }
+    }
+    Ok(())
+}
