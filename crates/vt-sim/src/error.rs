@@ -15,6 +15,14 @@ pub enum SimError {
         /// The OS error.
         source: std::io::Error,
     },
+    /// A file could not be written (e.g. a picture by [`crate::render::Image::write_png`]).
+    #[error("{path:?}: cannot write: {source}")]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
     /// The XML of a URDF is malformed (reported with its line and column).
     #[error("{path:?}: malformed XML: {message}")]
     Xml {

@@ -21,6 +21,7 @@ mod mesh;
 mod model;
 mod object;
 mod rapier_sim;
+pub mod render;
 mod scene;
 pub mod shapes;
 mod simulator;
