@@ -7,6 +7,7 @@ mod assets;
 mod bench;
 mod error;
 pub mod hand;
+pub mod quality;
 mod scene;
 
 pub use assets::{asset_path, default_urdf, object_path, PAPER_OBJECTS};
