@@ -1,8 +1,9 @@
 //! Renders the Adroit arm+hand URDF at zero joint positions with a ball at its grasp point, as
 //! two views side by side (oblique, and along the palm normal), and reports the median render
-//! time of one 640×480 view.
+//! time of one 640×480 view. An optional FLEX (rad) bends every hand joint (all but the 8 arm
+//! and wrist DoFs) by that much, clamped to its limits, to see fingers near the ball.
 //!
-//! `cargo run --release -p vt-sim --example render_adroit -- OUT.png`
+//! `cargo run --release -p vt-sim --example render_adroit -- OUT.png [FLEX]`
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use std::time::Instant;
@@ -19,7 +20,13 @@ fn main() -> anyhow::Result<()> {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets");
     let model = load_urdf(format!("{root}/urdf/adroit_arm_hand.urdf"))?;
     let ball = ObjectSpec::load(format!("{root}/objects/ball.toml"))?;
-    let q = vec![0.0; model.num_dofs()];
+    let flex: f64 = std::env::args().nth(2).map_or(Ok(0.0), |a| a.parse())?;
+    let q: Vec<f64> = model
+        .dof_limits()
+        .iter()
+        .enumerate()
+        .map(|(i, &(lo, hi))| if i < 8 { 0.0 } else { flex.clamp(lo, hi) })
+        .collect();
     let poses: Vec<Isometry3<f32>> = model
         .forward_kinematics(&q)
         .iter()
@@ -37,14 +44,14 @@ fn main() -> anyhow::Result<()> {
     );
 
     // Hand: palm a skin tone, finger links alternating two light greys so that phalanges read.
-    let palm_color = [214, 178, 150];
+    let palm_color = [226, 184, 152];
     let mut hand = robot_drawables(&model, &poses, |link| {
         if link == palm {
             palm_color
         } else if link.0 % 2 == 0 {
-            [200, 200, 205]
+            [232, 232, 236]
         } else {
-            [170, 172, 180]
+            [198, 200, 210]
         }
     })?;
     let ball_pose = poses[grasp.0];

@@ -217,8 +217,8 @@ fn lit_faces_are_brighter_than_unlit_ones() {
     let top = img.pixel(32, 22).unwrap()[0];
     let side = img.pixel(26, 40).unwrap()[0];
     assert!(top > side + 50, "top {top} side {side}");
-    // Side faces get only the ambient term: 0.3 · 200.
-    assert_eq!(side, 60);
+    // Side faces get only the ambient term.
+    assert_eq!(side, (light.ambient * 200.0).round() as u8);
 }
 
 #[test]

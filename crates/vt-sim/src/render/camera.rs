@@ -169,24 +169,25 @@ impl Camera {
 /// Intensities multiply a drawable's colour; their sum is best kept near 1.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Light {
-    /// Direction *towards* the key light, world frame (default: (0.4, −0.5, 0.75): above,
-    /// slightly in front and to the left of a camera on the −y side).
+    /// Direction *towards* the key light, world frame (default: (0.3, −0.2, 1): nearly
+    /// overhead, so that tops are bright and undersides dim from any viewing side).
     pub direction: Vector3<f32>,
-    /// Key light intensity (default: 0.6).
+    /// Key light intensity (default: 0.5).
     pub key: f32,
-    /// Headlight intensity (default: 0.2).
+    /// Headlight intensity (default: 0.3): what faces the camera is never dark, whichever side
+    /// the camera is on.
     pub headlight: f32,
-    /// Ambient intensity (default: 0.3).
+    /// Ambient intensity (default: 0.25).
     pub ambient: f32,
 }
 
 impl Default for Light {
     fn default() -> Self {
         Self {
-            direction: Vector3::new(0.4, -0.5, 0.75),
-            key: 0.6,
-            headlight: 0.2,
-            ambient: 0.3,
+            direction: Vector3::new(0.3, -0.2, 1.0),
+            key: 0.5,
+            headlight: 0.3,
+            ambient: 0.25,
         }
     }
 }
