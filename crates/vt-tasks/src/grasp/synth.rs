@@ -18,7 +18,7 @@ use super::geometry::{
 };
 use super::reference::{GraspContact, GraspQuality, ReferenceGrasp};
 use crate::hand::{HandLayout, Part};
-use crate::quality::{self, Friction};
+use crate::quality::{GraspQuality as Metric, GraspQualityConfig, TorqueScale};
 use crate::Result;
 use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
@@ -47,8 +47,12 @@ pub struct SynthConfig {
     /// Tilts of the fingers below the horizontal tried (deg) [0, 20, 35]: a tilted hand reaches
     /// lower with its fingertips (flat objects).
     pub pitches_deg: Vec<f64>,
-    /// Friction model of the quality metric [μ = 1 (Adroit's geom friction), soft finger].
-    pub friction: Friction,
+    /// The quality metric recorded in the file [`GraspQualityConfig::default`: μ 0.5, soft
+    /// finger, 8-edge cones].
+    pub quality: GraspQualityConfig,
+    /// Cone edges used while searching [4]: ~3× faster hulls; the chosen grasp is re-scored
+    /// with `quality`.
+    pub search_cone_edges: usize,
     /// Iterations of local refinement [150].
     pub refine_iterations: usize,
     /// Seed of the refinement [0].
@@ -65,7 +69,8 @@ impl Default for SynthConfig {
             xy_step: 0.015,
             palm_gaps: vec![0.0, 0.01, 0.02],
             pitches_deg: vec![0.0, 20.0, 35.0],
-            friction: Friction::default(),
+            quality: GraspQualityConfig::default(),
+            search_cone_edges: 4,
             refine_iterations: 150,
             seed: 0,
         }
@@ -142,6 +147,9 @@ struct Ctx<'a> {
     q_start: Vec<f64>,
     /// The object's highest z in its frame.
     top: f64,
+    /// The search metric and the torque scale.
+    metric: Metric,
+    tscale: TorqueScale,
     /// Cached reach bounds per rounded (yaw, pitch, x, y).
     reach_cache: std::collections::HashMap<(i64, i64, i64, i64), Option<(f64, f64)>>,
 }
@@ -454,43 +462,55 @@ impl<'a> Ctx<'a> {
             thumb_res.push(self.close(Part::Thumb, &p, t, &palm, &mut qq));
         }
         let palm_name = self.model.links[self.hand.palm.0].name.clone();
-        let mut best: Option<Candidate> = None;
+        // Rank the combinations by a cheap proxy (contacts, and how well their normals
+        // balance), then measure ε on the two most promising only: the exact hull costs ms.
+        let mut combos: Vec<(f64, usize, usize, Vec<GraspContact>)> = Vec::new();
         for (s, row) in finger_res.iter().enumerate() {
-            let n_fingers = row.iter().filter(|r| r.1.is_some()).count();
             for (t, th) in thumb_res.iter().enumerate() {
-                if n_fingers == 0 && th.1.is_none() && contacts.is_empty() {
-                    continue;
-                }
                 let mut cs = contacts.clone();
                 cs.extend(th.1.clone());
                 cs.extend(row.iter().filter_map(|r| r.1.clone()));
-                let (force_closure, epsilon) = quality::ferrari_canny(
-                    &cs.iter().map(|c| (c.point, c.normal)).collect::<Vec<_>>(),
-                    &self.cfg.friction,
-                    &self.com,
-                    self.scale,
-                )
-                .unwrap_or((false, 0.0));
-                let n = cs.iter().filter(|c| c.link != palm_name).count();
-                let score = if force_closure { epsilon } else { 0.0 } + 0.01 * n as f64;
-                if best.as_ref().is_none_or(|b| score > b.score) {
-                    let mut qq = q.clone();
-                    for (k, &f) in fingers.iter().enumerate() {
-                        self.set_closure(f, row[k].0, &p, s, &mut qq);
-                    }
-                    self.set_closure(Part::Thumb, th.0, &p, t, &mut qq);
-                    best = Some(Candidate {
-                        params: p,
-                        synergy: s,
-                        thumb: t,
-                        palm,
-                        q: qq,
-                        contacts: cs,
-                        force_closure,
-                        epsilon,
-                        score,
-                    });
+                if cs.len() < 2 {
+                    continue;
                 }
+                let balance = cs.iter().map(|c| c.normal).sum::<Vector3<f64>>().norm() / cs.len() as f64;
+                let n = cs.iter().filter(|c| c.link != palm_name).count() as f64;
+                let thumb = if th.1.is_some() { 1.0 } else { 0.0 };
+                combos.push((n + 2.0 * thumb - 2.0 * balance, s, t, cs));
+            }
+        }
+        combos.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let mut best: Option<Candidate> = None;
+        for (_, s, t, cs) in combos.into_iter().take(2) {
+            let qc: Vec<crate::quality::GraspContact> = cs
+                .iter()
+                .map(|c| crate::quality::GraspContact::new(c.point, c.normal))
+                .collect();
+            let (force_closure, epsilon, signed) = match self.metric.evaluate(&qc, &self.tscale) {
+                Ok(r) => (r.force_closure, r.epsilon, r.signed_distance),
+                Err(_) => (false, 0.0, -1.0),
+            };
+            let n = cs.iter().filter(|c| c.link != palm_name).count();
+            // Force closure first (ε), then how close to it (signed distance ≤ 0), then contacts.
+            let score = if force_closure { 1.0 + epsilon } else { signed.max(-1.0) } + 0.01 * n as f64;
+            if best.as_ref().is_none_or(|b| score > b.score) {
+                let row = &finger_res[s];
+                let mut qq = q.clone();
+                for (k, &f) in fingers.iter().enumerate() {
+                    self.set_closure(f, row[k].0, &p, s, &mut qq);
+                }
+                self.set_closure(Part::Thumb, thumb_res[t].0, &p, t, &mut qq);
+                best = Some(Candidate {
+                    params: p,
+                    synergy: s,
+                    thumb: t,
+                    palm,
+                    q: qq,
+                    contacts: cs,
+                    force_closure,
+                    epsilon,
+                    score,
+                });
             }
         }
         best
@@ -545,6 +565,12 @@ pub fn synthesize(
             .iter()
             .map(|p| p.z)
             .fold(f64::NEG_INFINITY, f64::max),
+        metric: GraspQualityConfig {
+            cone_edges: cfg.search_cone_edges,
+            ..cfg.quality.clone()
+        }
+        .build()?,
+        tscale: TorqueScale::of_object(object)?,
         grasp_point,
         model,
         hand,
@@ -636,6 +662,16 @@ fn finish(ctx: &mut Ctx, object: &ObjectSpec, best: Candidate, evaluated: usize)
     // Deepest penetration of any hand primitive at the grasp.
     let all: Vec<usize> = (0..ctx.prims.len()).collect();
     let (d, _, _, _) = ctx.distances(&best.q, &all, &best.palm);
+    // Re-score the chosen grasp with the recorded metric.
+    let final_metric = ctx.cfg.quality.build();
+    let qc: Vec<crate::quality::GraspContact> = best
+        .contacts
+        .iter()
+        .map(|c| crate::quality::GraspContact::new(c.point, c.normal))
+        .collect();
+    let (force_closure, epsilon) = final_metric
+        .and_then(|m| m.evaluate(&qc, &ctx.tscale))
+        .map_or((false, 0.0), |r| (r.force_closure, r.epsilon));
     let joints = Part::ALL[1..]
         .iter()
         .flat_map(|p| hand.joints(*p).iter())
@@ -649,8 +685,8 @@ fn finish(ctx: &mut Ctx, object: &ObjectSpec, best: Candidate, evaluated: usize)
         quality: GraspQuality {
             fingertip_distance_m: fingertip_distance,
             max_penetration_m: (-d).max(0.0),
-            epsilon: best.epsilon,
-            force_closure: best.force_closure,
+            epsilon,
+            force_closure,
             contacts: best.contacts,
         },
         method: format!(
