@@ -1,0 +1,509 @@
+//! Multi-layer perceptrons, and the MLP-based deterministic actor and value function.
+
+use crate::error::{config_err, Result};
+use crate::float::Float;
+use crate::kernels::{gemm, linear_bwd, linear_fwd, Activation};
+use crate::network::{check_len, Network};
+use crate::params::{Init, Params, ParamsBuilder};
+use crate::tape::{Recorder, TapedBatch};
+use dfdx::prelude::HasShape;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::sync::{Arc, Mutex};
+
+/// Configuration of an [`Mlp`]. PyTorch equivalent: `nn.Sequential(Linear, act, …, Linear,
+/// out_act)`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MlpConfig {
+    /// Input width (default: 8; set it to your observation size).
+    pub in_dim: usize,
+    /// Output width (default: 2).
+    pub out_dim: usize,
+    /// Hidden layer widths (default: `[64, 64]`, openai/maddpg's `num_units = 64`).
+    pub hidden: Vec<usize>,
+    /// Hidden activation (default: `relu`, openai/maddpg).
+    pub activation: Activation,
+    /// Output activation (default: `identity`).
+    pub output_activation: Activation,
+    /// If set, the last layer's weights and biases are drawn from U(−b, b) instead of PyTorch's
+    /// default U(±1/√fan_in) (default: none; DDPG uses 3e-3 for actors, Lillicrap et al. 2016).
+    pub output_init_bound: Option<f64>,
+}
+
+impl Default for MlpConfig {
+    fn default() -> Self {
+        MlpConfig {
+            in_dim: 8,
+            out_dim: 2,
+            hidden: vec![64, 64],
+            activation: Activation::Relu,
+            output_activation: Activation::Identity,
+            output_init_bound: None,
+        }
+    }
+}
+
+impl MlpConfig {
+    /// Validates and builds with parameters drawn from `seed` (the same seed gives bitwise the
+    /// same network; f32 and f64 builds hold the same values up to rounding).
+    pub fn build<E: Float>(&self, seed: u64) -> Result<Mlp<E>> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut pb = ParamsBuilder::new(&mut rng);
+        let arch = MlpArch::add_to(self, "", &mut pb)?;
+        Ok(Mlp::from_parts(arch, pb.finish(), "mlp"))
+    }
+
+    /// Number of parameters this config builds (without building it).
+    pub fn num_params(&self) -> usize {
+        let mut dims = vec![self.in_dim];
+        dims.extend(&self.hidden);
+        dims.push(self.out_dim);
+        dims.windows(2).map(|w| w[0] * w[1] + w[1]).sum()
+    }
+}
+
+/// The layer structure of an MLP whose parameters live at `offset` in some flat vector.
+/// (Shared by [`Mlp`], the critic, the Gaussian policy and the fusion actor's head.)
+#[derive(Clone, Debug)]
+pub(crate) struct MlpArch {
+    pub dims: Vec<usize>,
+    pub act: Activation,
+    pub out_act: Activation,
+    /// Offsets of (weight, bias) per layer.
+    pub offs: Vec<(usize, usize)>,
+}
+
+/// Activations of one forward pass: `acts[0]` is the input, `acts[l+1]` layer l's output.
+#[derive(Debug, Default)]
+pub(crate) struct MlpCache<E> {
+    pub acts: Vec<Vec<E>>,
+    pub rows: usize,
+}
+
+impl MlpArch {
+    pub(crate) fn add_to<E: Float, R: rand::Rng>(
+        cfg: &MlpConfig,
+        prefix: &str,
+        pb: &mut ParamsBuilder<'_, E, R>,
+    ) -> Result<MlpArch> {
+        if cfg.in_dim == 0 {
+            return Err(config_err(&format!("{prefix}in_dim"), "must be > 0"));
+        }
+        if cfg.out_dim == 0 {
+            return Err(config_err(&format!("{prefix}out_dim"), "must be > 0"));
+        }
+        if let Some(i) = cfg.hidden.iter().position(|h| *h == 0) {
+            return Err(config_err(&format!("{prefix}hidden[{i}]"), "must be > 0"));
+        }
+        if let Some(b) = cfg.output_init_bound {
+            if !(b.is_finite() && b >= 0.0) {
+                return Err(config_err(
+                    &format!("{prefix}output_init_bound"),
+                    format!("{b} must be finite and >= 0"),
+                ));
+            }
+        }
+        let mut dims = vec![cfg.in_dim];
+        dims.extend(&cfg.hidden);
+        dims.push(cfg.out_dim);
+        let nl = dims.len() - 1;
+        let mut offs = Vec::with_capacity(nl);
+        for l in 0..nl {
+            let (i, o) = (dims[l], dims[l + 1]);
+            let bound = match cfg.output_init_bound {
+                Some(b) if l + 1 == nl => b,
+                _ => 1.0 / (i as f64).sqrt(),
+            };
+            let w = pb.add(
+                format!("{prefix}layers.{l}.weight"),
+                &[i, o],
+                Init::Uniform(bound),
+            );
+            let b = pb.add(
+                format!("{prefix}layers.{l}.bias"),
+                &[o],
+                Init::Uniform(bound),
+            );
+            offs.push((w, b));
+        }
+        Ok(MlpArch {
+            dims,
+            act: cfg.activation,
+            out_act: cfg.output_activation,
+            offs,
+        })
+    }
+
+    pub(crate) fn in_dim(&self) -> usize {
+        self.dims[0]
+    }
+    pub(crate) fn out_dim(&self) -> usize {
+        *self.dims.last().expect("mlp dims")
+    }
+    fn layer(&self, l: usize) -> (usize, usize, (usize, usize)) {
+        (self.dims[l], self.dims[l + 1], self.offs[l])
+    }
+
+    /// Forward over `rows` rows of `x`; the output is `cache.acts.last()`.
+    pub(crate) fn forward<E: Float>(&self, p: &[E], x: &[E], rows: usize, cache: &mut MlpCache<E>) {
+        let nl = self.offs.len();
+        cache.rows = rows;
+        cache.acts.resize_with(nl + 1, Vec::new);
+        cache.acts[0].clear();
+        cache.acts[0].extend_from_slice(x);
+        for l in 0..nl {
+            let (i, o, (wo, bo)) = self.layer(l);
+            let (prev, next) = cache.acts.split_at_mut(l + 1);
+            let y = &mut next[0];
+            y.resize(rows * o, E::zero());
+            linear_fwd(&prev[l], rows, i, o, &p[wo..wo + i * o], &p[bo..bo + o], y);
+            if l + 1 == nl {
+                self.out_act.apply(y);
+            } else {
+                self.act.apply(y);
+            }
+        }
+    }
+
+    /// Backward from `dy` (rows × out): accumulates into `dp` (the whole flat gradient), and
+    /// writes `dx` (rows × in) if given.
+    pub(crate) fn backward<E: Float>(
+        &self,
+        p: &[E],
+        cache: &MlpCache<E>,
+        dy: &[E],
+        dp: &mut [E],
+        dx: Option<&mut [E]>,
+    ) {
+        let nl = self.offs.len();
+        let rows = cache.rows;
+        let mut d = dy.to_vec();
+        let mut dprev: Vec<E> = Vec::new();
+        let mut dx = dx;
+        for l in (0..nl).rev() {
+            let (i, o, (wo, bo)) = self.layer(l);
+            let act = if l + 1 == nl { self.out_act } else { self.act };
+            act.backward(&cache.acts[l + 1], &mut d);
+            let (dw, db) = split2(dp, wo, i * o, bo, o);
+            if l > 0 {
+                dprev.resize(rows * i, E::zero());
+                linear_bwd(
+                    &cache.acts[l],
+                    rows,
+                    i,
+                    o,
+                    &p[wo..wo + i * o],
+                    &d,
+                    dw,
+                    db,
+                    Some(&mut dprev),
+                );
+                std::mem::swap(&mut d, &mut dprev);
+            } else {
+                linear_bwd(
+                    &cache.acts[0],
+                    rows,
+                    i,
+                    o,
+                    &p[wo..wo + i * o],
+                    &d,
+                    dw,
+                    db,
+                    dx.take(),
+                );
+            }
+        }
+    }
+
+    /// Forward-mode tangent: `t = (∂f/∂θ)·v` for the rows of `x`; writes the output too.
+    pub(crate) fn jvp<E: Float>(
+        &self,
+        p: &[E],
+        v: &[E],
+        x: &[E],
+        rows: usize,
+        out: &mut [E],
+        tangent: &mut [E],
+    ) {
+        let nl = self.offs.len();
+        let mut h = x.to_vec();
+        let mut t = vec![E::zero(); rows * self.dims[0]];
+        for l in 0..nl {
+            let (i, o, (wo, bo)) = self.layer(l);
+            // z = h W + b ; dz = t W + h dW + db
+            let mut z = vec![E::zero(); rows * o];
+            linear_fwd(&h, rows, i, o, &p[wo..wo + i * o], &p[bo..bo + o], &mut z);
+            let mut dz = vec![E::zero(); rows * o];
+            linear_fwd(&h, rows, i, o, &v[wo..wo + i * o], &v[bo..bo + o], &mut dz);
+            gemm(
+                rows,
+                i,
+                o,
+                &t,
+                (i, 1),
+                &p[wo..wo + i * o],
+                (o, 1),
+                E::one(),
+                &mut dz,
+                o,
+            );
+            let act = if l + 1 == nl { self.out_act } else { self.act };
+            act.apply(&mut z);
+            act.backward(&z, &mut dz);
+            h = z;
+            t = dz;
+        }
+        out.copy_from_slice(&h);
+        tangent.copy_from_slice(&t);
+    }
+}
+
+/// Two disjoint mutable sub-slices `[a, a+na)` and `[b, b+nb)` of `v` (a < b).
+pub(crate) fn split2<E>(
+    v: &mut [E],
+    a: usize,
+    na: usize,
+    b: usize,
+    nb: usize,
+) -> (&mut [E], &mut [E]) {
+    debug_assert!(a + na <= b);
+    let (lo, hi) = v.split_at_mut(b);
+    (&mut lo[a..a + na], &mut hi[..nb])
+}
+
+/// A pool of forward caches, so tape-free inference allocates nothing after warm-up.
+#[derive(Debug, Default)]
+pub(crate) struct Pool<C>(Mutex<Vec<C>>);
+
+impl<C: Default> Pool<C> {
+    pub(crate) fn take(&self) -> C {
+        self.0
+            .lock()
+            .map(|mut v| v.pop())
+            .ok()
+            .flatten()
+            .unwrap_or_default()
+    }
+    pub(crate) fn give(&self, c: C) {
+        if let Ok(mut v) = self.0.lock() {
+            if v.len() < 8 {
+                v.push(c);
+            }
+        }
+    }
+}
+
+/// A multi-layer perceptron `(B, in) → (B, out)`.
+///
+/// PyTorch equivalent: `nn.Sequential(nn.Linear(in, h1), nn.ReLU(), …, nn.Linear(hk, out))`
+/// (weights stored transposed, `(in, out)`; default init as PyTorch's `nn.Linear`:
+/// U(±1/√fan_in) for weights and biases).
+#[derive(Debug)]
+pub struct Mlp<E: Float = f32> {
+    arch: Arc<MlpArch>,
+    params: Params<E>,
+    pub(crate) kind: &'static str,
+    pool: Pool<MlpCache<E>>,
+}
+
+impl<E: Float> Clone for Mlp<E> {
+    fn clone(&self) -> Self {
+        Mlp {
+            arch: self.arch.clone(),
+            params: self.params.clone(),
+            kind: self.kind,
+            pool: Pool::default(),
+        }
+    }
+}
+
+impl<E: Float> Mlp<E> {
+    pub(crate) fn from_parts(arch: MlpArch, params: Params<E>, kind: &'static str) -> Self {
+        Mlp {
+            arch: Arc::new(arch),
+            params,
+            kind,
+            pool: Pool::default(),
+        }
+    }
+    pub(crate) fn arch_arc(&self) -> Arc<MlpArch> {
+        self.arch.clone()
+    }
+    /// Layer widths, input first.
+    pub fn dims(&self) -> &[usize] {
+        &self.arch.dims
+    }
+}
+
+impl<E: Float> Network<E> for Mlp<E> {
+    fn kind(&self) -> &'static str {
+        self.kind
+    }
+    fn in_dim(&self) -> usize {
+        self.arch.in_dim()
+    }
+    fn out_dim(&self) -> usize {
+        self.arch.out_dim()
+    }
+    fn params(&self) -> &Params<E> {
+        &self.params
+    }
+    fn params_mut(&mut self) -> &mut Params<E> {
+        &mut self.params
+    }
+    fn forward_taped(&self, x: TapedBatch<E>) -> Result<TapedBatch<E>> {
+        mlp_taped(&self.arch, &self.params, x, "Mlp::forward_taped input")
+    }
+    fn forward_into(&self, x: &[E], batch: usize, out: &mut [E]) -> Result<()> {
+        check_len("Mlp::forward input", x.len(), batch, self.in_dim())?;
+        check_len("Mlp::forward output", out.len(), batch, self.out_dim())?;
+        let mut c = self.pool.take();
+        self.arch.forward(self.params.as_slice(), x, batch, &mut c);
+        out.copy_from_slice(c.acts.last().expect("mlp output"));
+        self.pool.give(c);
+        Ok(())
+    }
+    fn box_clone(&self) -> Box<dyn Network<E>> {
+        Box::new(self.clone())
+    }
+    fn jvp(
+        &self,
+        x: &[E],
+        batch: usize,
+        dir: &[E],
+        out: &mut [E],
+        tangent: &mut [E],
+    ) -> Result<()> {
+        check_len("Mlp::jvp input", x.len(), batch, self.in_dim())?;
+        check_len("Mlp::jvp direction", dir.len(), 1, self.num_params())?;
+        check_len("Mlp::jvp output", out.len(), batch, self.out_dim())?;
+        check_len("Mlp::jvp tangent", tangent.len(), batch, self.out_dim())?;
+        self.arch
+            .jvp(self.params.as_slice(), dir, x, batch, out, tangent);
+        Ok(())
+    }
+}
+
+/// Taped forward of an MLP architecture whose parameters are `params` (offset 0 layout).
+pub(crate) fn mlp_taped<E: Float>(
+    arch: &Arc<MlpArch>,
+    params: &Params<E>,
+    x: TapedBatch<E>,
+    what: &str,
+) -> Result<TapedBatch<E>> {
+    let (b, i) = *x.shape();
+    if i != arch.in_dim() {
+        return Err(crate::error::shape_err(what, &[b, arch.in_dim()], &[b, i]));
+    }
+    let (datas, rec) = Recorder::start(vec![x]);
+    let p = params.shared();
+    let mut cache = MlpCache::default();
+    arch.forward(&p, &datas[0], b, &mut cache);
+    let out = cache.acts.last().expect("mlp output").clone();
+    let arch = arch.clone();
+    rec.finish(
+        out,
+        (b, arch.out_dim()),
+        Some(params.key()),
+        move |dy, dxs, dp| {
+            arch.backward(&p, &cache, dy, dp, Some(&mut dxs[0]));
+        },
+    )
+}
+
+/// Deterministic actor μ(s) ∈ [−1, 1]^A: an MLP with a tanh output (DDPG/MADDPG actor; the
+/// paper's arm and wrist agents). Builds an [`Mlp`] of kind `"actor"`.
+/// PyTorch equivalent: `nn.Sequential(Linear, ReLU, Linear, ReLU, Linear, Tanh)`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ActorConfig {
+    /// Observation width (default: 9 = the arm agent's 6 joints + 3-D grasp-point distance).
+    pub obs_dim: usize,
+    /// Action width (default: 6, the arm agent).
+    pub act_dim: usize,
+    /// Hidden widths (default: `[64, 64]`, openai/maddpg `num_units = 64`).
+    pub hidden: Vec<usize>,
+    /// Hidden activation (default: `relu`, openai/maddpg).
+    pub activation: Activation,
+    /// Final-layer init bound U(±b) (default: 3e-3, DDPG, Lillicrap et al. 2016, so initial
+    /// actions are near 0 and tanh is not saturated).
+    pub output_init_bound: f64,
+}
+
+impl Default for ActorConfig {
+    fn default() -> Self {
+        ActorConfig {
+            obs_dim: 9,
+            act_dim: 6,
+            hidden: vec![64, 64],
+            activation: Activation::Relu,
+            output_init_bound: 3e-3,
+        }
+    }
+}
+
+impl ActorConfig {
+    /// The equivalent MLP config.
+    pub fn mlp(&self) -> MlpConfig {
+        MlpConfig {
+            in_dim: self.obs_dim,
+            out_dim: self.act_dim,
+            hidden: self.hidden.clone(),
+            activation: self.activation,
+            output_activation: Activation::Tanh,
+            output_init_bound: Some(self.output_init_bound),
+        }
+    }
+    /// Validates and builds (seeded).
+    pub fn build<E: Float>(&self, seed: u64) -> Result<Mlp<E>> {
+        let mut m = self.mlp().build(seed)?;
+        m.kind = "actor";
+        Ok(m)
+    }
+}
+
+/// State-value function V(s) (B, obs) → (B, 1), for the PPO/NPG baselines. Builds an [`Mlp`] of
+/// kind `"value"`. PyTorch equivalent: `nn.Sequential(Linear, ReLU, Linear, ReLU, Linear(·, 1))`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ValueConfig {
+    /// Observation width (default: 38 = the approach phase: 30 joints + 3-D palm distance + 5
+    /// fingertip distances).
+    pub obs_dim: usize,
+    /// Hidden widths (default: `[128, 128]`, mjrl's `MLPBaseline`).
+    pub hidden: Vec<usize>,
+    /// Hidden activation (default: `relu`, mjrl's `MLPBaseline`).
+    pub activation: Activation,
+}
+
+impl Default for ValueConfig {
+    fn default() -> Self {
+        ValueConfig {
+            obs_dim: 38,
+            hidden: vec![128, 128],
+            activation: Activation::Relu,
+        }
+    }
+}
+
+impl ValueConfig {
+    /// The equivalent MLP config.
+    pub fn mlp(&self) -> MlpConfig {
+        MlpConfig {
+            in_dim: self.obs_dim,
+            out_dim: 1,
+            hidden: self.hidden.clone(),
+            activation: self.activation,
+            output_activation: Activation::Identity,
+            output_init_bound: None,
+        }
+    }
+    /// Validates and builds (seeded).
+    pub fn build<E: Float>(&self, seed: u64) -> Result<Mlp<E>> {
+        let mut m = self.mlp().build(seed)?;
+        m.kind = "value";
+        Ok(m)
+    }
+}

@@ -1,0 +1,124 @@
+//! The object-safe network interface the learners program against.
+
+use crate::error::{NetError, Result};
+use crate::float::Float;
+use crate::params::Params;
+use crate::tape::{Batch, TapedBatch};
+use dfdx::prelude::TensorFromVec;
+use dfdx::tensor::Cpu;
+use std::path::Path;
+
+/// A differentiable batch network `(B, in_dim) → (B, out_dim)` with flat parameters.
+///
+/// Object safe (`Box<dyn Network>` = `Box<dyn Network<f32>>`), so one learner can hold a fusion
+/// actor for each finger and an MLP actor for the arm and wrist side by side.
+///
+/// * [`Network::forward_taped`] records on dfdx's tape: feed it a taped batch, and a critic can be
+///   applied to its output so `loss.backward()` reaches this network; read this network's
+///   gradient with `net.params().grads(&mut grads)` (flat, laid out like θ).
+/// * [`Network::forward_into`] is tape-free inference on row-major slices (target networks,
+///   batched evaluation); [`Network::act`] is the single-observation path for acting
+///   (no tensor, no allocation after warm-up).
+/// * Parameters: [`Network::params`] / [`Network::params_mut`] give θ as one flat vector with a
+///   named layout; [`crate::Adam`] steps it; [`Network::soft_update_from`], [`Network::save`],
+///   [`Network::load`] and [`Network::num_params`] are provided.
+///
+/// Shape misuse is a typed [`NetError::Shape`], never a silent broadcast.
+pub trait Network<E: Float = f32>: Send + Sync + std::fmt::Debug {
+    /// A short kind name, stored in checkpoints (`"mlp"`, `"critic"`, `"fusion_actor"`...).
+    fn kind(&self) -> &'static str;
+    /// Input width.
+    fn in_dim(&self) -> usize;
+    /// Output width.
+    fn out_dim(&self) -> usize;
+    /// The parameters.
+    fn params(&self) -> &Params<E>;
+    /// The parameters, mutably (optimiser steps, soft updates, loads).
+    fn params_mut(&mut self) -> &mut Params<E>;
+    /// Forward pass recorded on the tape: `(B, in_dim) → (B, out_dim)`.
+    fn forward_taped(&self, x: TapedBatch<E>) -> Result<TapedBatch<E>>;
+    /// Tape-free forward on a row-major batch: `x.len() == batch·in_dim`,
+    /// `out.len() == batch·out_dim`.
+    fn forward_into(&self, x: &[E], batch: usize, out: &mut [E]) -> Result<()>;
+    /// Clones into a box (fresh gradient key: see [`Params`]).
+    fn box_clone(&self) -> Box<dyn Network<E>>;
+
+    /// Forward-mode Jacobian-vector product with respect to the parameters: for a direction
+    /// `dir` in θ-space (`dir.len() == num_params`), writes `out = f(x)` and
+    /// `tangent = (∂f(x)/∂θ)·dir`, both `(batch, out_dim)`. Exact (not finite differences).
+    /// Provided by the MLP-based networks; others return [`NetError::Unsupported`].
+    fn jvp(
+        &self,
+        x: &[E],
+        batch: usize,
+        dir: &[E],
+        out: &mut [E],
+        tangent: &mut [E],
+    ) -> Result<()> {
+        let _ = (x, batch, dir, out, tangent);
+        Err(NetError::Unsupported {
+            op: "jvp",
+            network: self.kind(),
+        })
+    }
+
+    /// Single-observation forward (acting): `obs.len() == in_dim`, `out.len() == out_dim`.
+    fn act(&self, obs: &[E], out: &mut [E]) -> Result<()> {
+        self.forward_into(obs, 1, out)
+    }
+    /// Tape-free forward on a dfdx batch.
+    fn forward(&self, x: &Batch<E>) -> Result<Batch<E>> {
+        let (b, i) = *dfdx::prelude::HasShape::shape(x);
+        if i != self.in_dim() {
+            return Err(crate::error::shape_err(
+                "Network::forward input",
+                &[b, self.in_dim()],
+                &[b, i],
+            ));
+        }
+        let mut out = vec![E::zero(); b * self.out_dim()];
+        self.forward_into(&x.as_vec(), b, &mut out)?;
+        Ok(Cpu::default().tensor_from_vec(out, (b, self.out_dim())))
+    }
+    /// Number of scalar parameters.
+    fn num_params(&self) -> usize {
+        self.params().len()
+    }
+    /// θ_T ← (1−τ)θ_T + τθ with `self` the target and `online` the trained network.
+    fn soft_update_from(&mut self, online: &dyn Network<E>, tau: f64) -> Result<()> {
+        if online.kind() != self.kind() {
+            return Err(NetError::LayoutMismatch {
+                reason: format!(
+                    "soft update of a `{}` from a `{}`",
+                    self.kind(),
+                    online.kind()
+                ),
+            });
+        }
+        self.params_mut().soft_update_from(online.params(), tau)
+    }
+    /// Saves θ as safetensors, atomically.
+    fn save(&self, path: &Path) -> Result<()> {
+        self.params().save(path, self.kind())
+    }
+    /// Loads θ from a file written by [`Network::save`] for a network of the same kind and
+    /// layout; typed error (naming the file and tensor) otherwise.
+    fn load(&mut self, path: &Path) -> Result<()> {
+        let kind = self.kind();
+        self.params_mut().load(path, kind)
+    }
+}
+
+impl<E: Float> Clone for Box<dyn Network<E>> {
+    fn clone(&self) -> Self {
+        self.box_clone()
+    }
+}
+
+/// Checks a slice length, as a typed error.
+pub(crate) fn check_len(what: &str, got: usize, rows: usize, cols: usize) -> Result<()> {
+    if got != rows * cols {
+        return Err(crate::error::shape_err(what, &[rows, cols], &[got]));
+    }
+    Ok(())
+}
