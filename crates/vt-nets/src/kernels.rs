@@ -360,11 +360,3 @@ pub(crate) fn attn_bwd<E: Float>(
         }
     }
 }
-
-/// `a += b` elementwise.
-#[inline]
-pub(crate) fn add_assign<E: Float>(a: &mut [E], b: &[E]) {
-    for (x, y) in a.iter_mut().zip(b) {
-        *x += *y;
-    }
-}

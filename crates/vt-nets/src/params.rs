@@ -376,13 +376,6 @@ impl<'r, E: Float, R: Rng> ParamsBuilder<'r, E, R> {
         });
         offset
     }
-    /// Current length (the offset the next tensor gets).
-    pub(crate) fn len(&self) -> usize {
-        self.values.len()
-    }
-    pub(crate) fn rng(&mut self) -> &mut R {
-        self.rng
-    }
     pub(crate) fn finish(self) -> Params<E> {
         Params::from_parts(self.specs, self.values)
     }

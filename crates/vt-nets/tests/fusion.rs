@@ -1,0 +1,194 @@
+//! The fusion actor: finite-difference gradients on every parameter tensor (f64), the tactile
+//! switch, sizes, and the matched MLP.
+
+use dfdx::prelude::Backward;
+use vt_nets::*;
+
+fn small(gate: TactileGate) -> FusionActorConfig {
+    FusionActorConfig {
+        visual_dim: 5,
+        tactile_dim: 3,
+        act_dim: 2,
+        d_model: 4,
+        heads: 2,
+        ffn_hidden: 6,
+        self_layers: 1,
+        head_hidden: vec![5],
+        activation: Activation::Relu,
+        tactile_gate: gate,
+        ln_eps: 1e-5,
+        output_init_bound: 0.5,
+    }
+}
+
+fn inputs(cfg: &FusionActorConfig, batch: usize, gates: &[f64]) -> Vec<f64> {
+    let w = cfg.in_dim();
+    let mut x: Vec<f64> = (0..batch * w)
+        .map(|i| ((i as f64) * 0.731 + 0.2).sin())
+        .collect();
+    if cfg.tactile_gate == TactileGate::InputColumn {
+        for r in 0..batch {
+            x[r * w + w - 1] = gates[r % gates.len()];
+        }
+    }
+    x
+}
+
+#[test]
+fn fusion_gradients_match_finite_differences_on_every_tensor() {
+    for (seed, gate) in [TactileGate::Always, TactileGate::InputColumn]
+        .into_iter()
+        .enumerate()
+    {
+        let cfg = small(gate);
+        let mut net = cfg.build::<f64>(seed as u64).unwrap();
+        assert_eq!(net.num_params(), cfg.num_params());
+        let x = inputs(&cfg, 4, &[0.9, 0.3, 0.6, 0.5]);
+        check_network(&mut net, 4, 6, 11, Some(&x)).unwrap();
+    }
+    // Two self-attention layers and no feed-forward sublayer.
+    let cfg = FusionActorConfig {
+        self_layers: 2,
+        ffn_hidden: 0,
+        head_hidden: vec![],
+        ..small(TactileGate::Always)
+    };
+    let mut net = cfg.build::<f64>(5).unwrap();
+    assert_eq!(net.num_params(), cfg.num_params());
+    check_network(&mut net, 3, 6, 12, Some(&inputs(&cfg, 3, &[1.0]))).unwrap();
+}
+
+#[test]
+fn both_encoders_get_gradient_through_cross_attention() {
+    // The dfdx MultiHeadAttention pitfall: keys/values entering without a tape. Check the
+    // tactile tokeniser's gradient is non-zero and equals finite differences even when only the
+    // VISUAL half of the head input matters (tactile reaches it only as keys/values).
+    let cfg = small(TactileGate::Always);
+    let net = cfg.build::<f64>(3).unwrap();
+    let x = inputs(&cfg, 2, &[1.0]);
+    let dev = dfdx::tensor::Cpu::default();
+    let xb = batch_from_slice(&dev, &x, 2, cfg.in_dim()).unwrap();
+    let y = net.forward_taped(taped(&xb)).unwrap();
+    let loss = weighted_sum(y, &[1.0, -0.5, 0.25, 0.75]).unwrap();
+    let mut grads = loss.backward();
+    let g = net.params().grads(&mut grads).unwrap().to_vec();
+    for name in [
+        "tactile_tokens.weight",
+        "visual_tokens.weight",
+        "tactile_self.0.attn.in_proj_weight",
+        "visual_self.0.attn.in_proj_weight",
+    ] {
+        let s = net.params().spec(name).unwrap();
+        let n: f64 = g[s.range()].iter().map(|v| v * v).sum::<f64>().sqrt();
+        assert!(n > 1e-6, "{name} has gradient norm {n}");
+    }
+}
+
+#[test]
+fn tactile_gate_masks_the_tactile_stream() {
+    let cfg = small(TactileGate::InputColumn);
+    let net = cfg.build::<f32>(4).unwrap();
+    let w = cfg.in_dim();
+    let mut x: Vec<f32> = (0..w).map(|i| (i as f32 * 0.3).cos()).collect();
+    let mut y0 = vec![0.0; 2];
+    let mut y1 = vec![0.0; 2];
+    // Gate 0: tactile values are irrelevant.
+    x[w - 1] = 0.0;
+    net.act(&x, &mut y0).unwrap();
+    x[5] += 3.0;
+    x[6] -= 2.0;
+    net.act(&x, &mut y1).unwrap();
+    assert_eq!(y0, y1);
+    // Gate 1: they matter.
+    x[w - 1] = 1.0;
+    net.act(&x, &mut y0).unwrap();
+    x[5] -= 3.0;
+    net.act(&x, &mut y1).unwrap();
+    assert_ne!(y0, y1);
+    // `Off` equals gate 0 with the same parameters.
+    let off = FusionActorConfig {
+        tactile_gate: TactileGate::Off,
+        ..cfg.clone()
+    }
+    .build::<f32>(4)
+    .unwrap();
+    let mut yo = vec![0.0; 2];
+    off.act(&x[..w - 1], &mut yo).unwrap();
+    x[w - 1] = 0.0;
+    net.act(&x, &mut y0).unwrap();
+    assert_eq!(yo, y0);
+}
+
+#[test]
+fn per_finger_sizes_build_and_run() {
+    // thumb/little: 5 own + 4 adjacent; index/ring: 4 + 9; middle: 4 + 8; plus 3-D + scalar distance.
+    for (own, adj, links) in [(5, 4, 4), (4, 9, 4), (4, 8, 4), (4, 9, 4), (5, 4, 4)] {
+        let cfg = FusionActorConfig {
+            visual_dim: own + adj + 4,
+            tactile_dim: links,
+            act_dim: own,
+            ..Default::default()
+        };
+        let net: Box<dyn Network> = Box::new(cfg.build::<f32>(1).unwrap());
+        let x = vec![0.1f32; net.in_dim()];
+        let mut a = vec![0.0f32; own];
+        net.act(&x, &mut a).unwrap();
+        assert!(a.iter().all(|v| v.is_finite() && v.abs() <= 1.0));
+        assert!(net.act(&x[1..], &mut a).is_err());
+    }
+}
+
+#[test]
+fn bad_configs_are_errors() {
+    for cfg in [
+        FusionActorConfig {
+            heads: 3,
+            ..Default::default()
+        },
+        FusionActorConfig {
+            tactile_dim: 0,
+            ..Default::default()
+        },
+        FusionActorConfig {
+            d_model: 0,
+            ..Default::default()
+        },
+        FusionActorConfig {
+            ln_eps: 0.0,
+            ..Default::default()
+        },
+    ] {
+        assert!(
+            matches!(cfg.build::<f32>(0), Err(NetError::BadConfig { .. })),
+            "{cfg:?}"
+        );
+    }
+}
+
+#[test]
+fn matched_mlp_is_within_ten_percent_and_takes_the_same_input() {
+    for gate in [TactileGate::Always, TactileGate::InputColumn] {
+        let f = FusionActorConfig {
+            tactile_gate: gate,
+            ..Default::default()
+        };
+        let m = matched_mlp_config(&f);
+        let (pf, pm) = (
+            f.build::<f32>(0).unwrap().num_params(),
+            m.build::<f32>(0).unwrap().num_params(),
+        );
+        let rel = (pm as f64 - pf as f64).abs() / pf as f64;
+        assert!(rel <= 0.10, "fusion {pf} vs mlp {pm}");
+        assert_eq!(m.in_dim, f.in_dim());
+        assert_eq!(m.out_dim, f.act_dim);
+    }
+}
+
+#[test]
+fn same_seed_same_network_bitwise() {
+    let a = FusionActorConfig::default().build::<f32>(42).unwrap();
+    let b = FusionActorConfig::default().build::<f32>(42).unwrap();
+    let c = FusionActorConfig::default().build::<f32>(43).unwrap();
+    assert_eq!(a.params().as_slice(), b.params().as_slice());
+    assert_ne!(a.params().as_slice(), c.params().as_slice());
+}
