@@ -1,10 +1,166 @@
-//! Not yet implemented (placeholder so the CLI skeleton compiles).
+//! `vt-magic bench-nets`: timings of the networks (single-sample inference; forward + backward
+//! + Adam at batch 256) for the default finger fusion actor and the default grasp critic.
+//! Medians over repetitions (the machine is shared: medians are less noisy than means).
 
-/// Arguments (none yet).
+use anyhow::Context;
+use vt_nets::dfdx::prelude::*;
+use std::time::Instant;
+use vt_nets::{
+    batch_from_slice, matched_mlp_config, taped, ActorConfig, AdamConfig, CriticConfig, FusionActorConfig, Network,
+};
+
+/// Arguments of `bench-nets`.
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// Print one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Training batch size.
+    #[arg(long, default_value_t = 256)]
+    pub batch: usize,
+    /// Repetitions of each training-step measurement (median reported).
+    #[arg(long, default_value_t = 40)]
+    pub train_reps: usize,
+    /// Repetitions of each inference measurement (median reported).
+    #[arg(long, default_value_t = 2000)]
+    pub infer_reps: usize,
+    /// Threads of the rayon pool the benchmark runs in (dfdx's CPU device uses rayon; the
+    /// networks' own kernels are single-threaded).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).expect("finite timings"));
+    v[v.len() / 2]
+}
+
+fn seq(n: usize, k: f32) -> Vec<f32> {
+    (0..n).map(|i| ((i as f32) * k + 0.3).sin()).collect()
+}
+
+/// Median single-observation `act` time, µs.
+fn infer_us(net: &dyn Network, reps: usize) -> anyhow::Result<f64> {
+    let obs = seq(net.in_dim(), 0.37);
+    let mut out = vec![0.0f32; net.out_dim()];
+    for _ in 0..50 {
+        net.act(&obs, &mut out)?;
+    }
+    let mut t = Vec::with_capacity(reps);
+    for _ in 0..reps {
+        let t0 = Instant::now();
+        net.act(&obs, &mut out)?;
+        t.push(t0.elapsed().as_secs_f64() * 1e6);
+    }
+    Ok(median(t))
+}
+
+/// Median `forward_taped + Σ c·y + backward + Adam` at `batch`, ms.
+fn actor_step_ms(net: &mut dyn Network, batch: usize, reps: usize) -> anyhow::Result<f64> {
+    let dev = Cpu::default();
+    let x = batch_from_slice(&dev, &seq(batch * net.in_dim(), 0.013), batch, net.in_dim())?;
+    let c = seq(batch * net.out_dim(), 0.7);
+    let mut adam = AdamConfig::default().build::<f32>(net.num_params())?;
+    let mut t = Vec::with_capacity(reps);
+    for i in 0..reps + 3 {
+        let t0 = Instant::now();
+        let y = net.forward_taped(taped(&x))?;
+        let loss = vt_nets::weighted_sum(y, &c)?;
+        let mut grads = loss.backward();
+        adam.step_from(net.params_mut(), &mut grads)?;
+        if i >= 3 {
+            t.push(t0.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+    Ok(median(t))
+}
+
+/// Median critic step: Q(s, a) + MSE to fixed targets + backward + Adam at `batch`, ms.
+fn critic_step_ms(cfg: &CriticConfig, batch: usize, reps: usize) -> anyhow::Result<f64> {
+    let dev = Cpu::default();
+    let mut critic = cfg.build::<f32>(1)?;
+    let s = batch_from_slice(&dev, &seq(batch * cfg.obs_dim, 0.011), batch, cfg.obs_dim)?;
+    let a = batch_from_slice(&dev, &seq(batch * cfg.act_dim, 0.17), batch, cfg.act_dim)?;
+    let target = batch_from_slice(&dev, &seq(batch, 0.5), batch, 1)?;
+    let mut adam = AdamConfig::default().build::<f32>(critic.num_params())?;
+    let mut t = Vec::with_capacity(reps);
+    for i in 0..reps + 3 {
+        let t0 = Instant::now();
+        let q = critic.q_taped(taped(&s), taped(&a))?;
+        let loss = (q - target.clone()).square().mean();
+        let mut grads = loss.backward();
+        adam.step_from(critic.params_mut(), &mut grads)?;
+        if i >= 3 {
+            t.push(t0.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+    Ok(median(t))
+}
+
+/// Median MADDPG-style actor update: μ(s) taped into the critic, −mean Q, backward, Adam.
+fn maddpg_actor_step_ms(actor: &mut dyn Network, ccfg: &CriticConfig, batch: usize, reps: usize) -> anyhow::Result<f64> {
+    let dev = Cpu::default();
+    let critic = CriticConfig { act_dim: actor.out_dim(), ..ccfg.clone() }.build::<f32>(2)?;
+    let obs = batch_from_slice(&dev, &seq(batch * actor.in_dim(), 0.013), batch, actor.in_dim())?;
+    let s = batch_from_slice(&dev, &seq(batch * ccfg.obs_dim, 0.011), batch, ccfg.obs_dim)?;
+    let mut adam = AdamConfig::default().build::<f32>(actor.num_params())?;
+    let mut t = Vec::with_capacity(reps);
+    for i in 0..reps + 3 {
+        let t0 = Instant::now();
+        let a = actor.forward_taped(taped(&obs))?;
+        let q = critic.q_taped(taped(&s), a)?;
+        let loss = q.mean().negate();
+        let mut grads = loss.backward();
+        adam.step_from(actor.params_mut(), &mut grads)?;
+        if i >= 3 {
+            t.push(t0.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+    Ok(median(t))
+}
 
 /// Runs the subcommand.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("not implemented yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    anyhow::ensure!(args.batch > 0 && args.train_reps > 0 && args.infer_reps > 0, "--batch, --train-reps and --infer-reps must be > 0");
+    anyhow::ensure!(args.threads > 0, "--threads must be > 0");
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads).build().context("building the rayon pool")?;
+    let report = pool.install(|| -> anyhow::Result<serde_json::Value> {
+        let fcfg = FusionActorConfig::default();
+        let ccfg = CriticConfig::default();
+        let mut fusion = fcfg.build::<f32>(1)?;
+        let mcfg = matched_mlp_config(&fcfg);
+        let mut matched = mcfg.build::<f32>(1)?;
+        let arm = ActorConfig::default().build::<f32>(1)?;
+        tracing::info!("fusion actor: {} params; matched MLP {:?}: {} params", fusion.num_params(), mcfg.hidden, matched.num_params());
+        let fusion_infer_us = infer_us(&fusion, args.infer_reps)?;
+        let matched_mlp_infer_us = infer_us(&matched, args.infer_reps)?;
+        let arm_actor_infer_us = infer_us(&arm, args.infer_reps)?;
+        let fusion_train_step_ms = actor_step_ms(&mut fusion, args.batch, args.train_reps)?;
+        let matched_mlp_train_step_ms = actor_step_ms(&mut matched, args.batch, args.train_reps)?;
+        let critic_train_step_ms = critic_step_ms(&ccfg, args.batch, args.train_reps)?;
+        let fusion_maddpg_actor_step_ms = maddpg_actor_step_ms(&mut fusion, &ccfg, args.batch, args.train_reps)?;
+        Ok(serde_json::json!({
+            "fusion_infer_us": fusion_infer_us,
+            "fusion_train_step_ms": fusion_train_step_ms,
+            "critic_train_step_ms": critic_train_step_ms,
+            "fusion_maddpg_actor_step_ms": fusion_maddpg_actor_step_ms,
+            "matched_mlp_infer_us": matched_mlp_infer_us,
+            "matched_mlp_train_step_ms": matched_mlp_train_step_ms,
+            "arm_actor_infer_us": arm_actor_infer_us,
+            "fusion_params": fusion.num_params(),
+            "matched_mlp_params": matched.num_params(),
+            "matched_mlp_hidden": mcfg.hidden,
+            "critic_params": ccfg.build::<f32>(0)?.num_params(),
+            "batch": args.batch,
+            "threads": args.threads,
+            "fusion_config": fcfg,
+            "critic_config": ccfg,
+        }))
+    })?;
+    if args.json {
+        println!("{report}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    }
+    Ok(())
 }

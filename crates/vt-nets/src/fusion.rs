@@ -204,7 +204,8 @@ impl FusionActorConfig {
             arch: Arc::new(arch),
             params: pb.finish(),
             cfg: self.clone(),
-            pool: Pool::default(),
+            pool: Arc::default(),
+            scratch: Arc::default(),
         })
     }
 }
@@ -331,6 +332,23 @@ struct FusionCache<E> {
     cross_t: BlockCache<E>,
     z: Vec<E>,
     head: MlpCache<E>,
+}
+
+/// Reusable zeroed buffers for the backward pass (pooled with the actor, so a training step
+/// does not fault in fresh pages for its temporaries).
+#[derive(Debug, Default)]
+struct Scratch<E>(Vec<Vec<E>>);
+
+impl<E: Float> Scratch<E> {
+    fn get(&mut self, n: usize) -> Vec<E> {
+        let mut v = self.0.pop().unwrap_or_default();
+        v.clear();
+        v.resize(n, E::zero());
+        v
+    }
+    fn put(&mut self, v: Vec<E>) {
+        self.0.push(v);
+    }
 }
 
 fn resize<E: Float>(v: &mut Vec<E>, n: usize) {
@@ -598,18 +616,18 @@ impl FusionArch {
         dxq: &mut [E],
         dxkv: &mut [E],
         dmask: &mut [E],
+        sc: &mut Scratch<E>,
     ) {
         let d = self.d;
         let mq = rows * nq;
         let mk = rows * nk;
-        let z = E::zero();
         // dH1
-        let mut dh1 = vec![z; mq * d];
+        let mut dh1 = sc.get(mq * d);
         match blk.ffn {
             None => dh1.copy_from_slice(dout),
             Some((w1, c1, w2, c2, (g2, b2))) => {
                 let f = self.ffn;
-                let mut dr2 = vec![z; mq * d];
+                let mut dr2 = sc.get(mq * d);
                 let (dg2, db2) = crate::mlp::split2(dp, g2, d, b2, d);
                 layer_norm_bwd(
                     dout,
@@ -622,7 +640,7 @@ impl FusionArch {
                     db2,
                     &mut dr2,
                 );
-                let mut df1 = vec![z; mq * f];
+                let mut df1 = sc.get(mq * f);
                 {
                     let (dw2, dc2) = crate::mlp::split2(dp, w2, f * d, c2, d);
                     linear_bwd(
@@ -655,9 +673,11 @@ impl FusionArch {
                 for (a, b) in dh1.iter_mut().zip(&dr2) {
                     *a += *b;
                 }
+                sc.put(dr2);
+                sc.put(df1);
             }
         }
-        let mut dr1 = vec![z; mq * d];
+        let mut dr1 = sc.get(mq * d);
         let (g1, b1) = blk.ln1;
         {
             let (dg1, db1) = crate::mlp::split2(dp, g1, d, b1, d);
@@ -689,7 +709,7 @@ impl FusionArch {
                 }
             }
         }
-        let mut d_o = vec![z; mq * d];
+        let mut d_o = sc.get(mq * d);
         {
             let (dwo, dbo) = crate::mlp::split2(dp, blk.w_out, d * d, blk.b_out, d);
             linear_bwd(
@@ -711,16 +731,19 @@ impl FusionArch {
             heads: self.heads,
             dh: d / self.heads,
         };
-        let mut dq = vec![z; mq * d];
-        let mut dk = vec![z; mk * d];
-        let mut dv = vec![z; mk * d];
-        let mut ds = Vec::new();
+        let mut dq = sc.get(mq * d);
+        let mut dk = sc.get(mk * d);
+        let mut dv = sc.get(mk * d);
+        let mut ds = sc.get(0);
         attn_bwd(
             a, &c.q, &c.k, &c.v, &c.p, &d_o, &mut dq, &mut dk, &mut dv, &mut ds,
         );
         proj_bwd(&c.xq, mq, d, p, blk.w_in, blk.b_in, 0, &dq, dp, dxq);
         proj_bwd(&c.xkv, mk, d, p, blk.w_in, blk.b_in, d, &dk, dp, dxkv);
         proj_bwd(&c.xkv, mk, d, p, blk.w_in, blk.b_in, 2 * d, &dv, dp, dxkv);
+        for b in [dh1, dr1, d_o, dq, dk, dv, ds] {
+            sc.put(b);
+        }
     }
 
     fn forward<E: Float>(&self, p: &[E], x: &[E], rows: usize, c: &mut FusionCache<E>) {
@@ -809,17 +832,17 @@ impl FusionArch {
         dy: &[E],
         dp: &mut [E],
         dx: &mut [E],
+        sc: &mut Scratch<E>,
     ) {
         let (nv, nt, d) = (self.nv, self.nt, self.d);
         let rows = c.rows;
         let zw = (nv + nt) * d;
-        let z = E::zero();
-        let mut dz = vec![z; rows * zw];
+        let mut dz = sc.get(rows * zw);
         self.head.backward(p, &c.head, dy, dp, Some(&mut dz));
         let mask = c.mask.as_deref();
-        let mut dfv = vec![z; rows * nv * d];
-        let mut dft = vec![z; rows * nt * d];
-        let mut dmask = vec![z; rows];
+        let mut dfv = sc.get(rows * nv * d);
+        let mut dft = sc.get(rows * nt * d);
+        let mut dmask = sc.get(rows);
         for r in 0..rows {
             dfv[r * nv * d..(r + 1) * nv * d].copy_from_slice(&dz[r * zw..r * zw + nv * d]);
             let m = mask.map_or(E::one(), |m| m[r]);
@@ -833,8 +856,8 @@ impl FusionArch {
                 dmask[r] += *b * *f;
             }
         }
-        let mut dsv = vec![z; rows * nv * d];
-        let mut dst = vec![z; rows * nt * d];
+        let mut dsv = sc.get(rows * nv * d);
+        let mut dst = sc.get(rows * nt * d);
         self.block_bwd(
             &self.cross_t,
             p,
@@ -848,6 +871,7 @@ impl FusionArch {
             &mut dst,
             &mut dsv,
             &mut dmask,
+            sc,
         );
         self.block_bwd(
             &self.cross_v,
@@ -862,31 +886,34 @@ impl FusionArch {
             &mut dsv,
             &mut dst,
             &mut dmask,
+            sc,
         );
         for (blk, bc) in self.self_v.iter().zip(&c.self_v).rev() {
-            let mut dq = vec![z; rows * nv * d];
-            let mut dkv = vec![z; rows * nv * d];
+            let mut dq = sc.get(rows * nv * d);
+            let mut dkv = sc.get(rows * nv * d);
             self.block_bwd(
-                blk, p, rows, nv, nv, None, bc, &dsv, dp, &mut dq, &mut dkv, &mut dmask,
+                blk, p, rows, nv, nv, None, bc, &dsv, dp, &mut dq, &mut dkv, &mut dmask, sc,
             );
             for (a, b) in dq.iter_mut().zip(&dkv) {
                 *a += *b;
             }
-            dsv = dq;
+            sc.put(dkv);
+            sc.put(std::mem::replace(&mut dsv, dq));
         }
         for (blk, bc) in self.self_t.iter().zip(&c.self_t).rev() {
-            let mut dq = vec![z; rows * nt * d];
-            let mut dkv = vec![z; rows * nt * d];
+            let mut dq = sc.get(rows * nt * d);
+            let mut dkv = sc.get(rows * nt * d);
             self.block_bwd(
-                blk, p, rows, nt, nt, None, bc, &dst, dp, &mut dq, &mut dkv, &mut dmask,
+                blk, p, rows, nt, nt, None, bc, &dst, dp, &mut dq, &mut dkv, &mut dmask, sc,
             );
             for (a, b) in dq.iter_mut().zip(&dkv) {
                 *a += *b;
             }
-            dst = dq;
+            sc.put(dkv);
+            sc.put(std::mem::replace(&mut dst, dq));
         }
-        let mut dxv = vec![z; rows * nv];
-        let mut dxt = vec![z; rows * nt];
+        let mut dxv = sc.get(rows * nv);
+        let mut dxt = sc.get(rows * nt);
         self.tokenize_bwd(&c.xv, rows, nv, self.tok_v, p, &dsv, dp, &mut dxv);
         self.tokenize_bwd(&c.xt, rows, nt, self.tok_t, p, &dst, dp, &mut dxt);
         let w = self.in_dim();
@@ -937,7 +964,8 @@ pub struct FusionActor<E: Float = f32> {
     arch: Arc<FusionArch>,
     params: Params<E>,
     cfg: FusionActorConfig,
-    pool: Pool<FusionCache<E>>,
+    pool: Arc<Pool<FusionCache<E>>>,
+    scratch: Arc<Pool<Scratch<E>>>,
 }
 
 impl<E: Float> Clone for FusionActor<E> {
@@ -946,7 +974,8 @@ impl<E: Float> Clone for FusionActor<E> {
             arch: self.arch.clone(),
             params: self.params.clone(),
             cfg: self.cfg.clone(),
-            pool: Pool::default(),
+            pool: Arc::default(),
+            scratch: Arc::default(),
         }
     }
 }
@@ -985,16 +1014,20 @@ impl<E: Float> Network<E> for FusionActor<E> {
         }
         let (datas, rec) = Recorder::start(vec![x]);
         let p = self.params.shared();
-        let mut cache = FusionCache::default();
+        let mut cache = self.pool.take();
         self.arch.forward(&p, &datas[0], b, &mut cache);
         let out = cache.head.acts.last().expect("head output").clone();
         let arch = self.arch.clone();
+        let (pool, spool) = (self.pool.clone(), self.scratch.clone());
         rec.finish(
             out,
             (b, arch.out_dim()),
             Some(self.params.key()),
             move |dy, dxs, dp| {
-                arch.backward(&p, &cache, dy, dp, &mut dxs[0]);
+                let mut sc = spool.take();
+                arch.backward(&p, &cache, dy, dp, &mut dxs[0], &mut sc);
+                spool.give(sc);
+                pool.give(cache);
             },
         )
     }

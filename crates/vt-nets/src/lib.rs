@@ -48,6 +48,9 @@ mod network;
 mod params;
 mod tape;
 
+/// The dfdx version the networks are built on (use it to name tensors, tapes and ops).
+pub use dfdx;
+
 pub use adam::{Adam, AdamConfig};
 pub use conformance::{check_network, LinearNet};
 pub use critic::{Critic, CriticConfig};
