@@ -3,10 +3,11 @@
 //! Medians over repetitions (the machine is shared: medians are less noisy than means).
 
 use anyhow::Context;
-use vt_nets::dfdx::prelude::*;
 use std::time::Instant;
+use vt_nets::dfdx::prelude::*;
 use vt_nets::{
-    batch_from_slice, matched_mlp_config, taped, ActorConfig, AdamConfig, CriticConfig, FusionActorConfig, Network,
+    batch_from_slice, matched_mlp_config, taped, ActorConfig, AdamConfig, CriticConfig,
+    FusionActorConfig, Network,
 };
 
 /// Arguments of `bench-nets`.
@@ -28,11 +29,19 @@ pub struct Args {
     /// networks' own kernels are single-threaded).
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
+    /// Which measurements: `all`, `fusion` (inference + training step) or `critic`.
+    #[arg(long, default_value = "all")]
+    pub only: String,
+    /// Fusion-actor config overrides as JSON (e.g. `'{"d_model": 32}'`); defaults otherwise.
+    #[arg(long)]
+    pub fusion: Option<String>,
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
+/// (median, minimum) of the timings. The minimum is the best estimate of the uncontended cost
+/// on a shared machine; the median is what a run of typical load sees.
+fn stats(mut v: Vec<f64>) -> (f64, f64) {
     v.sort_by(|a, b| a.partial_cmp(b).expect("finite timings"));
-    v[v.len() / 2]
+    (v[v.len() / 2], v[0])
 }
 
 fn seq(n: usize, k: f32) -> Vec<f32> {
@@ -40,7 +49,7 @@ fn seq(n: usize, k: f32) -> Vec<f32> {
 }
 
 /// Median single-observation `act` time, µs.
-fn infer_us(net: &dyn Network, reps: usize) -> anyhow::Result<f64> {
+fn infer_us(net: &dyn Network, reps: usize) -> anyhow::Result<(f64, f64)> {
     let obs = seq(net.in_dim(), 0.37);
     let mut out = vec![0.0f32; net.out_dim()];
     for _ in 0..50 {
@@ -52,11 +61,11 @@ fn infer_us(net: &dyn Network, reps: usize) -> anyhow::Result<f64> {
         net.act(&obs, &mut out)?;
         t.push(t0.elapsed().as_secs_f64() * 1e6);
     }
-    Ok(median(t))
+    Ok(stats(t))
 }
 
 /// Median `forward_taped + Σ c·y + backward + Adam` at `batch`, ms.
-fn actor_step_ms(net: &mut dyn Network, batch: usize, reps: usize) -> anyhow::Result<f64> {
+fn actor_step_ms(net: &mut dyn Network, batch: usize, reps: usize) -> anyhow::Result<(f64, f64)> {
     let dev = Cpu::default();
     let x = batch_from_slice(&dev, &seq(batch * net.in_dim(), 0.013), batch, net.in_dim())?;
     let c = seq(batch * net.out_dim(), 0.7);
@@ -72,11 +81,11 @@ fn actor_step_ms(net: &mut dyn Network, batch: usize, reps: usize) -> anyhow::Re
             t.push(t0.elapsed().as_secs_f64() * 1e3);
         }
     }
-    Ok(median(t))
+    Ok(stats(t))
 }
 
 /// Median critic step: Q(s, a) + MSE to fixed targets + backward + Adam at `batch`, ms.
-fn critic_step_ms(cfg: &CriticConfig, batch: usize, reps: usize) -> anyhow::Result<f64> {
+fn critic_step_ms(cfg: &CriticConfig, batch: usize, reps: usize) -> anyhow::Result<(f64, f64)> {
     let dev = Cpu::default();
     let mut critic = cfg.build::<f32>(1)?;
     let s = batch_from_slice(&dev, &seq(batch * cfg.obs_dim, 0.011), batch, cfg.obs_dim)?;
@@ -94,14 +103,28 @@ fn critic_step_ms(cfg: &CriticConfig, batch: usize, reps: usize) -> anyhow::Resu
             t.push(t0.elapsed().as_secs_f64() * 1e3);
         }
     }
-    Ok(median(t))
+    Ok(stats(t))
 }
 
 /// Median MADDPG-style actor update: μ(s) taped into the critic, −mean Q, backward, Adam.
-fn maddpg_actor_step_ms(actor: &mut dyn Network, ccfg: &CriticConfig, batch: usize, reps: usize) -> anyhow::Result<f64> {
+fn maddpg_actor_step_ms(
+    actor: &mut dyn Network,
+    ccfg: &CriticConfig,
+    batch: usize,
+    reps: usize,
+) -> anyhow::Result<(f64, f64)> {
     let dev = Cpu::default();
-    let critic = CriticConfig { act_dim: actor.out_dim(), ..ccfg.clone() }.build::<f32>(2)?;
-    let obs = batch_from_slice(&dev, &seq(batch * actor.in_dim(), 0.013), batch, actor.in_dim())?;
+    let critic = CriticConfig {
+        act_dim: actor.out_dim(),
+        ..ccfg.clone()
+    }
+    .build::<f32>(2)?;
+    let obs = batch_from_slice(
+        &dev,
+        &seq(batch * actor.in_dim(), 0.013),
+        batch,
+        actor.in_dim(),
+    )?;
     let s = batch_from_slice(&dev, &seq(batch * ccfg.obs_dim, 0.011), batch, ccfg.obs_dim)?;
     let mut adam = AdamConfig::default().build::<f32>(actor.num_params())?;
     let mut t = Vec::with_capacity(reps);
@@ -116,37 +139,73 @@ fn maddpg_actor_step_ms(actor: &mut dyn Network, ccfg: &CriticConfig, batch: usi
             t.push(t0.elapsed().as_secs_f64() * 1e3);
         }
     }
-    Ok(median(t))
+    Ok(stats(t))
 }
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    anyhow::ensure!(args.batch > 0 && args.train_reps > 0 && args.infer_reps > 0, "--batch, --train-reps and --infer-reps must be > 0");
+    anyhow::ensure!(
+        args.batch > 0 && args.train_reps > 0 && args.infer_reps > 0,
+        "--batch, --train-reps and --infer-reps must be > 0"
+    );
     anyhow::ensure!(args.threads > 0, "--threads must be > 0");
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads).build().context("building the rayon pool")?;
+    anyhow::ensure!(
+        ["all", "fusion", "critic"].contains(&args.only.as_str()),
+        "--only `{}`: expected all, fusion or critic",
+        args.only
+    );
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads)
+        .build()
+        .context("building the rayon pool")?;
     let report = pool.install(|| -> anyhow::Result<serde_json::Value> {
-        let fcfg = FusionActorConfig::default();
+        let fcfg: FusionActorConfig = match &args.fusion {
+            Some(j) => serde_json::from_str(j).with_context(|| format!("--fusion `{j}`"))?,
+            None => FusionActorConfig::default(),
+        };
         let ccfg = CriticConfig::default();
         let mut fusion = fcfg.build::<f32>(1)?;
         let mcfg = matched_mlp_config(&fcfg);
         let mut matched = mcfg.build::<f32>(1)?;
         let arm = ActorConfig::default().build::<f32>(1)?;
-        tracing::info!("fusion actor: {} params; matched MLP {:?}: {} params", fusion.num_params(), mcfg.hidden, matched.num_params());
-        let fusion_infer_us = infer_us(&fusion, args.infer_reps)?;
-        let matched_mlp_infer_us = infer_us(&matched, args.infer_reps)?;
-        let arm_actor_infer_us = infer_us(&arm, args.infer_reps)?;
-        let fusion_train_step_ms = actor_step_ms(&mut fusion, args.batch, args.train_reps)?;
-        let matched_mlp_train_step_ms = actor_step_ms(&mut matched, args.batch, args.train_reps)?;
-        let critic_train_step_ms = critic_step_ms(&ccfg, args.batch, args.train_reps)?;
-        let fusion_maddpg_actor_step_ms = maddpg_actor_step_ms(&mut fusion, &ccfg, args.batch, args.train_reps)?;
-        Ok(serde_json::json!({
-            "fusion_infer_us": fusion_infer_us,
-            "fusion_train_step_ms": fusion_train_step_ms,
-            "critic_train_step_ms": critic_train_step_ms,
-            "fusion_maddpg_actor_step_ms": fusion_maddpg_actor_step_ms,
-            "matched_mlp_infer_us": matched_mlp_infer_us,
-            "matched_mlp_train_step_ms": matched_mlp_train_step_ms,
-            "arm_actor_infer_us": arm_actor_infer_us,
+        tracing::info!(
+            "fusion actor: {} params; matched MLP {:?}: {} params",
+            fusion.num_params(),
+            mcfg.hidden,
+            matched.num_params()
+        );
+        let mut out = serde_json::Map::new();
+        let mut put = |k: &str, (med, min): (f64, f64)| {
+            out.insert(k.to_string(), serde_json::json!(med));
+            out.insert(format!("{k}_min"), serde_json::json!(min));
+        };
+        let all = args.only == "all";
+        if all || args.only == "fusion" {
+            put("fusion_infer_us", infer_us(&fusion, args.infer_reps)?);
+            put(
+                "fusion_train_step_ms",
+                actor_step_ms(&mut fusion, args.batch, args.train_reps)?,
+            );
+        }
+        if all || args.only == "critic" {
+            put(
+                "critic_train_step_ms",
+                critic_step_ms(&ccfg, args.batch, args.train_reps)?,
+            );
+        }
+        if all {
+            put(
+                "fusion_maddpg_actor_step_ms",
+                maddpg_actor_step_ms(&mut fusion, &ccfg, args.batch, args.train_reps)?,
+            );
+            put("matched_mlp_infer_us", infer_us(&matched, args.infer_reps)?);
+            put(
+                "matched_mlp_train_step_ms",
+                actor_step_ms(&mut matched, args.batch, args.train_reps)?,
+            );
+            put("arm_actor_infer_us", infer_us(&arm, args.infer_reps)?);
+        }
+        let extra = serde_json::json!({
             "fusion_params": fusion.num_params(),
             "matched_mlp_params": matched.num_params(),
             "matched_mlp_hidden": mcfg.hidden,
@@ -155,7 +214,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "threads": args.threads,
             "fusion_config": fcfg,
             "critic_config": ccfg,
-        }))
+        });
+        if let serde_json::Value::Object(m) = extra {
+            out.extend(m);
+        }
+        Ok(serde_json::Value::Object(out))
     })?;
     if args.json {
         println!("{report}");

@@ -257,46 +257,84 @@ impl AttnDims {
     }
 }
 
+/// Copies head `h` of rows `r0..r0+n` of a `(·, d)` matrix into `out (n × dh)` and, transposed,
+/// into `out_t (dh × n)`.
+fn gather_head<E: Float>(
+    m: &[E],
+    r0: usize,
+    n: usize,
+    d: usize,
+    c0: usize,
+    dh: usize,
+    out: &mut [E],
+    out_t: &mut [E],
+) {
+    for j in 0..n {
+        let src = &m[(r0 + j) * d + c0..(r0 + j) * d + c0 + dh];
+        let dst = &mut out[j * dh..(j + 1) * dh];
+        for (t, (o, v)) in dst.iter_mut().zip(src).enumerate() {
+            *o = *v;
+            out_t[t * n + j] = *v;
+        }
+    }
+}
+
+/// `y = a · x`.
+#[inline(always)]
+fn scaled<E: Float>(y: &mut [E], a: E, x: &[E]) {
+    for (u, v) in y.iter_mut().zip(x) {
+        *u = a * *v;
+    }
+}
+
+/// `y += a · x` (the loop every attention product reduces to; vectorises).
+#[inline(always)]
+fn axpy<E: Float>(y: &mut [E], a: E, x: &[E]) {
+    for (u, v) in y.iter_mut().zip(x) {
+        *u += a * *v;
+    }
+}
+
 /// Multi-head scaled-dot-product attention core on projected `q (B·nq × D)`, `k`, `v
 /// (B·nk × D)`, all contiguous: `o = softmax(q kᵀ / √dh) v` per sample and head. Caches the
-/// attention weights `p (B·H·nq·nk)`.
+/// attention weights `p (B·H·nq·nk)`, row `(b, h, i)` contiguous over the keys.
+///
+/// Per (sample, head) the head's K is gathered transposed, so every product is an axpy over
+/// keys or over the head width: no horizontal sums, which dominated a dot-product version.
 pub(crate) fn attn_fwd<E: Float>(a: AttnDims, q: &[E], k: &[E], v: &[E], p: &mut [E], o: &mut [E]) {
     let d = a.width();
-    let scale = E::one() / E::of(a.dh as f64).sqrt();
+    let (h, dh, nq, nk) = (a.heads, a.dh, a.nq, a.nk);
+    let scale = E::one() / E::of(dh as f64).sqrt();
+    let mut kh = vec![E::zero(); nk * dh];
+    let mut kt = vec![E::zero(); nk * dh];
+    let mut vh = vec![E::zero(); nk * dh];
+    let mut vt = vec![E::zero(); nk * dh];
     for b in 0..a.batch {
-        for h in 0..a.heads {
-            let c0 = h * a.dh;
-            for i in 0..a.nq {
-                let qi = &q[(b * a.nq + i) * d + c0..(b * a.nq + i) * d + c0 + a.dh];
-                let prow = &mut p[((b * a.heads + h) * a.nq + i) * a.nk
-                    ..((b * a.heads + h) * a.nq + i + 1) * a.nk];
-                let mut mx = E::of(f64::NEG_INFINITY);
-                for (j, pj) in prow.iter_mut().enumerate() {
-                    let kj = &k[(b * a.nk + j) * d + c0..(b * a.nk + j) * d + c0 + a.dh];
-                    let mut s = E::zero();
-                    for t in 0..a.dh {
-                        s += qi[t] * kj[t];
-                    }
-                    let s = s * scale;
-                    *pj = s;
-                    mx = mx.max(s);
+        for hh in 0..h {
+            let c0 = hh * dh;
+            gather_head(k, b * nk, nk, d, c0, dh, &mut kh, &mut kt);
+            gather_head(v, b * nk, nk, d, c0, dh, &mut vh, &mut vt);
+            for i in 0..nq {
+                let qi = &q[(b * nq + i) * d + c0..(b * nq + i) * d + c0 + dh];
+                let row = &mut p[((b * h + hh) * nq + i) * nk..((b * h + hh) * nq + i + 1) * nk];
+                scaled(row, qi[0] * scale, &kt[..nk]);
+                for (t, qv) in qi.iter().enumerate().skip(1) {
+                    axpy(row, *qv * scale, &kt[t * nk..(t + 1) * nk]);
                 }
+                let mx = row.iter().fold(E::of(f64::NEG_INFINITY), |m, x| m.max(*x));
                 let mut sum = E::zero();
-                for pj in prow.iter_mut() {
-                    *pj = (*pj - mx).exp();
-                    sum += *pj;
+                for x in row.iter_mut() {
+                    *x = (*x - mx).exp();
+                    sum += *x;
                 }
                 let inv = E::one() / sum;
-                for pj in prow.iter_mut() {
-                    *pj *= inv;
+                for x in row.iter_mut() {
+                    *x *= inv;
                 }
-                let oi = &mut o[(b * a.nq + i) * d + c0..(b * a.nq + i) * d + c0 + a.dh];
-                oi.fill(E::zero());
-                for (j, pj) in prow.iter().enumerate() {
-                    let vj = &v[(b * a.nk + j) * d + c0..(b * a.nk + j) * d + c0 + a.dh];
-                    for t in 0..a.dh {
-                        oi[t] += *pj * vj[t];
-                    }
+                let oi = &mut o[(b * nq + i) * d + c0..(b * nq + i) * d + c0 + dh];
+                scaled(oi, row[0], &vh[..dh]);
+                for (j, pj) in row.iter().enumerate().skip(1) {
+                    axpy(oi, *pj, &vh[j * dh..(j + 1) * dh]);
                 }
             }
         }
@@ -318,43 +356,52 @@ pub(crate) fn attn_bwd<E: Float>(
     ds: &mut Vec<E>,
 ) {
     let d = a.width();
-    let scale = E::one() / E::of(a.dh as f64).sqrt();
-    dq.fill(E::zero());
+    let (h, dh, nq, nk) = (a.heads, a.dh, a.nq, a.nk);
+    let scale = E::one() / E::of(dh as f64).sqrt();
+    ds.clear();
+    ds.resize(nk, E::zero());
+    let mut kh = vec![E::zero(); nk * dh];
+    let mut kt = vec![E::zero(); nk * dh];
+    let mut vh = vec![E::zero(); nk * dh];
+    let mut vt = vec![E::zero(); nk * dh];
     dk.fill(E::zero());
     dv.fill(E::zero());
-    ds.resize(a.nk, E::zero());
     for b in 0..a.batch {
-        for h in 0..a.heads {
-            let c0 = h * a.dh;
-            for i in 0..a.nq {
-                let prow = &p[((b * a.heads + h) * a.nq + i) * a.nk
-                    ..((b * a.heads + h) * a.nq + i + 1) * a.nk];
-                let doi = &d_o[(b * a.nq + i) * d + c0..(b * a.nq + i) * d + c0 + a.dh];
-                // dP_ij = do_i · v_j ; dv_j += P_ij do_i
-                let mut dot = E::zero();
-                for j in 0..a.nk {
-                    let vr = (b * a.nk + j) * d + c0;
-                    let vj = &v[vr..vr + a.dh];
-                    let mut s = E::zero();
-                    for t in 0..a.dh {
-                        s += doi[t] * vj[t];
-                    }
-                    ds[j] = s;
-                    dot += s * prow[j];
-                    let dvj = &mut dv[vr..vr + a.dh];
-                    for t in 0..a.dh {
-                        dvj[t] += prow[j] * doi[t];
-                    }
+        for hh in 0..h {
+            let c0 = hh * dh;
+            gather_head(k, b * nk, nk, d, c0, dh, &mut kh, &mut kt);
+            gather_head(v, b * nk, nk, d, c0, dh, &mut vh, &mut vt);
+            for i in 0..nq {
+                let r = (b * nq + i) * d + c0;
+                let row = &p[((b * h + hh) * nq + i) * nk..((b * h + hh) * nq + i + 1) * nk];
+                let doi = &d_o[r..r + dh];
+                // dP_i = do_i · Vᵀ (axpy over keys); dV_j += P_ij do_i
+                scaled(ds, doi[0], &vt[..nk]);
+                for (t, g) in doi.iter().enumerate().skip(1) {
+                    axpy(ds, *g, &vt[t * nk..(t + 1) * nk]);
+                }
+                for (j, pj) in row.iter().enumerate() {
+                    let rr = (b * nk + j) * d + c0;
+                    axpy(&mut dv[rr..rr + dh], *pj, doi);
                 }
                 // dS_ij = P_ij (dP_ij − Σ_j' P_ij' dP_ij') · scale
-                let qr = (b * a.nq + i) * d + c0;
-                for j in 0..a.nk {
-                    let g = prow[j] * (ds[j] - dot) * scale;
-                    let kr = (b * a.nk + j) * d + c0;
-                    for t in 0..a.dh {
-                        dq[qr + t] += g * k[kr + t];
-                        dk[kr + t] += g * q[qr + t];
+                let dot = row
+                    .iter()
+                    .zip(ds.iter())
+                    .fold(E::zero(), |s, (x, y)| s + *x * *y);
+                for (g, pj) in ds.iter_mut().zip(row) {
+                    *g = *pj * (*g - dot) * scale;
+                }
+                // dq_i = Σ_j dS_ij k_j ; dk_j += dS_ij q_i
+                let qi = &q[r..r + dh];
+                let dqi = &mut dq[r..r + dh];
+                scaled(dqi, ds[0], &kh[..dh]);
+                for (j, g) in ds.iter().enumerate() {
+                    if j > 0 {
+                        axpy(dqi, *g, &kh[j * dh..(j + 1) * dh]);
                     }
+                    let rr = (b * nk + j) * d + c0;
+                    axpy(&mut dk[rr..rr + dh], *g, qi);
                 }
             }
         }
