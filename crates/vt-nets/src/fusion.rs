@@ -300,8 +300,7 @@ struct BlockCache<E> {
     xq: Vec<E>,
     xkv: Vec<E>,
     q: Vec<E>,
-    k: Vec<E>,
-    v: Vec<E>,
+    kv: Vec<E>,
     p: Vec<E>,
     o: Vec<E>,
     a_pre: Vec<E>,
@@ -355,78 +354,25 @@ fn resize<E: Float>(v: &mut Vec<E>, n: usize) {
     v.resize(n, E::zero());
 }
 
-/// `y (rows × D) = b + x (rows × D) · W[:, c0..c0+D]` where W is `(D, 3D)` at `w`.
-fn proj_fwd<E: Float>(
-    x: &[E],
-    rows: usize,
-    d: usize,
-    p: &[E],
-    w: usize,
-    b: usize,
-    c0: usize,
-    y: &mut Vec<E>,
-) {
-    resize(y, rows * d);
-    for r in 0..rows {
-        y[r * d..(r + 1) * d].copy_from_slice(&p[b + c0..b + c0 + d]);
-    }
-    gemm(
-        rows,
-        d,
-        d,
-        x,
-        (d, 1),
-        &p[w + c0..],
-        (3 * d, 1),
-        E::one(),
-        y,
-        d,
-    );
+/// `y (rows × n) = b[c0..c0+n] + x (rows × D) · W[:, c0..c0+n]` where W is `(D, 3D)` at `w`
+/// (columns 0..D are the query projection, D..3D the key and value projections).
+#[allow(clippy::too_many_arguments)]
+fn proj_fwd<E: Float>(x: &[E], rows: usize, d: usize, n: usize, p: &[E], w: usize, b: usize, c0: usize, y: &mut Vec<E>) {
+    resize(y, rows * n);
+    gemm(rows, d, n, x, (d, 1), &p[w + c0..], (3 * d, 1), E::zero(), y, n);
+    crate::kernels::add_rows(y, rows, n, &p[b + c0..b + c0 + n]);
 }
 
-/// Backward of [`proj_fwd`]: dW[:, c0..] += xᵀ dy, db[c0..] += Σ dy, dx += dy Wᵀ.
+/// Backward of [`proj_fwd`]: dW[:, c0..c0+n] += xᵀ dy, db[c0..] += Σ dy, dx += dy Wᵀ.
 #[allow(clippy::too_many_arguments)]
-fn proj_bwd<E: Float>(
-    x: &[E],
-    rows: usize,
-    d: usize,
-    p: &[E],
-    w: usize,
-    b: usize,
-    c0: usize,
-    dy: &[E],
-    dp: &mut [E],
-    dx: &mut [E],
-) {
-    gemm(
-        d,
-        rows,
-        d,
-        x,
-        (1, d),
-        dy,
-        (d, 1),
-        E::one(),
-        &mut dp[w + c0..],
-        3 * d,
-    );
-    for r in 0..rows {
-        for j in 0..d {
-            dp[b + c0 + j] += dy[r * d + j];
+fn proj_bwd<E: Float>(x: &[E], rows: usize, d: usize, n: usize, p: &[E], w: usize, b: usize, c0: usize, dy: &[E], dp: &mut [E], dx: &mut [E]) {
+    gemm(d, rows, n, x, (1, d), dy, (n, 1), E::one(), &mut dp[w + c0..], 3 * d);
+    for row in dy[..rows * n].chunks_exact(n) {
+        for (g, v) in dp[b + c0..b + c0 + n].iter_mut().zip(row) {
+            *g += *v;
         }
     }
-    gemm(
-        rows,
-        d,
-        d,
-        dy,
-        (d, 1),
-        &p[w + c0..],
-        (1, 3 * d),
-        E::one(),
-        dx,
-        d,
-    );
+    gemm(rows, n, d, dy, (n, 1), &p[w + c0..], (1, 3 * d), E::one(), dx, d);
 }
 
 impl FusionArch {
@@ -496,6 +442,7 @@ impl FusionArch {
         rows: usize,
         nq: usize,
         nk: usize,
+        is_self: bool,
         mask: Option<&[E]>,
         c: &mut BlockCache<E>,
     ) {
@@ -508,12 +455,12 @@ impl FusionArch {
             heads: self.heads,
             dh: d / self.heads,
         };
-        proj_fwd(&c.xq, mq, d, p, blk.w_in, blk.b_in, 0, &mut c.q);
-        proj_fwd(&c.xkv, rows * nk, d, p, blk.w_in, blk.b_in, d, &mut c.k);
-        proj_fwd(&c.xkv, rows * nk, d, p, blk.w_in, blk.b_in, 2 * d, &mut c.v);
+        proj_fwd(&c.xq, mq, d, d, p, blk.w_in, blk.b_in, 0, &mut c.q);
+        let xkv = if is_self { &c.xq } else { &c.xkv };
+        proj_fwd(xkv, rows * nk, d, 2 * d, p, blk.w_in, blk.b_in, d, &mut c.kv);
         resize(&mut c.p, rows * self.heads * nq * nk);
         resize(&mut c.o, mq * d);
-        attn_fwd(a, &c.q, &c.k, &c.v, &mut c.p, &mut c.o);
+        attn_fwd(a, &c.q, &c.kv, &mut c.p, &mut c.o);
         resize(&mut c.r1, mq * d);
         linear_fwd(
             &c.o,
@@ -609,6 +556,7 @@ impl FusionArch {
         rows: usize,
         nq: usize,
         nk: usize,
+        is_self: bool,
         mask: Option<&[E]>,
         c: &BlockCache<E>,
         dout: &[E],
@@ -732,16 +680,13 @@ impl FusionArch {
             dh: d / self.heads,
         };
         let mut dq = sc.get(mq * d);
-        let mut dk = sc.get(mk * d);
-        let mut dv = sc.get(mk * d);
+        let mut dkv = sc.get(mk * 2 * d);
         let mut ds = sc.get(0);
-        attn_bwd(
-            a, &c.q, &c.k, &c.v, &c.p, &d_o, &mut dq, &mut dk, &mut dv, &mut ds,
-        );
-        proj_bwd(&c.xq, mq, d, p, blk.w_in, blk.b_in, 0, &dq, dp, dxq);
-        proj_bwd(&c.xkv, mk, d, p, blk.w_in, blk.b_in, d, &dk, dp, dxkv);
-        proj_bwd(&c.xkv, mk, d, p, blk.w_in, blk.b_in, 2 * d, &dv, dp, dxkv);
-        for b in [dh1, dr1, d_o, dq, dk, dv, ds] {
+        attn_bwd(a, &c.q, &c.kv, &c.p, &d_o, &mut dq, &mut dkv, &mut ds);
+        proj_bwd(&c.xq, mq, d, d, p, blk.w_in, blk.b_in, 0, &dq, dp, dxq);
+        let xkv = if is_self { &c.xq } else { &c.xkv };
+        proj_bwd(xkv, mk, d, 2 * d, p, blk.w_in, blk.b_in, d, &dkv, dp, dxkv);
+        for b in [dh1, dr1, d_o, dq, dkv, ds] {
             sc.put(b);
         }
     }
@@ -777,15 +722,13 @@ impl FusionArch {
         let mut sv = tv.clone();
         for (blk, bc) in self.self_v.iter().zip(c.self_v.iter_mut()) {
             bc.xq.clone_from(&sv);
-            bc.xkv.clone_from(&sv);
-            self.block_fwd(blk, p, rows, nv, nv, None, bc);
+            self.block_fwd(blk, p, rows, nv, nv, true, None, bc);
             sv.clone_from(&bc.out);
         }
         let mut st = tt.clone();
         for (blk, bc) in self.self_t.iter().zip(c.self_t.iter_mut()) {
             bc.xq.clone_from(&st);
-            bc.xkv.clone_from(&st);
-            self.block_fwd(blk, p, rows, nt, nt, None, bc);
+            self.block_fwd(blk, p, rows, nt, nt, true, None, bc);
             st.clone_from(&bc.out);
         }
         c.tv = tv;
@@ -799,13 +742,13 @@ impl FusionArch {
             p,
             rows,
             nv,
-            nt,
+            nt, false,
             mask.as_deref(),
             &mut c.cross_v,
         );
         c.cross_t.xq = st;
         c.cross_t.xkv = sv;
-        self.block_fwd(&self.cross_t, p, rows, nt, nv, None, &mut c.cross_t);
+        self.block_fwd(&self.cross_t, p, rows, nt, nv, false, None, &mut c.cross_t);
         let zw = (nv + nt) * d;
         resize(&mut c.z, rows * zw);
         for r in 0..rows {
@@ -863,7 +806,7 @@ impl FusionArch {
             p,
             rows,
             nt,
-            nv,
+            nv, false,
             None,
             &c.cross_t,
             &dft,
@@ -878,7 +821,7 @@ impl FusionArch {
             p,
             rows,
             nv,
-            nt,
+            nt, false,
             mask,
             &c.cross_v,
             &dfv,
@@ -892,7 +835,7 @@ impl FusionArch {
             let mut dq = sc.get(rows * nv * d);
             let mut dkv = sc.get(rows * nv * d);
             self.block_bwd(
-                blk, p, rows, nv, nv, None, bc, &dsv, dp, &mut dq, &mut dkv, &mut dmask, sc,
+                blk, p, rows, nv, nv, true, None, bc, &dsv, dp, &mut dq, &mut dkv, &mut dmask, sc,
             );
             for (a, b) in dq.iter_mut().zip(&dkv) {
                 *a += *b;
@@ -904,7 +847,7 @@ impl FusionArch {
             let mut dq = sc.get(rows * nt * d);
             let mut dkv = sc.get(rows * nt * d);
             self.block_bwd(
-                blk, p, rows, nt, nt, None, bc, &dst, dp, &mut dq, &mut dkv, &mut dmask, sc,
+                blk, p, rows, nt, nt, true, None, bc, &dst, dp, &mut dq, &mut dkv, &mut dmask, sc,
             );
             for (a, b) in dq.iter_mut().zip(&dkv) {
                 *a += *b;

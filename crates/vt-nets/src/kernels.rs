@@ -82,10 +82,19 @@ pub(crate) fn linear_fwd<E: Float>(
     b: &[E],
     y: &mut [E],
 ) {
-    for r in 0..rows {
-        y[r * o..(r + 1) * o].copy_from_slice(&b[..o]);
+    gemm(rows, i, o, x, (i, 1), w, (o, 1), E::zero(), y, o);
+    add_rows(y, rows, o, &b[..o]);
+}
+
+/// Adds `b` to each of the `rows` rows of `y` (row width `o`). (Written as an add, not a copy,
+/// so small rows do not become `memcpy` calls.)
+#[inline]
+pub(crate) fn add_rows<E: Float>(y: &mut [E], rows: usize, o: usize, b: &[E]) {
+    for row in y[..rows * o].chunks_exact_mut(o) {
+        for (u, v) in row.iter_mut().zip(b) {
+            *u += *v;
+        }
     }
-    gemm(rows, i, o, x, (i, 1), w, (o, 1), E::one(), y, o);
 }
 
 /// Backward of [`linear_fwd`]: `dW += xᵀ·dy`, `db += Σ_rows dy`, and (if given)
@@ -245,6 +254,7 @@ pub(crate) fn layer_norm_bwd<E: Float>(
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct AttnDims {
     pub batch: usize,
+    /// Keys and values share one buffer of row width `2·D`: keys in columns 0..D, values in D..2D.
     pub nq: usize,
     pub nk: usize,
     pub heads: usize,
@@ -295,13 +305,13 @@ fn axpy<E: Float>(y: &mut [E], a: E, x: &[E]) {
     }
 }
 
-/// Multi-head scaled-dot-product attention core on projected `q (B·nq × D)`, `k`, `v
-/// (B·nk × D)`, all contiguous: `o = softmax(q kᵀ / √dh) v` per sample and head. Caches the
+/// Multi-head scaled-dot-product attention core on projected `q (B·nq × D)` and `kv (B·nk × 2D)`
+/// (keys | values), contiguous: `o = softmax(q kᵀ / √dh) v` per sample and head. Caches the
 /// attention weights `p (B·H·nq·nk)`, row `(b, h, i)` contiguous over the keys.
 ///
 /// Per (sample, head) the head's K is gathered transposed, so every product is an axpy over
 /// keys or over the head width: no horizontal sums, which dominated a dot-product version.
-pub(crate) fn attn_fwd<E: Float>(a: AttnDims, q: &[E], k: &[E], v: &[E], p: &mut [E], o: &mut [E]) {
+pub(crate) fn attn_fwd<E: Float>(a: AttnDims, q: &[E], kv: &[E], p: &mut [E], o: &mut [E]) {
     let d = a.width();
     let (h, dh, nq, nk) = (a.heads, a.dh, a.nq, a.nk);
     let scale = E::one() / E::of(dh as f64).sqrt();
@@ -312,8 +322,8 @@ pub(crate) fn attn_fwd<E: Float>(a: AttnDims, q: &[E], k: &[E], v: &[E], p: &mut
     for b in 0..a.batch {
         for hh in 0..h {
             let c0 = hh * dh;
-            gather_head(k, b * nk, nk, d, c0, dh, &mut kh, &mut kt);
-            gather_head(v, b * nk, nk, d, c0, dh, &mut vh, &mut vt);
+            gather_head(kv, b * nk, nk, 2 * d, c0, dh, &mut kh, &mut kt);
+            gather_head(&kv[d..], b * nk, nk, 2 * d, c0, dh, &mut vh, &mut vt);
             for i in 0..nq {
                 let qi = &q[(b * nq + i) * d + c0..(b * nq + i) * d + c0 + dh];
                 let row = &mut p[((b * h + hh) * nq + i) * nk..((b * h + hh) * nq + i + 1) * nk];
@@ -341,18 +351,16 @@ pub(crate) fn attn_fwd<E: Float>(a: AttnDims, q: &[E], k: &[E], v: &[E], p: &mut
     }
 }
 
-/// Backward of [`attn_fwd`]: given `do (B·nq × D)`, overwrites `dq`, `dk`, `dv`.
+/// Backward of [`attn_fwd`]: given `do (B·nq × D)`, overwrites `dq (B·nq × D)` and `dkv (B·nk × 2D)`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn attn_bwd<E: Float>(
     a: AttnDims,
     q: &[E],
-    k: &[E],
-    v: &[E],
+    kv: &[E],
     p: &[E],
     d_o: &[E],
     dq: &mut [E],
-    dk: &mut [E],
-    dv: &mut [E],
+    dkv: &mut [E],
     ds: &mut Vec<E>,
 ) {
     let d = a.width();
@@ -364,13 +372,12 @@ pub(crate) fn attn_bwd<E: Float>(
     let mut kt = vec![E::zero(); nk * dh];
     let mut vh = vec![E::zero(); nk * dh];
     let mut vt = vec![E::zero(); nk * dh];
-    dk.fill(E::zero());
-    dv.fill(E::zero());
+    dkv.fill(E::zero());
     for b in 0..a.batch {
         for hh in 0..h {
             let c0 = hh * dh;
-            gather_head(k, b * nk, nk, d, c0, dh, &mut kh, &mut kt);
-            gather_head(v, b * nk, nk, d, c0, dh, &mut vh, &mut vt);
+            gather_head(kv, b * nk, nk, 2 * d, c0, dh, &mut kh, &mut kt);
+            gather_head(&kv[d..], b * nk, nk, 2 * d, c0, dh, &mut vh, &mut vt);
             for i in 0..nq {
                 let r = (b * nq + i) * d + c0;
                 let row = &p[((b * h + hh) * nq + i) * nk..((b * h + hh) * nq + i + 1) * nk];
@@ -381,8 +388,8 @@ pub(crate) fn attn_bwd<E: Float>(
                     axpy(ds, *g, &vt[t * nk..(t + 1) * nk]);
                 }
                 for (j, pj) in row.iter().enumerate() {
-                    let rr = (b * nk + j) * d + c0;
-                    axpy(&mut dv[rr..rr + dh], *pj, doi);
+                    let rr = (b * nk + j) * 2 * d + d + c0;
+                    axpy(&mut dkv[rr..rr + dh], *pj, doi);
                 }
                 // dS_ij = P_ij (dP_ij − Σ_j' P_ij' dP_ij') · scale
                 let dot = row
@@ -400,8 +407,8 @@ pub(crate) fn attn_bwd<E: Float>(
                     if j > 0 {
                         axpy(dqi, *g, &kh[j * dh..(j + 1) * dh]);
                     }
-                    let rr = (b * nk + j) * d + c0;
-                    axpy(&mut dk[rr..rr + dh], *g, qi);
+                    let rr = (b * nk + j) * 2 * d + c0;
+                    axpy(&mut dkv[rr..rr + dh], *g, qi);
                 }
             }
         }
