@@ -1,6 +1,7 @@
-//! `vt-magic bench-nets`: timings of the networks (single-sample inference; forward + backward
-//! + Adam at batch 256) for the default finger fusion actor and the default grasp critic.
-//! Medians over repetitions (the machine is shared: medians are less noisy than means).
+//! `vt-magic bench-nets`: timings of the networks (single-sample inference; forward, backward
+//! and Adam at batch 256) for the default finger fusion actor and the default grasp critic.
+//! Each key is the median over repetitions, `<key>_min` the fastest repetition (on a shared
+//! machine the minimum is the best estimate of the uncontended cost).
 
 use anyhow::Context;
 use std::time::Instant;

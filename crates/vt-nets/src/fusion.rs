@@ -57,8 +57,9 @@ pub struct FusionActorConfig {
     pub ffn_hidden: usize,
     /// Self-attention blocks per modality, the "primary cortex" (default: 1, as Fig. 3).
     pub self_layers: usize,
-    /// Hidden widths of the head over the concatenated fused streams (default: `[64]`; `[]` is
-    /// the paper's single fully connected layer).
+    /// Hidden widths of the head over the concatenated fused streams (default: `[]`, the
+    /// paper's "mapped through a fully connected layer"; the attention blocks' feed-forward
+    /// sublayers supply the nonlinearity. `[64]` costs ~10 % more per training step).
     pub head_hidden: Vec<usize>,
     /// Activation of the feed-forward sublayers and the head (default: `relu`).
     pub activation: Activation,
@@ -80,7 +81,7 @@ impl Default for FusionActorConfig {
             heads: 2,
             ffn_hidden: 32,
             self_layers: 1,
-            head_hidden: vec![64],
+            head_hidden: vec![],
             activation: Activation::Relu,
             tactile_gate: TactileGate::Always,
             ln_eps: 1e-5,
@@ -210,6 +211,10 @@ impl FusionActorConfig {
     }
 }
 
+/// Offsets of a feed-forward sublayer: linear1 (weight, bias), linear2 (weight, bias), norm2
+/// (weight, bias).
+type Ffn = (usize, usize, usize, usize, (usize, usize));
+
 /// Offsets of one attention block's parameters: attention (in-projection `(D, 3D)` = [Wq|Wk|Wv],
 /// its bias, out-projection `(D, D)`, bias), layer norm 1, and optionally the feed-forward
 /// sublayer and layer norm 2.
@@ -220,7 +225,7 @@ struct Block {
     w_out: usize,
     b_out: usize,
     ln1: (usize, usize),
-    ffn: Option<(usize, usize, usize, usize, (usize, usize))>,
+    ffn: Option<Ffn>,
 }
 
 impl Block {
@@ -345,6 +350,13 @@ impl<E: Float> Scratch<E> {
         v.resize(n, E::zero());
         v
     }
+    /// A buffer of length `n` with unspecified (finite, stale) contents, for outputs the kernels
+    /// overwrite entirely.
+    fn get_dirty(&mut self, n: usize) -> Vec<E> {
+        let mut v = self.0.pop().unwrap_or_default();
+        v.resize(n, E::zero());
+        v
+    }
     fn put(&mut self, v: Vec<E>) {
         self.0.push(v);
     }
@@ -357,22 +369,77 @@ fn resize<E: Float>(v: &mut Vec<E>, n: usize) {
 /// `y (rows × n) = b[c0..c0+n] + x (rows × D) · W[:, c0..c0+n]` where W is `(D, 3D)` at `w`
 /// (columns 0..D are the query projection, D..3D the key and value projections).
 #[allow(clippy::too_many_arguments)]
-fn proj_fwd<E: Float>(x: &[E], rows: usize, d: usize, n: usize, p: &[E], w: usize, b: usize, c0: usize, y: &mut Vec<E>) {
+fn proj_fwd<E: Float>(
+    x: &[E],
+    rows: usize,
+    d: usize,
+    n: usize,
+    p: &[E],
+    w: usize,
+    b: usize,
+    c0: usize,
+    y: &mut Vec<E>,
+) {
     resize(y, rows * n);
-    gemm(rows, d, n, x, (d, 1), &p[w + c0..], (3 * d, 1), E::zero(), y, n);
+    gemm(
+        rows,
+        d,
+        n,
+        x,
+        (d, 1),
+        &p[w + c0..],
+        (3 * d, 1),
+        E::zero(),
+        y,
+        n,
+    );
     crate::kernels::add_rows(y, rows, n, &p[b + c0..b + c0 + n]);
 }
 
 /// Backward of [`proj_fwd`]: dW[:, c0..c0+n] += xᵀ dy, db[c0..] += Σ dy, dx += dy Wᵀ.
 #[allow(clippy::too_many_arguments)]
-fn proj_bwd<E: Float>(x: &[E], rows: usize, d: usize, n: usize, p: &[E], w: usize, b: usize, c0: usize, dy: &[E], dp: &mut [E], dx: &mut [E]) {
-    gemm(d, rows, n, x, (1, d), dy, (n, 1), E::one(), &mut dp[w + c0..], 3 * d);
+fn proj_bwd<E: Float>(
+    x: &[E],
+    rows: usize,
+    d: usize,
+    n: usize,
+    p: &[E],
+    w: usize,
+    b: usize,
+    c0: usize,
+    dy: &[E],
+    dp: &mut [E],
+    dx: &mut [E],
+) {
+    gemm(
+        d,
+        rows,
+        n,
+        x,
+        (1, d),
+        dy,
+        (n, 1),
+        E::one(),
+        &mut dp[w + c0..],
+        3 * d,
+    );
     for row in dy[..rows * n].chunks_exact(n) {
         for (g, v) in dp[b + c0..b + c0 + n].iter_mut().zip(row) {
             *g += *v;
         }
     }
-    gemm(rows, n, d, dy, (n, 1), &p[w + c0..], (1, 3 * d), E::one(), dx, d);
+    gemm(
+        rows,
+        n,
+        d,
+        dy,
+        (n, 1),
+        &p[w + c0..],
+        (1, 3 * d),
+        E::one(),
+        dx,
+        d,
+    );
 }
 
 impl FusionArch {
@@ -405,6 +472,7 @@ impl FusionArch {
         }
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn tokenize_bwd<E: Float>(
         &self,
         x: &[E],
@@ -457,7 +525,17 @@ impl FusionArch {
         };
         proj_fwd(&c.xq, mq, d, d, p, blk.w_in, blk.b_in, 0, &mut c.q);
         let xkv = if is_self { &c.xq } else { &c.xkv };
-        proj_fwd(xkv, rows * nk, d, 2 * d, p, blk.w_in, blk.b_in, d, &mut c.kv);
+        proj_fwd(
+            xkv,
+            rows * nk,
+            d,
+            2 * d,
+            p,
+            blk.w_in,
+            blk.b_in,
+            d,
+            &mut c.kv,
+        );
         resize(&mut c.p, rows * self.heads * nq * nk);
         resize(&mut c.o, mq * d);
         attn_fwd(a, &c.q, &c.kv, &mut c.p, &mut c.o);
@@ -473,9 +551,9 @@ impl FusionArch {
         );
         if let Some(m) = mask {
             c.a_pre.clone_from(&c.r1);
-            for r in 0..rows {
-                for v in &mut c.r1[r * nq * d..(r + 1) * nq * d] {
-                    *v *= m[r];
+            for (seg, mr) in c.r1.chunks_exact_mut(nq * d).zip(m) {
+                for v in seg {
+                    *v *= *mr;
                 }
             }
         }
@@ -570,12 +648,12 @@ impl FusionArch {
         let mq = rows * nq;
         let mk = rows * nk;
         // dH1
-        let mut dh1 = sc.get(mq * d);
+        let mut dh1 = sc.get_dirty(mq * d);
         match blk.ffn {
             None => dh1.copy_from_slice(dout),
             Some((w1, c1, w2, c2, (g2, b2))) => {
                 let f = self.ffn;
-                let mut dr2 = sc.get(mq * d);
+                let mut dr2 = sc.get_dirty(mq * d);
                 let (dg2, db2) = crate::mlp::split2(dp, g2, d, b2, d);
                 layer_norm_bwd(
                     dout,
@@ -588,7 +666,7 @@ impl FusionArch {
                     db2,
                     &mut dr2,
                 );
-                let mut df1 = sc.get(mq * f);
+                let mut df1 = sc.get_dirty(mq * f);
                 {
                     let (dw2, dc2) = crate::mlp::split2(dp, w2, f * d, c2, d);
                     linear_bwd(
@@ -625,7 +703,7 @@ impl FusionArch {
                 sc.put(df1);
             }
         }
-        let mut dr1 = sc.get(mq * d);
+        let mut dr1 = sc.get_dirty(mq * d);
         let (g1, b1) = blk.ln1;
         {
             let (dg1, db1) = crate::mlp::split2(dp, g1, d, b1, d);
@@ -657,7 +735,7 @@ impl FusionArch {
                 }
             }
         }
-        let mut d_o = sc.get(mq * d);
+        let mut d_o = sc.get_dirty(mq * d);
         {
             let (dwo, dbo) = crate::mlp::split2(dp, blk.w_out, d * d, blk.b_out, d);
             linear_bwd(
@@ -679,8 +757,8 @@ impl FusionArch {
             heads: self.heads,
             dh: d / self.heads,
         };
-        let mut dq = sc.get(mq * d);
-        let mut dkv = sc.get(mk * 2 * d);
+        let mut dq = sc.get_dirty(mq * d);
+        let mut dkv = sc.get_dirty(mk * 2 * d);
         let mut ds = sc.get(0);
         attn_bwd(a, &c.q, &c.kv, &c.p, &d_o, &mut dq, &mut dkv, &mut ds);
         proj_bwd(&c.xq, mq, d, d, p, blk.w_in, blk.b_in, 0, &dq, dp, dxq);
@@ -742,7 +820,8 @@ impl FusionArch {
             p,
             rows,
             nv,
-            nt, false,
+            nt,
+            false,
             mask.as_deref(),
             &mut c.cross_v,
         );
@@ -780,11 +859,11 @@ impl FusionArch {
         let (nv, nt, d) = (self.nv, self.nt, self.d);
         let rows = c.rows;
         let zw = (nv + nt) * d;
-        let mut dz = sc.get(rows * zw);
+        let mut dz = sc.get_dirty(rows * zw);
         self.head.backward(p, &c.head, dy, dp, Some(&mut dz));
         let mask = c.mask.as_deref();
-        let mut dfv = sc.get(rows * nv * d);
-        let mut dft = sc.get(rows * nt * d);
+        let mut dfv = sc.get_dirty(rows * nv * d);
+        let mut dft = sc.get_dirty(rows * nt * d);
         let mut dmask = sc.get(rows);
         for r in 0..rows {
             dfv[r * nv * d..(r + 1) * nv * d].copy_from_slice(&dz[r * zw..r * zw + nv * d]);
@@ -806,7 +885,8 @@ impl FusionArch {
             p,
             rows,
             nt,
-            nv, false,
+            nv,
+            false,
             None,
             &c.cross_t,
             &dft,
@@ -821,7 +901,8 @@ impl FusionArch {
             p,
             rows,
             nv,
-            nt, false,
+            nt,
+            false,
             mask,
             &c.cross_v,
             &dfv,
@@ -855,8 +936,8 @@ impl FusionArch {
             sc.put(dkv);
             sc.put(std::mem::replace(&mut dst, dq));
         }
-        let mut dxv = sc.get(rows * nv);
-        let mut dxt = sc.get(rows * nt);
+        let mut dxv = sc.get_dirty(rows * nv);
+        let mut dxt = sc.get_dirty(rows * nt);
         self.tokenize_bwd(&c.xv, rows, nv, self.tok_v, p, &dsv, dp, &mut dxv);
         self.tokenize_bwd(&c.xt, rows, nt, self.tok_t, p, &dst, dp, &mut dxt);
         let w = self.in_dim();

@@ -269,6 +269,7 @@ impl AttnDims {
 
 /// Copies head `h` of rows `r0..r0+n` of a `(·, d)` matrix into `out (n × dh)` and, transposed,
 /// into `out_t (dh × n)`.
+#[allow(clippy::too_many_arguments)]
 fn gather_head<E: Float>(
     m: &[E],
     r0: usize,
