@@ -30,11 +30,12 @@ pub struct CriticConfig {
 }
 
 impl CriticConfig {
-    /// A rough count of the grasp phase's centralised state: arm 6+3, wrist 2+3, and per finger
-    /// own + adjacent joints + 4 link forces + 3-D fingertip distance (thumb 5+4+4+3, index
-    /// 4+9+4+3, middle 4+8+4+3, ring 4+9+4+3, little 5+4+4+3) = 14 + 16+20+19+20+16 = 105, plus
-    /// object/reference terms; 168 leaves room for the scalar distances and a tactile gate. The
-    /// grasp task sets the real value.
+    /// The default width of the grasp phase's centralised state. Counting the paper's
+    /// observations with the fusion actor's default tokenisation: fingers' visual parts (own +
+    /// adjacent joints + 3-D and scalar fingertip distance) thumb 13, index 17, middle 16, ring
+    /// 17, little 13 = 76, their tactile parts 5 × 4 = 20, arm 6 + 4, wrist 2 + 4: 112. The
+    /// default takes 168 (within the 150–200 the design estimates once object and reference
+    /// terms are added), so the benchmark is not optimistic; the grasp task sets the real value.
     pub const GRASP_OBS_DIM: usize = 168;
 }
 

@@ -779,31 +779,39 @@ impl FusionArch {
             c.xv[r * nv..(r + 1) * nv].copy_from_slice(&x[r * w..r * w + nv]);
             c.xt[r * nt..(r + 1) * nt].copy_from_slice(&x[r * w + nv..r * w + nv + nt]);
         }
+        // Buffers are reused across calls (the pool hands back the same cache): no allocation
+        // after warm-up on the acting path.
+        let mut m = c.mask.take().unwrap_or_default();
+        m.clear();
+        c.raw_gate.clear();
         c.mask = match self.gate {
             TactileGate::Always => None,
-            TactileGate::Off => Some(vec![E::zero(); rows]),
-            TactileGate::InputColumn => Some(
-                (0..rows)
-                    .map(|r| x[r * w + nv + nt].max(E::zero()).min(E::one()))
-                    .collect(),
-            ),
+            TactileGate::Off => {
+                m.resize(rows, E::zero());
+                Some(m)
+            }
+            TactileGate::InputColumn => {
+                c.raw_gate.extend((0..rows).map(|r| x[r * w + nv + nt]));
+                m.extend(c.raw_gate.iter().map(|g| g.max(E::zero()).min(E::one())));
+                Some(m)
+            }
         };
-        if self.gate == TactileGate::InputColumn {
-            c.raw_gate = (0..rows).map(|r| x[r * w + nv + nt]).collect();
-        }
         let mut tv = std::mem::take(&mut c.tv);
         let mut tt = std::mem::take(&mut c.tt);
         self.tokenize(&c.xv, rows, nv, self.tok_v, p, &mut tv);
         self.tokenize(&c.xt, rows, nt, self.tok_t, p, &mut tt);
         c.self_v.resize_with(self.self_v.len(), Default::default);
         c.self_t.resize_with(self.self_t.len(), Default::default);
-        let mut sv = tv.clone();
+        // The streams live in the tactile cross block's query/key buffers between blocks.
+        let mut sv = std::mem::take(&mut c.cross_t.xkv);
+        sv.clone_from(&tv);
         for (blk, bc) in self.self_v.iter().zip(c.self_v.iter_mut()) {
             bc.xq.clone_from(&sv);
             self.block_fwd(blk, p, rows, nv, nv, true, None, bc);
             sv.clone_from(&bc.out);
         }
-        let mut st = tt.clone();
+        let mut st = std::mem::take(&mut c.cross_t.xq);
+        st.clone_from(&tt);
         for (blk, bc) in self.self_t.iter().zip(c.self_t.iter_mut()) {
             bc.xq.clone_from(&st);
             self.block_fwd(blk, p, rows, nt, nt, true, None, bc);

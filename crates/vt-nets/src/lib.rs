@@ -34,6 +34,23 @@
 //! # Ok::<(), vt_nets::NetError>(())
 //! ```
 //! Target networks: `target.soft_update_from(&*online, tau)`; acting: `net.act(&obs, &mut a)`.
+//!
+//! # Heterogeneous agents
+//! `Vec<Box<dyn Network>>` may hold a [`FusionActor`] per finger (each its own
+//! [`FusionActorConfig::visual_dim`]) and an MLP actor ([`ActorConfig`]) for the arm and wrist.
+//! A centralised critic's input is `[s_all | a_all]`; build it with [`concat_cols`] from constant
+//! parts ([`taped`]) and the one agent's taped actions, or use [`Critic::q_taped`].
+//!
+//! # Natural gradient
+//! [`Params::as_slice`] / [`Params::set`] give θ flat; `params().grads(&mut grads)` the flat
+//! gradient; [`Network::jvp`] an exact forward-mode Jacobian-vector product (MLP-based
+//! networks); [`GaussianPolicy::fisher_vector_product`] the exact Fisher-vector product
+//! `Jᵀ Σ⁻¹ J v ⊕ 2 v_logσ`; [`GaussianPolicy::mean_kl`] the KL for line searches.
+//!
+//! # Conformance
+//! [`check_network`] runs any [`Network`] through the trait's contract (forward paths agree,
+//! finite-difference gradients on every parameter tensor, shape errors, bit-exact checkpoint
+//! round trip, soft update, clone independence); [`LinearNet`] is the dummy implementation.
 
 mod adam;
 mod conformance;
