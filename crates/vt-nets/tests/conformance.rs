@@ -180,3 +180,60 @@ fn critic_gradient_reaches_the_actor_only_through_its_output() {
         );
     }
 }
+
+#[test]
+fn misuse_of_shapes_is_a_typed_error() {
+    use dfdx::prelude::*;
+    let dev = Cpu::default();
+    assert!(matches!(
+        batch_from_slice(&dev, &[0.0f32; 5], 2, 3),
+        Err(NetError::Shape { .. })
+    ));
+    let a = taped(&batch_from_slice(&dev, &[0.0f32; 6], 2, 3).unwrap());
+    let b = taped(&batch_from_slice(&dev, &[0.0f32; 6], 3, 2).unwrap());
+    assert!(matches!(
+        concat_cols(vec![a, b]),
+        Err(NetError::Shape { .. })
+    ));
+    let critic = CriticConfig {
+        obs_dim: 3,
+        act_dim: 2,
+        ..Default::default()
+    }
+    .build::<f32>(0)
+    .unwrap();
+    let s = taped(&batch_from_slice(&dev, &[0.0f32; 6], 2, 3).unwrap());
+    let wrong_a = taped(&batch_from_slice(&dev, &[0.0f32; 6], 2, 3).unwrap());
+    let e = critic.q_taped(s, wrong_a).unwrap_err();
+    assert!(e.to_string().contains("act"), "{e}");
+    let mut q = [0.0f32; 2];
+    assert!(critic.q_into(&[0.0; 6], &[0.0; 3], 2, &mut q).is_err());
+    let g = GaussianPolicyConfig {
+        obs_dim: 3,
+        act_dim: 2,
+        ..Default::default()
+    }
+    .build::<f32>(0)
+    .unwrap();
+    let mut out = [0.0f32; 6];
+    assert!(g
+        .fisher_vector_product(&[0.0; 6], 2, &[0.0; 3], &mut out)
+        .is_err());
+    let mut lp = [0.0f32; 2];
+    assert!(g.log_prob_into(&[0.0; 6], &[0.0; 3], 2, &mut lp).is_err());
+    // Bad configs.
+    assert!(MlpConfig {
+        hidden: vec![4, 0],
+        ..Default::default()
+    }
+    .build::<f32>(0)
+    .is_err());
+    assert!(GaussianPolicyConfig {
+        log_std_min: 1.0,
+        log_std_max: -1.0,
+        ..Default::default()
+    }
+    .build::<f32>(0)
+    .is_err());
+    assert!(LinearNet::<f32>::new(0, 2, 0).is_err());
+}
