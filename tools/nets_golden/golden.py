@@ -207,6 +207,7 @@ def main():
                                         "output_activation": "identity", "output_init_bound": None}, 2),
         fusion_case("fusion_small_gated", small, 3, [1.0, 0.0, 0.5]),
         fusion_case("fusion_default", default, 2, []),
+        fusion_case("fusion_small_gated_batch9", small, 9, [1.0, 0.0, 0.5, 0.25, 1.0, 0.0, 0.75, 1.0, 0.1]),
         fusion_case("fusion_two_layers_no_ffn_off", deep, 2, []),
     ]
     out = {"generator": "tools/nets_golden/golden.py", "numpy": np.__version__, "cases": cases}

@@ -32,6 +32,9 @@ pub trait Float:
     fn ln(self) -> Self;
     /// Square root.
     fn sqrt(self) -> Self;
+    /// e^x for x ≤ 0 (softmax after subtracting the row maximum). f32: a branch-free
+    /// range-reduced polynomial (relative error ~1e-7, vectorises, no libm call); f64: `exp`.
+    fn exp_nonpos(self) -> Self;
     /// Hyperbolic tangent.
     fn tanh(self) -> Self;
     /// Larger of two values.
@@ -45,7 +48,7 @@ pub trait Float:
 }
 
 macro_rules! impl_float {
-    ($t:ty, $dt:expr) => {
+    ($t:ty, $dt:expr, $expnp:expr) => {
         impl Float for $t {
             const SAFETENSORS_DTYPE: safetensors::Dtype = $dt;
             const BYTES: usize = std::mem::size_of::<$t>();
@@ -68,6 +71,10 @@ macro_rules! impl_float {
             #[inline(always)]
             fn sqrt(self) -> Self {
                 <$t>::sqrt(self)
+            }
+            #[inline(always)]
+            fn exp_nonpos(self) -> Self {
+                $expnp(self)
             }
             #[inline(always)]
             fn tanh(self) -> Self {
@@ -93,5 +100,23 @@ macro_rules! impl_float {
     };
 }
 
-impl_float!(f32, safetensors::Dtype::F32);
-impl_float!(f64, safetensors::Dtype::F64);
+impl_float!(f32, safetensors::Dtype::F32, exp_nonpos_f32);
+impl_float!(f64, safetensors::Dtype::F64, f64::exp);
+
+/// e^x for x ≤ 0 in f32: x = n·ln2 + r, |r| ≤ ln2/2, e^r by its degree-6 Taylor polynomial
+/// (truncation error r⁷/7! ≈ 1.2e-7 relative), 2^n by building the exponent bits.
+#[inline(always)]
+fn exp_nonpos_f32(x: f32) -> f32 {
+    const LOG2E: f32 = std::f32::consts::LOG2_E;
+    const LN2_HI: f32 = 0.693_145_75;
+    const LN2_LO: f32 = 1.428_606_8e-6;
+    let x = x.clamp(-87.0, 0.0);
+    let n = (x * LOG2E - 0.5) as i32; // round to nearest for x ≤ 0
+    let nf = n as f32;
+    let r = x - nf * LN2_HI - nf * LN2_LO;
+    let p = 1.0
+        + r * (1.0
+            + r * (0.5
+                + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
+    p * f32::from_bits(((n + 127) as u32) << 23)
+}

@@ -307,6 +307,7 @@ struct BlockCache<E> {
     q: Vec<E>,
     kv: Vec<E>,
     p: Vec<E>,
+    t: Vec<E>,
     o: Vec<E>,
     a_pre: Vec<E>,
     r1: Vec<E>,
@@ -538,7 +539,7 @@ impl FusionArch {
         );
         resize(&mut c.p, rows * self.heads * nq * nk);
         resize(&mut c.o, mq * d);
-        attn_fwd(a, &c.q, &c.kv, &mut c.p, &mut c.o);
+        attn_fwd(a, &c.q, &c.kv, &mut c.p, &mut c.o, &mut c.t);
         resize(&mut c.r1, mq * d);
         linear_fwd(
             &c.o,
@@ -760,7 +761,7 @@ impl FusionArch {
         let mut dq = sc.get_dirty(mq * d);
         let mut dkv = sc.get_dirty(mk * 2 * d);
         let mut ds = sc.get(0);
-        attn_bwd(a, &c.q, &c.kv, &c.p, &d_o, &mut dq, &mut dkv, &mut ds);
+        attn_bwd(a, &c.q, &c.kv, &c.p, &c.t, &d_o, &mut dq, &mut dkv, &mut ds);
         proj_bwd(&c.xq, mq, d, d, p, blk.w_in, blk.b_in, 0, &dq, dp, dxq);
         let xkv = if is_self { &c.xq } else { &c.xkv };
         proj_bwd(xkv, mk, d, 2 * d, p, blk.w_in, blk.b_in, d, &dkv, dp, dxkv);

@@ -312,7 +312,7 @@ fn axpy<E: Float>(y: &mut [E], a: E, x: &[E]) {
 ///
 /// Per (sample, head) the head's K is gathered transposed, so every product is an axpy over
 /// keys or over the head width: no horizontal sums, which dominated a dot-product version.
-pub(crate) fn attn_fwd<E: Float>(a: AttnDims, q: &[E], kv: &[E], p: &mut [E], o: &mut [E]) {
+fn attn_fwd_rows<E: Float>(a: AttnDims, q: &[E], kv: &[E], p: &mut [E], o: &mut [E]) {
     let d = a.width();
     let (h, dh, nq, nk) = (a.heads, a.dh, a.nq, a.nk);
     let scale = E::one() / E::of(dh as f64).sqrt();
@@ -333,11 +333,10 @@ pub(crate) fn attn_fwd<E: Float>(a: AttnDims, q: &[E], kv: &[E], p: &mut [E], o:
                     axpy(row, *qv * scale, &kt[t * nk..(t + 1) * nk]);
                 }
                 let mx = row.iter().fold(E::of(f64::NEG_INFINITY), |m, x| m.max(*x));
-                let mut sum = E::zero();
                 for x in row.iter_mut() {
-                    *x = (*x - mx).exp();
-                    sum += *x;
+                    *x = (*x - mx).exp_nonpos();
                 }
+                let sum = row.iter().fold(E::zero(), |s, x| s + *x);
                 let inv = E::one() / sum;
                 for x in row.iter_mut() {
                     *x *= inv;
@@ -354,7 +353,7 @@ pub(crate) fn attn_fwd<E: Float>(a: AttnDims, q: &[E], kv: &[E], p: &mut [E], o:
 
 /// Backward of [`attn_fwd`]: given `do (B·nq × D)`, overwrites `dq (B·nq × D)` and `dkv (B·nk × 2D)`.
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn attn_bwd<E: Float>(
+fn attn_bwd_rows<E: Float>(
     a: AttnDims,
     q: &[E],
     kv: &[E],
@@ -411,6 +410,212 @@ pub(crate) fn attn_bwd<E: Float>(
                     let rr = (b * nk + j) * 2 * d + c0;
                     axpy(&mut dkv[rr..rr + dh], *g, qi);
                 }
+            }
+        }
+    }
+}
+
+/// Batches at least this large use the sample-lane attention kernels.
+pub(crate) const LANES_MIN_BATCH: usize = 8;
+
+/// Multi-head scaled-dot-product attention `o = softmax(q kᵀ / √dh) v` per sample and head, on
+/// projected `q (B·nq × D)` and `kv (B·nk × 2D)` (keys in columns 0..D, values in D..2D).
+/// Writes `o (B·nq × D)`, the attention weights `p` (B·H·nq·nk, layout private to these
+/// kernels) and, for large batches, transposed copies of q, k, v in `t` for the backward pass.
+///
+/// Two layouts: for batches ≥ [`LANES_MIN_BATCH`] the work is transposed so the innermost loop
+/// runs over the samples (every product is a long elementwise loop: no horizontal sums, no
+/// per-head gathers); smaller batches (acting) use per-sample loops.
+pub(crate) fn attn_fwd<E: Float>(
+    a: AttnDims,
+    q: &[E],
+    kv: &[E],
+    p: &mut [E],
+    o: &mut [E],
+    t: &mut Vec<E>,
+) {
+    if a.batch < LANES_MIN_BATCH {
+        return attn_fwd_rows(a, q, kv, p, o);
+    }
+    let d = a.width();
+    let (bn, h, dh, nq, nk) = (a.batch, a.heads, a.dh, a.nq, a.nk);
+    let scale = E::one() / E::of(dh as f64).sqrt();
+    // t = [qT (nq·D·B) | kT (nk·D·B) | vT (nk·D·B) | scratch (2·B)], index ((token·D + c)·B + b).
+    let (nqt, nkt) = (nq * d * bn, nk * d * bn);
+    t.clear();
+    t.resize(nqt + 2 * nkt + 2 * bn, E::zero());
+    let (qt, rest) = t.split_at_mut(nqt);
+    let (kt, rest) = rest.split_at_mut(nkt);
+    let (vt, tmp) = rest.split_at_mut(nkt);
+    for b in 0..bn {
+        for i in 0..nq {
+            for c in 0..d {
+                qt[(i * d + c) * bn + b] = q[(b * nq + i) * d + c];
+            }
+        }
+        for j in 0..nk {
+            let row = &kv[(b * nk + j) * 2 * d..(b * nk + j + 1) * 2 * d];
+            for c in 0..d {
+                kt[(j * d + c) * bn + b] = row[c];
+                vt[(j * d + c) * bn + b] = row[d + c];
+            }
+        }
+    }
+    let (mx, sum) = tmp.split_at_mut(bn);
+    let mut ot = vec![E::zero(); d * bn];
+    for i in 0..nq {
+        for hh in 0..h {
+            let pr = &mut p[(hh * nq + i) * nk * bn..(hh * nq + i + 1) * nk * bn];
+            for (j, s) in pr.chunks_exact_mut(bn).enumerate() {
+                s.fill(E::zero());
+                for tt in 0..dh {
+                    let c = hh * dh + tt;
+                    let qv = &qt[(i * d + c) * bn..(i * d + c + 1) * bn];
+                    let kv_ = &kt[(j * d + c) * bn..(j * d + c + 1) * bn];
+                    for ((x, u), v) in s.iter_mut().zip(qv).zip(kv_) {
+                        *x += *u * *v;
+                    }
+                }
+            }
+            mx.fill(E::of(f64::NEG_INFINITY));
+            for s in pr.chunks_exact(bn) {
+                for (m, x) in mx.iter_mut().zip(s) {
+                    *m = m.max(*x * scale);
+                }
+            }
+            sum.fill(E::zero());
+            for s in pr.chunks_exact_mut(bn) {
+                for ((x, m), z) in s.iter_mut().zip(mx.iter()).zip(sum.iter_mut()) {
+                    *x = (*x * scale - *m).exp_nonpos();
+                    *z += *x;
+                }
+            }
+            for z in sum.iter_mut() {
+                *z = E::one() / *z;
+            }
+            for s in pr.chunks_exact_mut(bn) {
+                for (x, z) in s.iter_mut().zip(sum.iter()) {
+                    *x *= *z;
+                }
+            }
+            for tt in 0..dh {
+                let c = hh * dh + tt;
+                let oc = &mut ot[c * bn..(c + 1) * bn];
+                oc.fill(E::zero());
+                for (j, s) in pr.chunks_exact(bn).enumerate() {
+                    let vv = &vt[(j * d + c) * bn..(j * d + c + 1) * bn];
+                    for ((x, w), v) in oc.iter_mut().zip(s).zip(vv) {
+                        *x += *w * *v;
+                    }
+                }
+            }
+        }
+        for b in 0..bn {
+            for c in 0..d {
+                o[(b * nq + i) * d + c] = ot[c * bn + b];
+            }
+        }
+    }
+}
+
+/// Backward of [`attn_fwd`]: given `do (B·nq × D)`, overwrites `dq (B·nq × D)` and
+/// `dkv (B·nk × 2D)`. `t` is what the forward pass left there; `ws` is workspace.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn attn_bwd<E: Float>(
+    a: AttnDims,
+    q: &[E],
+    kv: &[E],
+    p: &[E],
+    t: &[E],
+    d_o: &[E],
+    dq: &mut [E],
+    dkv: &mut [E],
+    ws: &mut Vec<E>,
+) {
+    if a.batch < LANES_MIN_BATCH {
+        return attn_bwd_rows(a, q, kv, p, d_o, dq, dkv, ws);
+    }
+    let d = a.width();
+    let (bn, h, dh, nq, nk) = (a.batch, a.heads, a.dh, a.nq, a.nk);
+    let scale = E::one() / E::of(dh as f64).sqrt();
+    let (nqt, nkt) = (nq * d * bn, nk * d * bn);
+    let qt = &t[..nqt];
+    let kt = &t[nqt..nqt + nkt];
+    let vt = &t[nqt + nkt..nqt + 2 * nkt];
+    // ws = [doT (D·B) | dqT (D·B) | dkT (nk·D·B) | dvT (nk·D·B) | dP (nk·B) | dot (B)]
+    ws.clear();
+    ws.resize(2 * d * bn + 2 * nkt + nk * bn + bn, E::zero());
+    let (dot_, rest) = ws.split_at_mut(d * bn);
+    let (dqt, rest) = rest.split_at_mut(d * bn);
+    let (dkt, rest) = rest.split_at_mut(nkt);
+    let (dvt, rest) = rest.split_at_mut(nkt);
+    let (dp, dotp) = rest.split_at_mut(nk * bn);
+    for i in 0..nq {
+        for b in 0..bn {
+            for c in 0..d {
+                dot_[c * bn + b] = d_o[(b * nq + i) * d + c];
+            }
+        }
+        for hh in 0..h {
+            let pr = &p[(hh * nq + i) * nk * bn..(hh * nq + i + 1) * nk * bn];
+            // dP_j = Σ_t do_t ⊙ v_jt ; dv_jt += P_j ⊙ do_t
+            for (j, (dpj, pj)) in dp.chunks_exact_mut(bn).zip(pr.chunks_exact(bn)).enumerate() {
+                dpj.fill(E::zero());
+                for tt in 0..dh {
+                    let c = hh * dh + tt;
+                    let g = &dot_[c * bn..(c + 1) * bn];
+                    let vv = &vt[(j * d + c) * bn..(j * d + c + 1) * bn];
+                    for ((x, u), v) in dpj.iter_mut().zip(g).zip(vv) {
+                        *x += *u * *v;
+                    }
+                    let dv = &mut dvt[(j * d + c) * bn..(j * d + c + 1) * bn];
+                    for ((x, w), u) in dv.iter_mut().zip(pj).zip(g) {
+                        *x += *w * *u;
+                    }
+                }
+            }
+            // dS_j = P_j ⊙ (dP_j − Σ_j' P_j' ⊙ dP_j') · scale
+            dotp.fill(E::zero());
+            for (dpj, pj) in dp.chunks_exact(bn).zip(pr.chunks_exact(bn)) {
+                for ((z, x), w) in dotp.iter_mut().zip(dpj).zip(pj) {
+                    *z += *x * *w;
+                }
+            }
+            for (dpj, pj) in dp.chunks_exact_mut(bn).zip(pr.chunks_exact(bn)) {
+                for ((x, w), z) in dpj.iter_mut().zip(pj).zip(dotp.iter()) {
+                    *x = *w * (*x - *z) * scale;
+                }
+            }
+            // dq_t = Σ_j dS_j ⊙ k_jt ; dk_jt += dS_j ⊙ q_t
+            for tt in 0..dh {
+                let c = hh * dh + tt;
+                let dqc = &mut dqt[c * bn..(c + 1) * bn];
+                dqc.fill(E::zero());
+                let qv = &qt[(i * d + c) * bn..(i * d + c + 1) * bn];
+                for (j, dsj) in dp.chunks_exact(bn).enumerate() {
+                    let kv_ = &kt[(j * d + c) * bn..(j * d + c + 1) * bn];
+                    for ((x, g), k) in dqc.iter_mut().zip(dsj).zip(kv_) {
+                        *x += *g * *k;
+                    }
+                    let dk = &mut dkt[(j * d + c) * bn..(j * d + c + 1) * bn];
+                    for ((x, g), u) in dk.iter_mut().zip(dsj).zip(qv) {
+                        *x += *g * *u;
+                    }
+                }
+            }
+        }
+        for b in 0..bn {
+            for c in 0..d {
+                dq[(b * nq + i) * d + c] = dqt[c * bn + b];
+            }
+        }
+    }
+    for b in 0..bn {
+        for j in 0..nk {
+            let row = &mut dkv[(b * nk + j) * 2 * d..(b * nk + j + 1) * 2 * d];
+            for c in 0..d {
+                row[c] = dkt[(j * d + c) * bn + b];
+                row[d + c] = dvt[(j * d + c) * bn + b];
             }
         }
     }

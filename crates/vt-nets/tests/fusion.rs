@@ -45,6 +45,10 @@ fn fusion_gradients_match_finite_differences_on_every_tensor() {
         assert_eq!(net.num_params(), cfg.num_params());
         let x = inputs(&cfg, 4, &[0.9, 0.3, 0.6, 0.5]);
         check_network(&mut net, 4, 6, 11, Some(&x)).unwrap();
+        // Batches of 8 and more take the sample-lane attention kernels; check_network also
+        // compares them with the per-sample path (`act`, row by row).
+        let x = inputs(&cfg, 11, &[0.9, 0.3, 0.6, 0.5, 0.2]);
+        check_network(&mut net, 11, 6, 13, Some(&x)).unwrap();
     }
     // Two self-attention layers and no feed-forward sublayer.
     let cfg = FusionActorConfig {
