@@ -442,7 +442,7 @@ pub(crate) fn attn_fwd<E: Float>(
     let scale = E::one() / E::of(dh as f64).sqrt();
     // t = [qT (nq·D·B) | kT (nk·D·B) | vT (nk·D·B) | scratch (2·B)], index ((token·D + c)·B + b).
     let (nqt, nkt) = (nq * d * bn, nk * d * bn);
-    t.clear();
+    // Every element is written below, so stale contents from a previous call are fine.
     t.resize(nqt + 2 * nkt + 2 * bn, E::zero());
     let (qt, rest) = t.split_at_mut(nqt);
     let (kt, rest) = rest.split_at_mut(nkt);
@@ -543,12 +543,14 @@ pub(crate) fn attn_bwd<E: Float>(
     let kt = &t[nqt..nqt + nkt];
     let vt = &t[nqt + nkt..nqt + 2 * nkt];
     // ws = [doT (D·B) | dqT (D·B) | dkT (nk·D·B) | dvT (nk·D·B) | dP (nk·B) | dot (B)]
-    ws.clear();
     ws.resize(2 * d * bn + 2 * nkt + nk * bn + bn, E::zero());
     let (dot_, rest) = ws.split_at_mut(d * bn);
     let (dqt, rest) = rest.split_at_mut(d * bn);
     let (dkt, rest) = rest.split_at_mut(nkt);
     let (dvt, rest) = rest.split_at_mut(nkt);
+    // Only the accumulated buffers need zeros; the others are overwritten.
+    dkt.fill(E::zero());
+    dvt.fill(E::zero());
     let (dp, dotp) = rest.split_at_mut(nk * bn);
     for i in 0..nq {
         for b in 0..bn {
