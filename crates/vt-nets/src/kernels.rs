@@ -447,17 +447,31 @@ pub(crate) fn attn_fwd<E: Float>(
     let (qt, rest) = t.split_at_mut(nqt);
     let (kt, rest) = rest.split_at_mut(nkt);
     let (vt, tmp) = rest.split_at_mut(nkt);
-    for b in 0..bn {
-        for i in 0..nq {
-            for c in 0..d {
-                qt[(i * d + c) * bn + b] = q[(b * nq + i) * d + c];
+    // Transposes with the sample index innermost: contiguous writes; the strided reads of one
+    // token's rows stay in L1 across the channel loop.
+    for i in 0..nq {
+        for c in 0..d {
+            for (b, x) in qt[(i * d + c) * bn..(i * d + c + 1) * bn]
+                .iter_mut()
+                .enumerate()
+            {
+                *x = q[(b * nq + i) * d + c];
             }
         }
-        for j in 0..nk {
-            let row = &kv[(b * nk + j) * 2 * d..(b * nk + j + 1) * 2 * d];
-            for c in 0..d {
-                kt[(j * d + c) * bn + b] = row[c];
-                vt[(j * d + c) * bn + b] = row[d + c];
+    }
+    for j in 0..nk {
+        for c in 0..d {
+            for (b, x) in kt[(j * d + c) * bn..(j * d + c + 1) * bn]
+                .iter_mut()
+                .enumerate()
+            {
+                *x = kv[(b * nk + j) * 2 * d + c];
+            }
+            for (b, x) in vt[(j * d + c) * bn..(j * d + c + 1) * bn]
+                .iter_mut()
+                .enumerate()
+            {
+                *x = kv[(b * nk + j) * 2 * d + d + c];
             }
         }
     }
@@ -553,9 +567,9 @@ pub(crate) fn attn_bwd<E: Float>(
     dvt.fill(E::zero());
     let (dp, dotp) = rest.split_at_mut(nk * bn);
     for i in 0..nq {
-        for b in 0..bn {
-            for c in 0..d {
-                dot_[c * bn + b] = d_o[(b * nq + i) * d + c];
+        for c in 0..d {
+            for (b, x) in dot_[c * bn..(c + 1) * bn].iter_mut().enumerate() {
+                *x = d_o[(b * nq + i) * d + c];
             }
         }
         for hh in 0..h {
