@@ -1,0 +1,638 @@
+//! Plain-Rust forward/backward kernels over row-major slices.
+//!
+//! Why not dfdx's own ops: measured on this machine (one core, batch 256, 17 visual tokens, width
+//! 32) a single cross-attention block built from dfdx 0.13 tensor ops took ~7 ms forward and
+//! ~13 ms backward — its broadcasts, permutes and batched matmuls over many tiny heads are
+//! generic strided loops and one `gemm` call per (batch, head). The same block here is a few
+//! large `matrixmultiply` products (through `ndarray`) plus tight loops over the heads. The
+//! networks register these kernels on dfdx's tape (see `tape.rs`), so dfdx still owns the
+//! autodiff graph, the tensors and the gradients.
+//!
+//! Conventions: matrices are row-major; a linear layer's weight is stored `(in, out)` so that
+//! `y = x · W + b` (PyTorch stores `(out, in)` and computes `x · Wᵀ + b`).
+
+use crate::float::Float;
+use ndarray::{ArrayView2, ArrayViewMut2, ShapeBuilder};
+use serde::{Deserialize, Serialize};
+
+/// `c (m×n, row stride c_rs) = beta·c + a (m×k, strides a_s) · b (k×n, strides b_s)`.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub(crate) fn gemm<E: Float>(
+    m: usize,
+    k: usize,
+    n: usize,
+    a: &[E],
+    a_s: (usize, usize),
+    b: &[E],
+    b_s: (usize, usize),
+    beta: E,
+    c: &mut [E],
+    c_rs: usize,
+) {
+    if m == 0 || n == 0 {
+        return;
+    }
+    if k == 0 {
+        for i in 0..m {
+            for v in &mut c[i * c_rs..i * c_rs + n] {
+                *v *= beta;
+            }
+        }
+        return;
+    }
+    // Tiny row counts (single-sample acting): an axpy loop beats packing for matrixmultiply.
+    if m <= 2 && b_s.1 == 1 {
+        for i in 0..m {
+            let crow = &mut c[i * c_rs..i * c_rs + n];
+            if beta == E::zero() {
+                crow.fill(E::zero());
+            } else if beta != E::one() {
+                for v in crow.iter_mut() {
+                    *v *= beta;
+                }
+            }
+            for p in 0..k {
+                let av = a[i * a_s.0 + p * a_s.1];
+                let brow = &b[p * b_s.0..p * b_s.0 + n];
+                for (cv, bv) in crow.iter_mut().zip(brow) {
+                    *cv += av * *bv;
+                }
+            }
+        }
+        return;
+    }
+    let a_need = (m - 1) * a_s.0 + (k - 1) * a_s.1 + 1;
+    let b_need = (k - 1) * b_s.0 + (n - 1) * b_s.1 + 1;
+    let c_need = (m - 1) * c_rs + n;
+    let av = ArrayView2::from_shape((m, k).strides(a_s), &a[..a_need]).expect("gemm a view");
+    let bv = ArrayView2::from_shape((k, n).strides(b_s), &b[..b_need]).expect("gemm b view");
+    let mut cv = ArrayViewMut2::from_shape((m, n).strides((c_rs, 1)), &mut c[..c_need])
+        .expect("gemm c view");
+    ndarray::linalg::general_mat_mul(E::one(), &av, &bv, beta, &mut cv);
+}
+
+/// `y (rows×o) = x (rows×i) · W (i×o) + b`.
+pub(crate) fn linear_fwd<E: Float>(
+    x: &[E],
+    rows: usize,
+    i: usize,
+    o: usize,
+    w: &[E],
+    b: &[E],
+    y: &mut [E],
+) {
+    gemm(rows, i, o, x, (i, 1), w, (o, 1), E::zero(), y, o);
+    add_rows(y, rows, o, &b[..o]);
+}
+
+/// Adds `b` to each of the `rows` rows of `y` (row width `o`). (Written as an add, not a copy,
+/// so small rows do not become `memcpy` calls.)
+#[inline]
+pub(crate) fn add_rows<E: Float>(y: &mut [E], rows: usize, o: usize, b: &[E]) {
+    for row in y[..rows * o].chunks_exact_mut(o) {
+        for (u, v) in row.iter_mut().zip(b) {
+            *u += *v;
+        }
+    }
+}
+
+/// Backward of [`linear_fwd`]: `dW += xᵀ·dy`, `db += Σ_rows dy`, and (if given)
+/// `dx = dy·Wᵀ` (overwritten).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn linear_bwd<E: Float>(
+    x: &[E],
+    rows: usize,
+    i: usize,
+    o: usize,
+    w: &[E],
+    dy: &[E],
+    dw: &mut [E],
+    db: &mut [E],
+    dx: Option<&mut [E]>,
+) {
+    gemm(i, rows, o, x, (1, i), dy, (o, 1), E::one(), dw, o);
+    for r in 0..rows {
+        for (g, d) in db[..o].iter_mut().zip(&dy[r * o..(r + 1) * o]) {
+            *g += *d;
+        }
+    }
+    if let Some(dx) = dx {
+        gemm(rows, o, i, dy, (o, 1), w, (1, o), E::zero(), dx, i);
+    }
+}
+
+/// Elementwise nonlinearity.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Activation {
+    /// `max(0, x)`. PyTorch: `nn.ReLU`.
+    #[default]
+    Relu,
+    /// `tanh(x)`. PyTorch: `nn.Tanh`.
+    Tanh,
+    /// `x`. PyTorch: `nn.Identity`.
+    Identity,
+}
+
+impl Activation {
+    /// Applies the activation in place.
+    pub(crate) fn apply<E: Float>(self, y: &mut [E]) {
+        match self {
+            Activation::Relu => {
+                for v in y {
+                    *v = v.max(E::zero());
+                }
+            }
+            Activation::Tanh => {
+                for v in y {
+                    *v = v.tanh();
+                }
+            }
+            Activation::Identity => {}
+        }
+    }
+    /// `dz = dy · f'(z)` in place on `d`, written in terms of the OUTPUT `y = f(z)`.
+    pub(crate) fn backward<E: Float>(self, y: &[E], d: &mut [E]) {
+        match self {
+            Activation::Relu => {
+                for (g, v) in d.iter_mut().zip(y) {
+                    if *v <= E::zero() {
+                        *g = E::zero();
+                    }
+                }
+            }
+            Activation::Tanh => {
+                for (g, v) in d.iter_mut().zip(y) {
+                    *g *= E::one() - *v * *v;
+                }
+            }
+            Activation::Identity => {}
+        }
+    }
+}
+
+/// Layer norm over rows of width `d` (biased variance, eps inside the square root, as PyTorch's
+/// `nn.LayerNorm(d, eps)`). Writes `y`, and caches `xhat` and `rstd` for the backward pass.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn layer_norm_fwd<E: Float>(
+    x: &[E],
+    rows: usize,
+    d: usize,
+    g: &[E],
+    b: &[E],
+    eps: E,
+    y: &mut [E],
+    xhat: &mut [E],
+    rstd: &mut [E],
+) {
+    let inv_d = E::one() / E::of(d as f64);
+    for r in 0..rows {
+        let xr = &x[r * d..(r + 1) * d];
+        let mut mean = E::zero();
+        for v in xr {
+            mean += *v;
+        }
+        mean *= inv_d;
+        let mut var = E::zero();
+        for v in xr {
+            let c = *v - mean;
+            var += c * c;
+        }
+        var *= inv_d;
+        let rs = E::one() / (var + eps).sqrt();
+        rstd[r] = rs;
+        let xh = &mut xhat[r * d..(r + 1) * d];
+        let yr = &mut y[r * d..(r + 1) * d];
+        for j in 0..d {
+            let h = (xr[j] - mean) * rs;
+            xh[j] = h;
+            yr[j] = h * g[j] + b[j];
+        }
+    }
+}
+
+/// Backward of [`layer_norm_fwd`]: `dg += Σ dy·xhat`, `db += Σ dy`, `dx` overwritten.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn layer_norm_bwd<E: Float>(
+    dy: &[E],
+    rows: usize,
+    d: usize,
+    g: &[E],
+    xhat: &[E],
+    rstd: &[E],
+    dg: &mut [E],
+    db: &mut [E],
+    dx: &mut [E],
+) {
+    let inv_d = E::one() / E::of(d as f64);
+    for r in 0..rows {
+        let dyr = &dy[r * d..(r + 1) * d];
+        let xh = &xhat[r * d..(r + 1) * d];
+        let mut m1 = E::zero();
+        let mut m2 = E::zero();
+        for j in 0..d {
+            dg[j] += dyr[j] * xh[j];
+            db[j] += dyr[j];
+            let dh = dyr[j] * g[j];
+            m1 += dh;
+            m2 += dh * xh[j];
+        }
+        m1 *= inv_d;
+        m2 *= inv_d;
+        let rs = rstd[r];
+        let dxr = &mut dx[r * d..(r + 1) * d];
+        for j in 0..d {
+            let dh = dyr[j] * g[j];
+            dxr[j] = rs * (dh - m1 - xh[j] * m2);
+        }
+    }
+}
+
+/// Shapes of one scaled-dot-product attention call: `batch` samples, `nq` query tokens and
+/// `nk` key/value tokens, `heads` heads of width `dh` (model width `heads·dh`).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct AttnDims {
+    pub batch: usize,
+    /// Keys and values share one buffer of row width `2·D`: keys in columns 0..D, values in D..2D.
+    pub nq: usize,
+    pub nk: usize,
+    pub heads: usize,
+    pub dh: usize,
+}
+
+impl AttnDims {
+    fn width(&self) -> usize {
+        self.heads * self.dh
+    }
+}
+
+/// Copies head `h` of rows `r0..r0+n` of a `(·, d)` matrix into `out (n × dh)` and, transposed,
+/// into `out_t (dh × n)`.
+#[allow(clippy::too_many_arguments)]
+fn gather_head<E: Float>(
+    m: &[E],
+    r0: usize,
+    n: usize,
+    d: usize,
+    c0: usize,
+    dh: usize,
+    out: &mut [E],
+    out_t: &mut [E],
+) {
+    for j in 0..n {
+        let src = &m[(r0 + j) * d + c0..(r0 + j) * d + c0 + dh];
+        let dst = &mut out[j * dh..(j + 1) * dh];
+        for (t, (o, v)) in dst.iter_mut().zip(src).enumerate() {
+            *o = *v;
+            out_t[t * n + j] = *v;
+        }
+    }
+}
+
+/// `y = a · x`.
+#[inline(always)]
+fn scaled<E: Float>(y: &mut [E], a: E, x: &[E]) {
+    for (u, v) in y.iter_mut().zip(x) {
+        *u = a * *v;
+    }
+}
+
+/// `y += a · x` (the loop every attention product reduces to; vectorises).
+#[inline(always)]
+fn axpy<E: Float>(y: &mut [E], a: E, x: &[E]) {
+    for (u, v) in y.iter_mut().zip(x) {
+        *u += a * *v;
+    }
+}
+
+/// Multi-head scaled-dot-product attention core on projected `q (B·nq × D)` and `kv (B·nk × 2D)`
+/// (keys | values), contiguous: `o = softmax(q kᵀ / √dh) v` per sample and head. Caches the
+/// attention weights `p (B·H·nq·nk)`, row `(b, h, i)` contiguous over the keys.
+///
+/// Per (sample, head) the head's K is gathered transposed, so every product is an axpy over
+/// keys or over the head width: no horizontal sums, which dominated a dot-product version.
+fn attn_fwd_rows<E: Float>(a: AttnDims, q: &[E], kv: &[E], p: &mut [E], o: &mut [E]) {
+    let d = a.width();
+    let (h, dh, nq, nk) = (a.heads, a.dh, a.nq, a.nk);
+    let scale = E::one() / E::of(dh as f64).sqrt();
+    let mut kh = vec![E::zero(); nk * dh];
+    let mut kt = vec![E::zero(); nk * dh];
+    let mut vh = vec![E::zero(); nk * dh];
+    let mut vt = vec![E::zero(); nk * dh];
+    for b in 0..a.batch {
+        for hh in 0..h {
+            let c0 = hh * dh;
+            gather_head(kv, b * nk, nk, 2 * d, c0, dh, &mut kh, &mut kt);
+            gather_head(&kv[d..], b * nk, nk, 2 * d, c0, dh, &mut vh, &mut vt);
+            for i in 0..nq {
+                let qi = &q[(b * nq + i) * d + c0..(b * nq + i) * d + c0 + dh];
+                let row = &mut p[((b * h + hh) * nq + i) * nk..((b * h + hh) * nq + i + 1) * nk];
+                scaled(row, qi[0] * scale, &kt[..nk]);
+                for (t, qv) in qi.iter().enumerate().skip(1) {
+                    axpy(row, *qv * scale, &kt[t * nk..(t + 1) * nk]);
+                }
+                let mx = row.iter().fold(E::of(f64::NEG_INFINITY), |m, x| m.max(*x));
+                for x in row.iter_mut() {
+                    *x = (*x - mx).exp_nonpos();
+                }
+                let sum = row.iter().fold(E::zero(), |s, x| s + *x);
+                let inv = E::one() / sum;
+                for x in row.iter_mut() {
+                    *x *= inv;
+                }
+                let oi = &mut o[(b * nq + i) * d + c0..(b * nq + i) * d + c0 + dh];
+                scaled(oi, row[0], &vh[..dh]);
+                for (j, pj) in row.iter().enumerate().skip(1) {
+                    axpy(oi, *pj, &vh[j * dh..(j + 1) * dh]);
+                }
+            }
+        }
+    }
+}
+
+/// Backward of [`attn_fwd`]: given `do (B·nq × D)`, overwrites `dq (B·nq × D)` and `dkv (B·nk × 2D)`.
+#[allow(clippy::too_many_arguments)]
+fn attn_bwd_rows<E: Float>(
+    a: AttnDims,
+    q: &[E],
+    kv: &[E],
+    p: &[E],
+    d_o: &[E],
+    dq: &mut [E],
+    dkv: &mut [E],
+    ds: &mut Vec<E>,
+) {
+    let d = a.width();
+    let (h, dh, nq, nk) = (a.heads, a.dh, a.nq, a.nk);
+    let scale = E::one() / E::of(dh as f64).sqrt();
+    ds.clear();
+    ds.resize(nk, E::zero());
+    let mut kh = vec![E::zero(); nk * dh];
+    let mut kt = vec![E::zero(); nk * dh];
+    let mut vh = vec![E::zero(); nk * dh];
+    let mut vt = vec![E::zero(); nk * dh];
+    dkv.fill(E::zero());
+    for b in 0..a.batch {
+        for hh in 0..h {
+            let c0 = hh * dh;
+            gather_head(kv, b * nk, nk, 2 * d, c0, dh, &mut kh, &mut kt);
+            gather_head(&kv[d..], b * nk, nk, 2 * d, c0, dh, &mut vh, &mut vt);
+            for i in 0..nq {
+                let r = (b * nq + i) * d + c0;
+                let row = &p[((b * h + hh) * nq + i) * nk..((b * h + hh) * nq + i + 1) * nk];
+                let doi = &d_o[r..r + dh];
+                // dP_i = do_i · Vᵀ (axpy over keys); dV_j += P_ij do_i
+                scaled(ds, doi[0], &vt[..nk]);
+                for (t, g) in doi.iter().enumerate().skip(1) {
+                    axpy(ds, *g, &vt[t * nk..(t + 1) * nk]);
+                }
+                for (j, pj) in row.iter().enumerate() {
+                    let rr = (b * nk + j) * 2 * d + d + c0;
+                    axpy(&mut dkv[rr..rr + dh], *pj, doi);
+                }
+                // dS_ij = P_ij (dP_ij − Σ_j' P_ij' dP_ij') · scale
+                let dot = row
+                    .iter()
+                    .zip(ds.iter())
+                    .fold(E::zero(), |s, (x, y)| s + *x * *y);
+                for (g, pj) in ds.iter_mut().zip(row) {
+                    *g = *pj * (*g - dot) * scale;
+                }
+                // dq_i = Σ_j dS_ij k_j ; dk_j += dS_ij q_i
+                let qi = &q[r..r + dh];
+                let dqi = &mut dq[r..r + dh];
+                scaled(dqi, ds[0], &kh[..dh]);
+                for (j, g) in ds.iter().enumerate() {
+                    if j > 0 {
+                        axpy(dqi, *g, &kh[j * dh..(j + 1) * dh]);
+                    }
+                    let rr = (b * nk + j) * 2 * d + c0;
+                    axpy(&mut dkv[rr..rr + dh], *g, qi);
+                }
+            }
+        }
+    }
+}
+
+/// Batches at least this large use the sample-lane attention kernels.
+pub(crate) const LANES_MIN_BATCH: usize = 8;
+
+/// Multi-head scaled-dot-product attention `o = softmax(q kᵀ / √dh) v` per sample and head, on
+/// projected `q (B·nq × D)` and `kv (B·nk × 2D)` (keys in columns 0..D, values in D..2D).
+/// Writes `o (B·nq × D)`, the attention weights `p` (B·H·nq·nk, layout private to these
+/// kernels) and, for large batches, transposed copies of q, k, v in `t` for the backward pass.
+///
+/// Two layouts: for batches ≥ [`LANES_MIN_BATCH`] the work is transposed so the innermost loop
+/// runs over the samples (every product is a long elementwise loop: no horizontal sums, no
+/// per-head gathers); smaller batches (acting) use per-sample loops.
+pub(crate) fn attn_fwd<E: Float>(
+    a: AttnDims,
+    q: &[E],
+    kv: &[E],
+    p: &mut [E],
+    o: &mut [E],
+    t: &mut Vec<E>,
+) {
+    if a.batch < LANES_MIN_BATCH {
+        return attn_fwd_rows(a, q, kv, p, o);
+    }
+    let d = a.width();
+    let (bn, h, dh, nq, nk) = (a.batch, a.heads, a.dh, a.nq, a.nk);
+    let scale = E::one() / E::of(dh as f64).sqrt();
+    // t = [qT (nq·D·B) | kT (nk·D·B) | vT (nk·D·B) | scratch (2·B)], index ((token·D + c)·B + b).
+    let (nqt, nkt) = (nq * d * bn, nk * d * bn);
+    // Every element is written below, so stale contents from a previous call are fine.
+    t.resize(nqt + 2 * nkt + 2 * bn, E::zero());
+    let (qt, rest) = t.split_at_mut(nqt);
+    let (kt, rest) = rest.split_at_mut(nkt);
+    let (vt, tmp) = rest.split_at_mut(nkt);
+    // Transposes with the sample index innermost: contiguous writes; the strided reads of one
+    // token's rows stay in L1 across the channel loop.
+    for i in 0..nq {
+        for c in 0..d {
+            for (b, x) in qt[(i * d + c) * bn..(i * d + c + 1) * bn]
+                .iter_mut()
+                .enumerate()
+            {
+                *x = q[(b * nq + i) * d + c];
+            }
+        }
+    }
+    for j in 0..nk {
+        for c in 0..d {
+            for (b, x) in kt[(j * d + c) * bn..(j * d + c + 1) * bn]
+                .iter_mut()
+                .enumerate()
+            {
+                *x = kv[(b * nk + j) * 2 * d + c];
+            }
+            for (b, x) in vt[(j * d + c) * bn..(j * d + c + 1) * bn]
+                .iter_mut()
+                .enumerate()
+            {
+                *x = kv[(b * nk + j) * 2 * d + d + c];
+            }
+        }
+    }
+    let (mx, sum) = tmp.split_at_mut(bn);
+    let mut ot = vec![E::zero(); d * bn];
+    for i in 0..nq {
+        for hh in 0..h {
+            let pr = &mut p[(hh * nq + i) * nk * bn..(hh * nq + i + 1) * nk * bn];
+            for (j, s) in pr.chunks_exact_mut(bn).enumerate() {
+                s.fill(E::zero());
+                for tt in 0..dh {
+                    let c = hh * dh + tt;
+                    let qv = &qt[(i * d + c) * bn..(i * d + c + 1) * bn];
+                    let kv_ = &kt[(j * d + c) * bn..(j * d + c + 1) * bn];
+                    for ((x, u), v) in s.iter_mut().zip(qv).zip(kv_) {
+                        *x += *u * *v;
+                    }
+                }
+            }
+            mx.fill(E::of(f64::NEG_INFINITY));
+            for s in pr.chunks_exact(bn) {
+                for (m, x) in mx.iter_mut().zip(s) {
+                    *m = m.max(*x * scale);
+                }
+            }
+            sum.fill(E::zero());
+            for s in pr.chunks_exact_mut(bn) {
+                for ((x, m), z) in s.iter_mut().zip(mx.iter()).zip(sum.iter_mut()) {
+                    *x = (*x * scale - *m).exp_nonpos();
+                    *z += *x;
+                }
+            }
+            for z in sum.iter_mut() {
+                *z = E::one() / *z;
+            }
+            for s in pr.chunks_exact_mut(bn) {
+                for (x, z) in s.iter_mut().zip(sum.iter()) {
+                    *x *= *z;
+                }
+            }
+            for tt in 0..dh {
+                let c = hh * dh + tt;
+                let oc = &mut ot[c * bn..(c + 1) * bn];
+                oc.fill(E::zero());
+                for (j, s) in pr.chunks_exact(bn).enumerate() {
+                    let vv = &vt[(j * d + c) * bn..(j * d + c + 1) * bn];
+                    for ((x, w), v) in oc.iter_mut().zip(s).zip(vv) {
+                        *x += *w * *v;
+                    }
+                }
+            }
+        }
+        for b in 0..bn {
+            for c in 0..d {
+                o[(b * nq + i) * d + c] = ot[c * bn + b];
+            }
+        }
+    }
+}
+
+/// Backward of [`attn_fwd`]: given `do (B·nq × D)`, overwrites `dq (B·nq × D)` and
+/// `dkv (B·nk × 2D)`. `t` is what the forward pass left there; `ws` is workspace.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn attn_bwd<E: Float>(
+    a: AttnDims,
+    q: &[E],
+    kv: &[E],
+    p: &[E],
+    t: &[E],
+    d_o: &[E],
+    dq: &mut [E],
+    dkv: &mut [E],
+    ws: &mut Vec<E>,
+) {
+    if a.batch < LANES_MIN_BATCH {
+        return attn_bwd_rows(a, q, kv, p, d_o, dq, dkv, ws);
+    }
+    let d = a.width();
+    let (bn, h, dh, nq, nk) = (a.batch, a.heads, a.dh, a.nq, a.nk);
+    let scale = E::one() / E::of(dh as f64).sqrt();
+    let (nqt, nkt) = (nq * d * bn, nk * d * bn);
+    let qt = &t[..nqt];
+    let kt = &t[nqt..nqt + nkt];
+    let vt = &t[nqt + nkt..nqt + 2 * nkt];
+    // ws = [doT (D·B) | dqT (D·B) | dkT (nk·D·B) | dvT (nk·D·B) | dP (nk·B) | dot (B)]
+    ws.resize(2 * d * bn + 2 * nkt + nk * bn + bn, E::zero());
+    let (dot_, rest) = ws.split_at_mut(d * bn);
+    let (dqt, rest) = rest.split_at_mut(d * bn);
+    let (dkt, rest) = rest.split_at_mut(nkt);
+    let (dvt, rest) = rest.split_at_mut(nkt);
+    // Only the accumulated buffers need zeros; the others are overwritten.
+    dkt.fill(E::zero());
+    dvt.fill(E::zero());
+    let (dp, dotp) = rest.split_at_mut(nk * bn);
+    for i in 0..nq {
+        for c in 0..d {
+            for (b, x) in dot_[c * bn..(c + 1) * bn].iter_mut().enumerate() {
+                *x = d_o[(b * nq + i) * d + c];
+            }
+        }
+        for hh in 0..h {
+            let pr = &p[(hh * nq + i) * nk * bn..(hh * nq + i + 1) * nk * bn];
+            // dP_j = Σ_t do_t ⊙ v_jt ; dv_jt += P_j ⊙ do_t
+            for (j, (dpj, pj)) in dp.chunks_exact_mut(bn).zip(pr.chunks_exact(bn)).enumerate() {
+                dpj.fill(E::zero());
+                for tt in 0..dh {
+                    let c = hh * dh + tt;
+                    let g = &dot_[c * bn..(c + 1) * bn];
+                    let vv = &vt[(j * d + c) * bn..(j * d + c + 1) * bn];
+                    for ((x, u), v) in dpj.iter_mut().zip(g).zip(vv) {
+                        *x += *u * *v;
+                    }
+                    let dv = &mut dvt[(j * d + c) * bn..(j * d + c + 1) * bn];
+                    for ((x, w), u) in dv.iter_mut().zip(pj).zip(g) {
+                        *x += *w * *u;
+                    }
+                }
+            }
+            // dS_j = P_j ⊙ (dP_j − Σ_j' P_j' ⊙ dP_j') · scale
+            dotp.fill(E::zero());
+            for (dpj, pj) in dp.chunks_exact(bn).zip(pr.chunks_exact(bn)) {
+                for ((z, x), w) in dotp.iter_mut().zip(dpj).zip(pj) {
+                    *z += *x * *w;
+                }
+            }
+            for (dpj, pj) in dp.chunks_exact_mut(bn).zip(pr.chunks_exact(bn)) {
+                for ((x, w), z) in dpj.iter_mut().zip(pj).zip(dotp.iter()) {
+                    *x = *w * (*x - *z) * scale;
+                }
+            }
+            // dq_t = Σ_j dS_j ⊙ k_jt ; dk_jt += dS_j ⊙ q_t
+            for tt in 0..dh {
+                let c = hh * dh + tt;
+                let dqc = &mut dqt[c * bn..(c + 1) * bn];
+                dqc.fill(E::zero());
+                let qv = &qt[(i * d + c) * bn..(i * d + c + 1) * bn];
+                for (j, dsj) in dp.chunks_exact(bn).enumerate() {
+                    let kv_ = &kt[(j * d + c) * bn..(j * d + c + 1) * bn];
+                    for ((x, g), k) in dqc.iter_mut().zip(dsj).zip(kv_) {
+                        *x += *g * *k;
+                    }
+                    let dk = &mut dkt[(j * d + c) * bn..(j * d + c + 1) * bn];
+                    for ((x, g), u) in dk.iter_mut().zip(dsj).zip(qv) {
+                        *x += *g * *u;
+                    }
+                }
+            }
+        }
+        for b in 0..bn {
+            for c in 0..d {
+                dq[(b * nq + i) * d + c] = dqt[c * bn + b];
+            }
+        }
+    }
+    for b in 0..bn {
+        for j in 0..nk {
+            let row = &mut dkv[(b * nk + j) * 2 * d..(b * nk + j + 1) * 2 * d];
+            for c in 0..d {
+                row[c] = dkt[(j * d + c) * bn + b];
+                row[d + c] = dvt[(j * d + c) * bn + b];
+            }
+        }
+    }
+}
