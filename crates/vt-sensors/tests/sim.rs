@@ -158,7 +158,6 @@ fn fingers_touching_the_table_are_felt_unless_the_table_is_filtered_out() {
 /// and never settles. Once fixed, the fingers rest on the table pressing with the lift servo's
 /// force, kp · (q − target) (gravity is compensated), and this test passes.
 #[test]
-#[ignore = "vt-sim: carried links hitting fixed bodies bounce the carrier (see the report of the sensors branch)"]
 fn fingers_pressed_on_the_table_read_the_servo_force() {
     let mut sim = fingers_on_the_table();
     let mut sensor = finger_sensor(sim.model(), TouchFilter::default());
