@@ -151,12 +151,12 @@ fn fingers_touching_the_table_are_felt_unless_the_table_is_filtered_out() {
     );
 }
 
-/// vt-sim defect found while writing these tests (reported, not fixed here: vt-sim is not this
-/// crate's). A finger of a carried branch hitting the immovable table receives the impulse
-/// that stops its 100 kg driver body, and the carrier (1.3 kg) gets it back: at first touch
-/// each finger reads ~800 N and the lift bounces up at ~2.4 m/s (it approached at 0.04 m/s)
-/// and never settles. Once fixed, the fingers rest on the table pressing with the lift servo's
-/// force, kp · (q − target) (gravity is compensated), and this test passes.
+/// Regression test for a vt-sim defect found while writing these tests: a finger of a carried
+/// branch hitting the immovable table received the impulse that stops its (then 100 kg) driver
+/// body, and the carrier (1.3 kg) got it back: ~800 N at first touch, the lift bouncing at
+/// ~2.4 m/s. Fixed by giving the drivers a share of the base's effective inertia
+/// (`PhysicsConfig::driver_share`): the fingers rest on the table pressing with the lift
+/// servo's force, kp · (q − target) (gravity is compensated).
 #[test]
 fn fingers_pressed_on_the_table_read_the_servo_force() {
     let mut sim = fingers_on_the_table();
