@@ -33,6 +33,8 @@ enum Command {
     Scripted(cmd::scripted::Args),
     /// Evaluate the scripted executor: success rate, shake test, the paper's tables.
     EvalScripted(cmd::scripted::Args),
+    /// Draw a picture of a grasp (PNG).
+    Render(cmd::render::Args),
 }
 
 fn main() {
@@ -52,6 +54,7 @@ fn main() {
         Command::Grasps(a) => cmd::grasps::run(a),
         Command::Scripted(a) => cmd::scripted::run(a, false),
         Command::EvalScripted(a) => cmd::scripted::run(a, true),
+        Command::Render(a) => cmd::render::run(a),
     };
     if let Err(e) = result {
         // One line: the anyhow chain joined with ": ".

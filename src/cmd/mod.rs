@@ -5,4 +5,5 @@ pub mod bench_sim;
 pub mod grasps;
 pub mod learn_check;
 pub mod model;
+pub mod render;
 pub mod scripted;

@@ -10,6 +10,7 @@ pub mod eval;
 pub mod grasp;
 pub mod hand;
 mod io;
+pub mod picture;
 pub mod quality;
 mod runner;
 mod scene;

@@ -42,7 +42,8 @@ pub struct SynthConfig {
     pub xy_half_range: f64,
     /// Grid step (m) [0.015].
     pub xy_step: f64,
-    /// Palm–object gaps tried (m) [0, 0.01, 0.02]: 0 is a power grasp with palm contact.
+    /// Palm–object gaps tried (m) [0, 0.01, 0.02, 0.035, 0.05]: 0 is a power grasp with palm
+    /// contact; larger gaps let the fingers wrap low, slender objects from above.
     pub palm_gaps: Vec<f64>,
     /// Tilts of the fingers below the horizontal tried (deg) [0, 20, 35]: a tilted hand reaches
     /// lower with its fingertips (flat objects).
@@ -67,7 +68,7 @@ impl Default for SynthConfig {
             yaw_half_range_deg: 30.0,
             xy_half_range: 0.03,
             xy_step: 0.015,
-            palm_gaps: vec![0.0, 0.01, 0.02],
+            palm_gaps: vec![0.0, 0.01, 0.02, 0.035, 0.05],
             pitches_deg: vec![0.0, 20.0, 35.0],
             quality: GraspQualityConfig::default(),
             search_cone_edges: 4,
@@ -120,8 +121,6 @@ struct Candidate {
     /// Joint positions (one per model DoF; arm and wrist zero).
     q: Vec<f64>,
     contacts: Vec<GraspContact>,
-    force_closure: bool,
-    epsilon: f64,
     score: f64,
 }
 
@@ -130,7 +129,6 @@ struct Ctx<'a> {
     hand: &'a HandLayout,
     field: ObjectField<'a>,
     com: Point3<f64>,
-    scale: f64,
     table_z: f64,
     cfg: &'a SynthConfig,
     /// Probe points of each collision primitive of each link (by link index order of
@@ -507,8 +505,6 @@ impl<'a> Ctx<'a> {
                     palm,
                     q: qq,
                     contacts: cs,
-                    force_closure,
-                    epsilon,
                     score,
                 });
             }
@@ -529,12 +525,6 @@ pub fn synthesize(
 ) -> Result<ReferenceGrasp> {
     let field = ObjectField::new(object);
     let com = object.center_of_mass();
-    let pts = object.surface_points(0.005);
-    let scale = pts
-        .iter()
-        .map(|p| (p - com).norm())
-        .fold(0.0f64, f64::max)
-        .max(1e-3);
     let mut prims = Vec::new();
     hand_primitives(model, &vec![0.0; model.num_dofs()], hand.palm, &mut prims);
     let probes = prims.iter().map(|p| probe_points(&p.shape)).collect();
@@ -577,7 +567,6 @@ pub fn synthesize(
         table_z: field.min_z(),
         field,
         com,
-        scale,
         cfg,
         prims,
         probes,

@@ -1,0 +1,54 @@
+//! `vt-magic render`: a picture of a grasp (the final pose after the scripted executor's trial,
+//! or the reference grasp drawn kinematically).
+
+use std::path::PathBuf;
+use vt_sim::Simulator;
+use vt_tasks::eval::{run_trial, EvalConfig};
+use vt_tasks::grasp::ReferenceGrasp;
+use vt_tasks::picture::{grasp_picture, reference_picture};
+use vt_tasks::scripted::{ScriptConfig, ScriptedGrasp};
+use vt_tasks::{grasp_path, GraspScene, SceneConfig};
+
+/// Arguments of `vt-magic render`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Object name (assets/objects/<name>.toml) or a TOML path.
+    #[arg(long)]
+    pub object: String,
+    /// The PNG to write (atomically).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Seed of the trial (object placement).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Draw the reference grasp kinematically instead of simulating the executor.
+    #[arg(long)]
+    pub reference: bool,
+}
+
+/// Runs the subcommand.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let cfg = SceneConfig::default();
+    let scene = GraspScene::new(&cfg, &args.object, None)?;
+    let grasp = ReferenceGrasp::load(grasp_path(&scene.object.name))?;
+    let model = &scene.spec.robot;
+    let table = scene.spec.table.clone();
+    let img = if args.reference {
+        let object_world = nalgebra::Isometry3::translation(
+            cfg.object_xy[0],
+            cfg.object_xy[1],
+            cfg.table_top_z - scene.object.min_z(),
+        );
+        reference_picture(model, &scene.hand, &grasp, &scene.object, &object_world, table.as_ref())?
+    } else {
+        let mut sim = vt_sim::RapierSim::new(scene.spec.clone())?;
+        let mut policy = ScriptedGrasp::new(model.clone(), scene.hand.clone(), grasp, ScriptConfig::default())?;
+        let (r, _) = run_trial(&mut sim, &scene.hand, &mut policy, &EvalConfig::default(), args.seed, None)?;
+        tracing::info!(success = r.success, rise_m = r.max_rise_m, failure = ?r.failure, "trial {}", args.seed);
+        let poses: Vec<_> = (0..model.links.len()).map(|l| sim.link_pose(vt_sim::LinkId(l))).collect();
+        grasp_picture(model, &scene.hand, &poses, &scene.object, &sim.object_pose(vt_sim::ObjectId(0)), table.as_ref(), 640, 480)?
+    };
+    img.write_png(&args.out)?;
+    tracing::info!("wrote {}", args.out.display());
+    Ok(())
+}
