@@ -10,10 +10,16 @@ mod check;
 mod checkpoint;
 mod env;
 mod error;
+mod gaussian;
+mod maddpg;
 mod nn;
 mod noise;
+mod npg;
 mod pendulum;
+mod ppo;
+mod runner;
 mod spread;
+mod validation;
 mod vec_env;
 
 pub use agent::{
@@ -27,11 +33,22 @@ pub use env::{
     ParallelEnv, ParallelEnvSpec, ParallelStep, SingleAgent, Step,
 };
 pub use error::{MarlError, Result};
+pub use gaussian::{GaussianPolicy, RunningMeanStd};
+pub use maddpg::{CriticInput, Ddpg, Maddpg, MaddpgConfig, Transition};
 pub use nn::{
     adam_step, clip_grad_norm, grad_norm, soft_update, Activation, Adam, AdamConfig, DiffNet, Init,
     Mlp, MlpConfig,
 };
 pub use noise::{Noise, NoiseConfig, NoiseKind};
+pub use npg::{cg_solve, Npg, NpgConfig};
 pub use pendulum::{angle_normalize, Pendulum, PendulumConfig};
+pub use ppo::{Ppo, PpoConfig};
+pub use runner::{
+    episode_seed, eval_seed, evaluate, evaluate_parallel, train_off_policy, CurvePoint, EvalResult,
+    OffPolicyRun,
+};
 pub use spread::{Spread, SpreadConfig};
+pub use validation::{
+    default_budget, learn_check, off_policy_preset, Algo, LearnCheckReport, Task, SPREAD_BUDGET,
+};
 pub use vec_env::VecEnv;

@@ -1,0 +1,859 @@
+//! DDPG, TD3, MADDPG and MATD3 in one learner.
+//!
+//! MADDPG (Lowe et al. 2017; reference: openai/maddpg `maddpg/trainer/maddpg.py`): each agent i has
+//! its own deterministic actor μ_i(o_i), its own reward r_i and a centralised critic
+//! Q_i(s, a_1..a_N) that sees the global state (`ParallelEnv::state`) and every agent's action.
+//! Critic target `y = r_i + γ(1 − terminated)·Q'_i(s', μ'_1(o'_1)..μ'_N(o'_N))`; actor loss
+//! `−Q_i(s, a_1..μ_i(o_i)..a_N)` with the other agents' actions from the replay (as openai/maddpg).
+//! With `critic = Local` the critic sees only `(o_i, a_i)`: independent DDPG per agent. With one
+//! agent both are DDPG (Lillicrap et al. 2016; CleanRL `ddpg_continuous_action.py`, whose actor
+//! update cadence `policy_frequency = 2` is `policy_delay` here). `twin_critics` + `target_noise`
+//! + `policy_delay = 2` give TD3 (CleanRL `td3_continuous_action.py`) and, multi-agent, MATD3
+//! (Ackermann et al. 2019).
+//!
+//! Actions are normalised to [-1, 1] inside the learner (actor outputs, replay, critic inputs) and
+//! mapped to each agent's box only when handed to the env, so agents with different action ranges
+//! share one code path. Networks are `Box<dyn DiffNet>`: any actor type (e.g. vt-nets' visuo-tactile
+//! fusion actor) can be passed to [`Maddpg::with_networks`] without touching this file.
+
+use std::path::Path;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
+
+use crate::agent::{Learner, Mode, MultiAgent, UpdateStats};
+use crate::buffer::ReplayBuffer;
+use crate::checkpoint::Checkpoint;
+use crate::env::{BoxSpace, ParallelEnvSpec};
+use crate::error::{bad_config, check_len, MarlError, Result};
+use crate::nn::{
+    adam_step, clip_grad_norm, soft_update, Activation, Adam, AdamConfig, DiffNet, MlpConfig,
+};
+use crate::noise::{Noise, NoiseConfig};
+
+/// What each agent's critic sees.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum CriticInput {
+    /// Global state plus all agents' actions (MADDPG).
+    Centralised,
+    /// The agent's own observation and action (independent DDPG).
+    Local,
+}
+
+/// Every hyper-parameter of DDPG/TD3/MADDPG/MATD3. `Default` is openai/maddpg's setting
+/// (`train.py` arguments); [`MaddpgConfig::ddpg`] and [`MaddpgConfig::td3`] give CleanRL's.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct MaddpgConfig {
+    /// Discount γ (default: 0.95; openai/maddpg `--gamma`).
+    pub gamma: f32,
+    /// Soft target-update rate τ in θ' ← τθ + (1−τ)θ' (default: 0.01; openai/maddpg `polyak = 1 − 0.01`).
+    pub tau: f32,
+    /// Actor Adam learning rate (default: 1e-2; openai/maddpg `--lr`).
+    pub actor_lr: f32,
+    /// Critic Adam learning rate (default: 1e-2; openai/maddpg `--lr`).
+    pub critic_lr: f32,
+    /// Minibatch size (default: 1024; openai/maddpg `--batch-size`).
+    pub batch_size: usize,
+    /// Replay capacity in transitions (default: 1e6; openai/maddpg `ReplayBuffer(1e6)`).
+    pub buffer_capacity: usize,
+    /// Env steps before the first update (default: 25 600 = batch × episode length;
+    /// openai/maddpg `max_replay_buffer_len`).
+    pub learning_starts: u64,
+    /// Take uniform random actions until `learning_starts` (default: false; openai/maddpg acts with
+    /// its policy from the start, CleanRL samples the action space).
+    pub random_warmup: bool,
+    /// Env steps between update rounds (default: 100; openai/maddpg `if not t % 100 == 0: return`).
+    pub update_every: u64,
+    /// Gradient steps per update round (default: 1; openai/maddpg).
+    pub gradient_steps: usize,
+    /// Actor (and target) updates every this many critic updates (default: 1; CleanRL DDPG/TD3: 2).
+    pub policy_delay: u64,
+    /// Hidden widths of the default MLP actor and critic (default: [64, 64]; openai/maddpg `num_units`).
+    pub hidden: Vec<usize>,
+    /// Hidden activation of the default MLPs (default: ReLU; both references).
+    pub activation: Activation,
+    /// Global gradient-norm clip for actor and critic, 0 = off (default: 0.5; openai/maddpg
+    /// `grad_norm_clipping=0.5`, applied there per variable, here jointly as PyTorch does).
+    pub max_grad_norm: f32,
+    /// Exploration noise (default: Gaussian σ = 0.1, no decay).
+    pub noise: NoiseConfig,
+    /// Centralised (MADDPG) or local (independent DDPG) critics (default: Centralised).
+    pub critic: CriticInput,
+    /// Two critics, minimum in the target (TD3/MATD3) (default: false).
+    pub twin_critics: bool,
+    /// Target policy smoothing σ, 0 = off (default: 0; TD3: 0.2, Fujimoto et al.).
+    pub target_noise: f32,
+    /// Clip of the smoothing noise (default: 0.5; TD3 `noise_clip`).
+    pub target_noise_clip: f32,
+    /// Seed of network init, exploration and replay sampling (default: 1).
+    pub seed: u64,
+}
+
+impl Default for MaddpgConfig {
+    fn default() -> Self {
+        Self {
+            gamma: 0.95,
+            tau: 0.01,
+            actor_lr: 1e-2,
+            critic_lr: 1e-2,
+            batch_size: 1024,
+            buffer_capacity: 1_000_000,
+            learning_starts: 1024 * 25,
+            random_warmup: false,
+            update_every: 100,
+            gradient_steps: 1,
+            policy_delay: 1,
+            hidden: vec![64, 64],
+            activation: Activation::Relu,
+            max_grad_norm: 0.5,
+            noise: NoiseConfig::default(),
+            critic: CriticInput::Centralised,
+            twin_critics: false,
+            target_noise: 0.0,
+            target_noise_clip: 0.5,
+            seed: 1,
+        }
+    }
+}
+
+impl MaddpgConfig {
+    /// CleanRL `ddpg_continuous_action.py` defaults (γ 0.99, τ 0.005, lr 3e-4, batch 256,
+    /// [256, 256] ReLU, σ 0.1, policy_frequency 2, one update per step, no clipping, random
+    /// warm-up), with `learning_starts` lowered from 25 000 to 1 000 so that it fits a 20k-step
+    /// budget.
+    pub fn ddpg() -> Self {
+        Self {
+            gamma: 0.99,
+            tau: 0.005,
+            actor_lr: 3e-4,
+            critic_lr: 3e-4,
+            batch_size: 256,
+            learning_starts: 1_000,
+            random_warmup: true,
+            update_every: 1,
+            gradient_steps: 1,
+            policy_delay: 2,
+            hidden: vec![256, 256],
+            max_grad_norm: 0.0,
+            ..Self::default()
+        }
+    }
+    /// CleanRL `td3_continuous_action.py` defaults: [`MaddpgConfig::ddpg`] plus twin critics and
+    /// target smoothing σ 0.2 clipped at 0.5.
+    pub fn td3() -> Self {
+        Self {
+            twin_critics: true,
+            target_noise: 0.2,
+            target_noise_clip: 0.5,
+            ..Self::ddpg()
+        }
+    }
+
+    fn validate(&self) -> Result<()> {
+        let c = "MaddpgConfig";
+        if !(0.0..=1.0).contains(&self.gamma) {
+            return Err(bad_config(c, "gamma", self.gamma, "must be in [0, 1]"));
+        }
+        if !(self.tau > 0.0 && self.tau <= 1.0) {
+            return Err(bad_config(c, "tau", self.tau, "must be in (0, 1]"));
+        }
+        if !(self.actor_lr >= 0.0 && self.critic_lr >= 0.0) {
+            return Err(bad_config(
+                c,
+                "actor_lr/critic_lr",
+                self.actor_lr,
+                "must be >= 0",
+            ));
+        }
+        if self.batch_size == 0 {
+            return Err(bad_config(c, "batch_size", 0, "must be > 0"));
+        }
+        if self.buffer_capacity == 0 {
+            return Err(bad_config(c, "buffer_capacity", 0, "must be > 0"));
+        }
+        if self.update_every == 0 || self.policy_delay == 0 || self.gradient_steps == 0 {
+            return Err(bad_config(
+                c,
+                "update_every/policy_delay/gradient_steps",
+                format!(
+                    "{}/{}/{}",
+                    self.update_every, self.policy_delay, self.gradient_steps
+                ),
+                "must be > 0",
+            ));
+        }
+        if !(self.max_grad_norm >= 0.0) {
+            return Err(bad_config(
+                c,
+                "max_grad_norm",
+                self.max_grad_norm,
+                "must be >= 0",
+            ));
+        }
+        if !(self.target_noise >= 0.0 && self.target_noise_clip >= 0.0) {
+            return Err(bad_config(
+                c,
+                "target_noise",
+                self.target_noise,
+                "must be >= 0",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// One experience step of the whole team, as handed to [`Maddpg::observe`]. Actions are the
+/// env-scale actions that were executed.
+#[derive(Clone, Copy, Debug)]
+pub struct Transition<'a> {
+    /// Observations the agents acted on.
+    pub obs: &'a [Vec<f32>],
+    /// Executed actions (inside each agent's box).
+    pub actions: &'a [Vec<f32>],
+    /// Per-agent rewards.
+    pub rewards: &'a [f32],
+    /// Next observations (the final observation if the episode just ended).
+    pub next_obs: &'a [Vec<f32>],
+    /// Global state before the step.
+    pub state: &'a [f32],
+    /// Global state after the step.
+    pub next_state: &'a [f32],
+    /// The MDP ended (no bootstrap). Truncation is not termination.
+    pub terminated: bool,
+    /// The episode ended for any reason (resets noise; counts episodes).
+    pub episode_end: bool,
+}
+
+struct AgentNets {
+    actor: Box<dyn DiffNet>,
+    actor_target: Box<dyn DiffNet>,
+    critics: Vec<Box<dyn DiffNet>>,
+    critic_targets: Vec<Box<dyn DiffNet>>,
+    actor_opt: Adam,
+    critic_opts: Vec<Adam>,
+    noise: Noise,
+    space: BoxSpace,
+    obs_dim: usize,
+    act_dim: usize,
+}
+
+/// Scratch buffers of one update (kept to avoid allocation).
+#[derive(Default)]
+struct Scratch {
+    idx: Vec<usize>,
+    obs: Vec<Vec<f32>>,
+    next_obs: Vec<Vec<f32>>,
+    act: Vec<Vec<f32>>,
+    next_act: Vec<Vec<f32>>,
+    mu: Vec<f32>,
+    state: Vec<f32>,
+    next_state: Vec<f32>,
+    rew: Vec<f32>,
+    term: Vec<f32>,
+    x: Vec<f32>,
+    x_next: Vec<f32>,
+    q: Vec<f32>,
+    q_next: Vec<f32>,
+    y: Vec<f32>,
+    g: Vec<f32>,
+    g_in: Vec<f32>,
+    g_mu: Vec<f32>,
+    unit: Vec<f32>,
+}
+
+/// The DDPG/TD3/MADDPG/MATD3 learner. See the module docs.
+pub struct Maddpg {
+    cfg: MaddpgConfig,
+    spec: ParallelEnvSpec,
+    agents: Vec<AgentNets>,
+    replay: ReplayBuffer,
+    rng: ChaCha8Rng,
+    env_steps: u64,
+    episodes: u64,
+    updates: u64,
+    s: Scratch,
+}
+
+/// DDPG is MADDPG with one agent (see the module docs).
+pub type Ddpg = Maddpg;
+
+fn critic_in_dim(cfg: &MaddpgConfig, spec: &ParallelEnvSpec, i: usize) -> usize {
+    match cfg.critic {
+        CriticInput::Centralised => {
+            spec.state_dim
+                + spec
+                    .agents
+                    .iter()
+                    .map(|a| a.action_space.dim())
+                    .sum::<usize>()
+        }
+        CriticInput::Local => spec.agents[i].obs_dim + spec.agents[i].action_space.dim(),
+    }
+}
+
+impl Maddpg {
+    /// Builds the learner with MLP actors (tanh output) and critics from `cfg.hidden`, PyTorch
+    /// default initialisation.
+    pub fn new(cfg: MaddpgConfig, spec: &ParallelEnvSpec) -> Result<Self> {
+        cfg.validate()?;
+        let mut actors: Vec<Box<dyn DiffNet>> = Vec::new();
+        let mut critics: Vec<Vec<Box<dyn DiffNet>>> = Vec::new();
+        for (i, a) in spec.agents.iter().enumerate() {
+            let seed = cfg.seed.wrapping_mul(1000).wrapping_add(10 * i as u64);
+            actors.push(Box::new(
+                MlpConfig::new(a.obs_dim, &cfg.hidden, a.action_space.dim(), cfg.activation)
+                    .with_output(Activation::Tanh)
+                    .build(seed)?,
+            ));
+            let n_critics = if cfg.twin_critics { 2 } else { 1 };
+            critics.push(
+                (0..n_critics)
+                    .map(|k| {
+                        MlpConfig::new(critic_in_dim(&cfg, spec, i), &cfg.hidden, 1, cfg.activation)
+                            .build(seed + 1 + k as u64)
+                            .map(|m| Box::new(m) as Box<dyn DiffNet>)
+                    })
+                    .collect::<Result<_>>()?,
+            );
+        }
+        Self::with_networks(cfg, spec, actors, critics)
+    }
+
+    /// Builds the learner around caller-supplied networks: `actors[i]` maps agent i's observation
+    /// to its normalised action (outputs are clamped to [-1, 1]; use a tanh head); `critics[i]`
+    /// holds one (two with `twin_critics`) networks mapping the critic input (see
+    /// [`Maddpg::critic_input_dim`]) to one value. Network types may differ between agents.
+    pub fn with_networks(
+        cfg: MaddpgConfig,
+        spec: &ParallelEnvSpec,
+        actors: Vec<Box<dyn DiffNet>>,
+        critics: Vec<Vec<Box<dyn DiffNet>>>,
+    ) -> Result<Self> {
+        cfg.validate()?;
+        let n = spec.agents.len();
+        check_len("actors", n, actors.len())?;
+        check_len("critics", n, critics.len())?;
+        let n_critics = if cfg.twin_critics { 2 } else { 1 };
+        let mut agents = Vec::new();
+        for (i, (actor, cs)) in actors.into_iter().zip(critics).enumerate() {
+            let a = &spec.agents[i];
+            check_len("actor input", a.obs_dim, actor.in_dim())?;
+            check_len("actor output", a.action_space.dim(), actor.out_dim())?;
+            check_len("critics per agent", n_critics, cs.len())?;
+            for c in &cs {
+                check_len("critic input", critic_in_dim(&cfg, spec, i), c.in_dim())?;
+                check_len("critic output", 1, c.out_dim())?;
+            }
+            let actor_opt = AdamConfig {
+                lr: cfg.actor_lr,
+                ..AdamConfig::default()
+            }
+            .build(actor.params().len())?;
+            let critic_opts = cs
+                .iter()
+                .map(|c| {
+                    AdamConfig {
+                        lr: cfg.critic_lr,
+                        ..AdamConfig::default()
+                    }
+                    .build(c.params().len())
+                })
+                .collect::<Result<_>>()?;
+            agents.push(AgentNets {
+                actor_target: actor.clone_box(),
+                critic_targets: cs.iter().map(|c| c.clone_box()).collect(),
+                actor,
+                critics: cs,
+                actor_opt,
+                critic_opts,
+                noise: cfg.noise.build(a.action_space.dim())?,
+                space: a.action_space.clone(),
+                obs_dim: a.obs_dim,
+                act_dim: a.action_space.dim(),
+            });
+        }
+        let mut widths = Vec::new();
+        for a in &spec.agents {
+            widths.extend([a.obs_dim, a.action_space.dim(), 1, a.obs_dim]);
+        }
+        widths.extend([spec.state_dim, spec.state_dim, 1]);
+        let replay = ReplayBuffer::new(cfg.buffer_capacity, &widths, cfg.seed ^ 0x7265706c6179)?;
+        Ok(Self {
+            rng: ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x6578706c6f7265),
+            cfg,
+            spec: spec.clone(),
+            agents,
+            replay,
+            env_steps: 0,
+            episodes: 0,
+            updates: 0,
+            s: Scratch::default(),
+        })
+    }
+
+    /// The config.
+    pub fn config(&self) -> &MaddpgConfig {
+        &self.cfg
+    }
+    /// Critic input width of agent i.
+    pub fn critic_input_dim(&self, i: usize) -> usize {
+        critic_in_dim(&self.cfg, &self.spec, i)
+    }
+    /// Completed episodes observed.
+    pub fn episodes(&self) -> u64 {
+        self.episodes
+    }
+    /// Critic updates done.
+    pub fn updates(&self) -> u64 {
+        self.updates
+    }
+    /// Agent i's actor.
+    pub fn actor(&self, i: usize) -> &dyn DiffNet {
+        self.agents[i].actor.as_ref()
+    }
+    /// Agent i's critic k and its target (tests of the target update).
+    pub fn critic_and_target(&self, i: usize, k: usize) -> (&dyn DiffNet, &dyn DiffNet) {
+        (
+            self.agents[i].critics[k].as_ref(),
+            self.agents[i].critic_targets[k].as_ref(),
+        )
+    }
+    /// The replay buffer.
+    pub fn replay(&self) -> &ReplayBuffer {
+        &self.replay
+    }
+    /// Resets per-episode exploration state (OU noise). Call at every env reset.
+    pub fn episode_start(&mut self) {
+        for a in &mut self.agents {
+            a.noise.reset();
+        }
+    }
+
+    /// Stores one team transition and runs the update rounds the cadence calls for.
+    pub fn observe(&mut self, t: &Transition<'_>) -> Result<Option<UpdateStats>> {
+        let n = self.agents.len();
+        check_len("transition obs", n, t.obs.len())?;
+        check_len("transition actions", n, t.actions.len())?;
+        check_len("transition rewards", n, t.rewards.len())?;
+        check_len("transition next_obs", n, t.next_obs.len())?;
+        check_len("transition state", self.spec.state_dim, t.state.len())?;
+        check_len(
+            "transition next_state",
+            self.spec.state_dim,
+            t.next_state.len(),
+        )?;
+        let mut unit = std::mem::take(&mut self.s.unit);
+        let mut fields: Vec<&[f32]> = Vec::with_capacity(4 * n + 3);
+        unit.clear();
+        for (i, a) in self.agents.iter().enumerate() {
+            check_len("transition action", a.act_dim, t.actions[i].len())?;
+            for (k, v) in t.actions[i].iter().enumerate() {
+                let (l, h) = (a.space.low[k], a.space.high[k]);
+                let u = if h > l {
+                    2.0 * (v - l) / (h - l) - 1.0
+                } else {
+                    0.0
+                };
+                unit.push(u.clamp(-1.0, 1.0));
+            }
+        }
+        let rewards: Vec<[f32; 1]> = t.rewards.iter().map(|r| [*r]).collect();
+        let term = [if t.terminated { 1.0 } else { 0.0 }];
+        let mut off = 0;
+        for (i, a) in self.agents.iter().enumerate() {
+            fields.push(&t.obs[i]);
+            fields.push(&unit[off..off + a.act_dim]);
+            off += a.act_dim;
+            fields.push(&rewards[i]);
+            fields.push(&t.next_obs[i]);
+        }
+        fields.push(t.state);
+        fields.push(t.next_state);
+        fields.push(&term);
+        let r = self.replay.push(&fields);
+        drop(fields);
+        self.s.unit = unit;
+        r?;
+        self.env_steps += 1;
+        if t.episode_end {
+            self.episodes += 1;
+        }
+        if self.env_steps >= self.cfg.learning_starts
+            && self.env_steps % self.cfg.update_every == 0
+            && self.replay.len() >= self.cfg.batch_size.min(self.replay.capacity())
+        {
+            let mut stats = UpdateStats::default();
+            for _ in 0..self.cfg.gradient_steps {
+                stats = self.update()?;
+            }
+            return Ok(Some(stats));
+        }
+        Ok(None)
+    }
+
+    /// Fills `x` with agent i's critic input rows for the current minibatch: next-step or current,
+    /// with agent i's action replaced by `s.mu` if `replace_i`.
+    fn build_critic_input(&self, i: usize, next: bool, replace_i: bool, x: &mut Vec<f32>) {
+        let s = &self.s;
+        let b = s.idx.len();
+        let acts = if next { &s.next_act } else { &s.act };
+        let d = self.critic_input_dim(i);
+        x.resize(b * d, 0.0);
+        for r in 0..b {
+            let row = &mut x[r * d..(r + 1) * d];
+            let mut k = 0;
+            let mut put = |src: &[f32]| {
+                row[k..k + src.len()].copy_from_slice(src);
+                k += src.len();
+            };
+            match self.cfg.critic {
+                CriticInput::Centralised => {
+                    let sd = self.spec.state_dim;
+                    let st = if next { &s.next_state } else { &s.state };
+                    put(&st[r * sd..(r + 1) * sd]);
+                    for (j, a) in self.agents.iter().enumerate() {
+                        let src = if replace_i && j == i { &s.mu } else { &acts[j] };
+                        put(&src[r * a.act_dim..(r + 1) * a.act_dim]);
+                    }
+                }
+                CriticInput::Local => {
+                    let a = &self.agents[i];
+                    let o = if next { &s.next_obs[i] } else { &s.obs[i] };
+                    put(&o[r * a.obs_dim..(r + 1) * a.obs_dim]);
+                    let src = if replace_i { &s.mu } else { &acts[i] };
+                    put(&src[r * a.act_dim..(r + 1) * a.act_dim]);
+                }
+            }
+        }
+    }
+
+    /// One gradient step for every agent on one shared minibatch.
+    fn update(&mut self) -> Result<UpdateStats> {
+        let n = self.agents.len();
+        let b = self.cfg.batch_size;
+        let nf = 4 * n;
+        // Sample and gather.
+        let mut idx = std::mem::take(&mut self.s.idx);
+        self.replay.sample_indices(b, &mut idx);
+        self.s.obs.resize(n, Vec::new());
+        self.s.next_obs.resize(n, Vec::new());
+        self.s.act.resize(n, Vec::new());
+        self.s.next_act.resize(n, Vec::new());
+        for (i, a) in self.agents.iter().enumerate() {
+            self.s.obs[i].resize(b * a.obs_dim, 0.0);
+            self.s.next_obs[i].resize(b * a.obs_dim, 0.0);
+            self.s.act[i].resize(b * a.act_dim, 0.0);
+            self.s.next_act[i].resize(b * a.act_dim, 0.0);
+            self.replay.gather(4 * i, &idx, &mut self.s.obs[i])?;
+            self.replay.gather(4 * i + 1, &idx, &mut self.s.act[i])?;
+            self.replay
+                .gather(4 * i + 3, &idx, &mut self.s.next_obs[i])?;
+        }
+        let sd = self.spec.state_dim;
+        self.s.state.resize(b * sd, 0.0);
+        self.s.next_state.resize(b * sd, 0.0);
+        self.s.term.resize(b, 0.0);
+        self.s.rew.resize(b, 0.0);
+        self.replay.gather(nf, &idx, &mut self.s.state)?;
+        self.replay.gather(nf + 1, &idx, &mut self.s.next_state)?;
+        self.replay.gather(nf + 2, &idx, &mut self.s.term)?;
+        self.s.idx = idx;
+        // Target actions (with TD3 smoothing).
+        for (i, a) in self.agents.iter_mut().enumerate() {
+            a.actor_target
+                .forward(&self.s.next_obs[i], b, &mut self.s.next_act[i])?;
+            for v in self.s.next_act[i].iter_mut() {
+                if self.cfg.target_noise > 0.0 {
+                    let z: f32 = self.rng.sample(StandardNormal);
+                    let c = self.cfg.target_noise_clip;
+                    *v += (z * self.cfg.target_noise).clamp(-c, c);
+                }
+                *v = v.clamp(-1.0, 1.0);
+            }
+        }
+        self.updates += 1;
+        let actor_step = self.updates % self.cfg.policy_delay == 0;
+        let mut critic_loss_sum = 0.0f32;
+        let mut actor_loss_sum = 0.0f32;
+        for i in 0..n {
+            self.replay
+                .gather(4 * i + 2, &self.s.idx, &mut self.s.rew)?;
+            // Targets.
+            let mut x_next = std::mem::take(&mut self.s.x_next);
+            self.build_critic_input(i, true, false, &mut x_next);
+            self.s.q_next.resize(b, 0.0);
+            self.s.y.resize(b, f32::INFINITY);
+            self.s.y.fill(f32::INFINITY);
+            let mut qn = std::mem::take(&mut self.s.q_next);
+            for ct in self.agents[i].critic_targets.iter_mut() {
+                ct.forward(&x_next, b, &mut qn)?;
+                for (y, q) in self.s.y.iter_mut().zip(&qn) {
+                    *y = y.min(*q);
+                }
+            }
+            self.s.q_next = qn;
+            for r in 0..b {
+                self.s.y[r] = self.s.rew[r] + self.cfg.gamma * (1.0 - self.s.term[r]) * self.s.y[r];
+            }
+            self.s.x_next = x_next;
+            // Critic regression.
+            let mut x = std::mem::take(&mut self.s.x);
+            self.build_critic_input(i, false, false, &mut x);
+            self.s.q.resize(b, 0.0);
+            self.s.g.resize(b, 0.0);
+            let ag = &mut self.agents[i];
+            for (c, opt) in ag.critics.iter_mut().zip(ag.critic_opts.iter_mut()) {
+                c.forward_train(&x, b, &mut self.s.q)?;
+                let mut loss = 0.0f32;
+                for r in 0..b {
+                    let e = self.s.q[r] - self.s.y[r];
+                    loss += e * e;
+                    self.s.g[r] = 2.0 * e / b as f32;
+                }
+                critic_loss_sum += loss / b as f32;
+                c.backward(&self.s.g, None)?;
+                if self.cfg.max_grad_norm > 0.0 {
+                    clip_grad_norm(&mut [c.as_mut()], self.cfg.max_grad_norm);
+                }
+                adam_step(c.as_mut(), opt)?;
+            }
+            self.s.x = x;
+            if !critic_loss_sum.is_finite() {
+                return Err(MarlError::NonFinite {
+                    algo: "maddpg",
+                    what: "critic loss",
+                    update: self.updates,
+                });
+            }
+        }
+        if actor_step {
+            for i in 0..n {
+                let (od, ad) = (self.agents[i].obs_dim, self.agents[i].act_dim);
+                self.s.mu.resize(b * ad, 0.0);
+                {
+                    let ag = &mut self.agents[i];
+                    ag.actor.forward_train(&self.s.obs[i], b, &mut self.s.mu)?;
+                }
+                for v in self.s.mu.iter_mut() {
+                    *v = v.clamp(-1.0, 1.0);
+                }
+                let mut x_mu = std::mem::take(&mut self.s.x);
+                self.build_critic_input(i, false, true, &mut x_mu);
+                let d = x_mu.len() / b;
+                self.s.g_in.resize(b * d, 0.0);
+                self.s.g.resize(b, 0.0);
+                self.s.g.fill(-1.0 / b as f32);
+                let ag = &mut self.agents[i];
+                ag.critics[0].forward_train(&x_mu, b, &mut self.s.q)?;
+                actor_loss_sum -= self.s.q.iter().sum::<f32>() / b as f32;
+                ag.critics[0].backward(&self.s.g, Some(&mut self.s.g_in))?;
+                ag.critics[0].zero_grad();
+                // Columns of agent i's action inside the critic input.
+                let col = match self.cfg.critic {
+                    CriticInput::Centralised => {
+                        self.spec.state_dim
+                            + self.spec.agents[..i]
+                                .iter()
+                                .map(|a| a.action_space.dim())
+                                .sum::<usize>()
+                    }
+                    CriticInput::Local => od,
+                };
+                self.s.g_mu.resize(b * ad, 0.0);
+                for r in 0..b {
+                    self.s.g_mu[r * ad..(r + 1) * ad]
+                        .copy_from_slice(&self.s.g_in[r * d + col..r * d + col + ad]);
+                }
+                ag.actor.backward(&self.s.g_mu, None)?;
+                if self.cfg.max_grad_norm > 0.0 {
+                    clip_grad_norm(&mut [ag.actor.as_mut()], self.cfg.max_grad_norm);
+                }
+                adam_step(ag.actor.as_mut(), &mut ag.actor_opt)?;
+                self.s.x = x_mu;
+                soft_update(ag.actor_target.as_mut(), ag.actor.as_ref(), self.cfg.tau);
+                for (t, c) in ag.critic_targets.iter_mut().zip(&ag.critics) {
+                    soft_update(t.as_mut(), c.as_ref(), self.cfg.tau);
+                }
+            }
+        }
+        Ok(UpdateStats {
+            updates: self.updates,
+            values: vec![
+                ("critic_loss", critic_loss_sum / n as f32),
+                ("actor_loss", actor_loss_sum / n as f32),
+            ],
+        })
+    }
+
+    fn save_inner(&self, include_replay: bool) -> Result<Checkpoint> {
+        let mut c = Checkpoint::new("maddpg");
+        c.put_meta(
+            "config",
+            serde_json::to_string(&self.cfg).unwrap_or_default(),
+        );
+        c.put_meta("env_steps", self.env_steps);
+        c.put_meta("episodes", self.episodes);
+        c.put_meta("updates", self.updates);
+        c.put_rng("rng", &self.rng);
+        c.put_rng("replay.rng", self.replay.rng());
+        for (i, a) in self.agents.iter().enumerate() {
+            let p = format!("agent{i}");
+            c.put(format!("{p}.actor"), a.actor.params());
+            c.put(format!("{p}.actor_target"), a.actor_target.params());
+            c.put(format!("{p}.actor_adam.m"), &a.actor_opt.m);
+            c.put(format!("{p}.actor_adam.v"), &a.actor_opt.v);
+            c.put_meta(&format!("{p}.actor_adam.t"), a.actor_opt.t);
+            for k in 0..a.critics.len() {
+                c.put(format!("{p}.critic{k}"), a.critics[k].params());
+                c.put(
+                    format!("{p}.critic{k}_target"),
+                    a.critic_targets[k].params(),
+                );
+                c.put(format!("{p}.critic{k}_adam.m"), &a.critic_opts[k].m);
+                c.put(format!("{p}.critic{k}_adam.v"), &a.critic_opts[k].v);
+                c.put_meta(&format!("{p}.critic{k}_adam.t"), a.critic_opts[k].t);
+            }
+            c.put(format!("{p}.noise.x"), &a.noise.x);
+            c.put_meta(&format!("{p}.noise.steps"), a.noise.steps);
+        }
+        c.put_meta("replay.included", include_replay);
+        if include_replay {
+            c.put_meta("replay.len", self.replay.len());
+            c.put_meta("replay.pos", self.replay.write_pos());
+            for k in 0..self.replay.widths().len() {
+                c.put(format!("replay.field{k}"), self.replay.raw(k));
+            }
+        }
+        Ok(c)
+    }
+}
+
+fn copy_into(dst: &mut [f32], src: &[f32]) {
+    dst.copy_from_slice(src);
+}
+
+impl Learner for Maddpg {
+    fn algo(&self) -> &'static str {
+        "maddpg"
+    }
+    fn env_steps(&self) -> u64 {
+        self.env_steps
+    }
+    fn save(&self, path: &Path, include_replay: bool) -> Result<()> {
+        self.save_inner(include_replay)?.save(path)
+    }
+    fn load(&mut self, path: &Path) -> Result<()> {
+        let c = Checkpoint::load(path, "maddpg")?;
+        // Validate everything before mutating anything.
+        for (i, a) in self.agents.iter().enumerate() {
+            let p = format!("agent{i}");
+            c.get(&format!("{p}.actor"), a.actor.params().len())?;
+            for k in 0..a.critics.len() {
+                c.get(&format!("{p}.critic{k}"), a.critics[k].params().len())?;
+            }
+        }
+        let include_replay: bool = c.meta_parse("replay.included")?;
+        let mut replay_data = Vec::new();
+        if include_replay {
+            for (k, w) in self.replay.widths().iter().enumerate() {
+                replay_data.push(
+                    c.get(&format!("replay.field{k}"), w * self.replay.capacity())?
+                        .to_vec(),
+                );
+            }
+        }
+        let rng = c.get_rng("rng")?;
+        let replay_rng = c.get_rng("replay.rng")?;
+        for (i, a) in self.agents.iter_mut().enumerate() {
+            let p = format!("agent{i}");
+            let n = a.actor.params().len();
+            copy_into(a.actor.params_mut(), c.get(&format!("{p}.actor"), n)?);
+            let n = a.actor_target.params().len();
+            copy_into(
+                a.actor_target.params_mut(),
+                c.get(&format!("{p}.actor_target"), n)?,
+            );
+            let n = a.actor_opt.m.len();
+            a.actor_opt
+                .m
+                .copy_from_slice(c.get(&format!("{p}.actor_adam.m"), n)?);
+            a.actor_opt
+                .v
+                .copy_from_slice(c.get(&format!("{p}.actor_adam.v"), n)?);
+            a.actor_opt.t = c.meta_parse(&format!("{p}.actor_adam.t"))?;
+            for k in 0..a.critics.len() {
+                let n = a.critics[k].params().len();
+                copy_into(
+                    a.critics[k].params_mut(),
+                    c.get(&format!("{p}.critic{k}"), n)?,
+                );
+                copy_into(
+                    a.critic_targets[k].params_mut(),
+                    c.get(&format!("{p}.critic{k}_target"), n)?,
+                );
+                a.critic_opts[k]
+                    .m
+                    .copy_from_slice(c.get(&format!("{p}.critic{k}_adam.m"), n)?);
+                a.critic_opts[k]
+                    .v
+                    .copy_from_slice(c.get(&format!("{p}.critic{k}_adam.v"), n)?);
+                a.critic_opts[k].t = c.meta_parse(&format!("{p}.critic{k}_adam.t"))?;
+                a.critics[k].zero_grad();
+            }
+            a.actor.zero_grad();
+            let n = a.noise.x.len();
+            a.noise
+                .x
+                .copy_from_slice(c.get(&format!("{p}.noise.x"), n)?);
+            a.noise.steps = c.meta_parse(&format!("{p}.noise.steps"))?;
+        }
+        if include_replay {
+            let len = c.meta_parse("replay.len")?;
+            let pos = c.meta_parse("replay.pos")?;
+            self.replay.restore(replay_data, len, pos, replay_rng)?;
+        } else {
+            self.replay.set_rng(replay_rng);
+        }
+        self.rng = rng;
+        self.env_steps = c.meta_parse("env_steps")?;
+        self.episodes = c.meta_parse("episodes")?;
+        self.updates = c.meta_parse("updates")?;
+        Ok(())
+    }
+}
+
+impl MultiAgent for Maddpg {
+    fn n_agents(&self) -> usize {
+        self.agents.len()
+    }
+    fn act_all(&mut self, obs: &[Vec<f32>], mode: Mode, actions: &mut [Vec<f32>]) -> Result<()> {
+        let n = self.agents.len();
+        check_len("obs", n, obs.len())?;
+        check_len("actions", n, actions.len())?;
+        let warmup = mode == Mode::Explore
+            && self.cfg.random_warmup
+            && self.env_steps < self.cfg.learning_starts;
+        let mut u = std::mem::take(&mut self.s.unit);
+        for (i, a) in self.agents.iter_mut().enumerate() {
+            check_len("agent obs", a.obs_dim, obs[i].len())?;
+            check_len("agent action", a.act_dim, actions[i].len())?;
+            u.resize(a.act_dim, 0.0);
+            if warmup {
+                for v in u.iter_mut() {
+                    *v = self.rng.gen_range(-1.0..=1.0);
+                }
+            } else {
+                a.actor.forward(&obs[i], 1, &mut u)?;
+                if mode == Mode::Explore {
+                    a.noise.add(&mut self.rng, &mut u);
+                }
+            }
+            a.space.from_unit(&u, &mut actions[i]);
+        }
+        self.s.unit = u;
+        Ok(())
+    }
+}

@@ -1,0 +1,578 @@
+//! Natural policy gradient as in mjrl (`algos/npg_cg.py` on top of `algos/batch_reinforce.py`),
+//! the algorithm DAPG's approach phase uses.
+//!
+//! Per iteration: collect a batch; advantages by GAE(γ, λ) from the MLP baseline, whitened
+//! (`(A − mean)/(std + 1e-6)`); vanilla gradient `g = ∇θ mean(A · log π(a|s))`; natural direction
+//! `x ≈ (F + damping·I)⁻¹ g` by 10 conjugate-gradient iterations started at `x0 = g` (mjrl
+//! `cg_solve(hvp, vpg_grad, x_0=vpg_grad.copy())`), where F·v is the exact Fisher-vector product of
+//! [`GaussianPolicy::fisher_vector_product`]; step `θ ← θ + √(δ / gᵀx) · x` (normalised step size
+//! δ); clamp log σ to [−3, 1]; then fit the baseline to the discounted returns (mjrl `MLPBaseline`:
+//! 128-128 ReLU on `[clip(o, ±10)/10, t/1000, (t/1000)², (t/1000)³, (t/1000)⁴]`, Adam 1e-3,
+//! minibatch 64). Unlike mjrl, the returns and advantages bootstrap from V(final observation) on
+//! truncation.
+
+use std::path::Path;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
+
+use crate::agent::{Agent, Learner, Mode, UpdateStats};
+use crate::buffer::{gae, RolloutBuffer};
+use crate::checkpoint::Checkpoint;
+use crate::env::{BoxSpace, Env, EnvSpec};
+use crate::error::{bad_config, check_len, MarlError, Result};
+use crate::gaussian::GaussianPolicy;
+use crate::nn::{adam_step, Activation, Adam, AdamConfig, DiffNet, MlpConfig};
+use crate::vec_env::VecEnv;
+
+/// NPG hyper-parameters (defaults: mjrl `NPG`, `MLP` policy and `MLPBaseline`, and issue 5).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct NpgConfig {
+    /// Env copies stepped together (default: 10).
+    pub num_envs: usize,
+    /// Steps per env per iteration (default: 500, so 5 000 steps = 25 Pendulum episodes per
+    /// iteration; mjrl counts trajectories instead).
+    pub num_steps: usize,
+    /// Normalised step size δ (default: 0.05; issue 5; mjrl's default is 0.01).
+    pub normalized_step_size: f32,
+    /// Conjugate-gradient iterations (default: 10; mjrl `FIM_invert_args['iters']`).
+    pub cg_iters: usize,
+    /// Fisher damping (default: 1e-4; mjrl `FIM_invert_args['damping']`).
+    pub cg_damping: f32,
+    /// Discount γ (default: 0.995; mjrl/DAPG examples).
+    pub gamma: f32,
+    /// GAE λ (default: 0.97; mjrl/DAPG examples).
+    pub gae_lambda: f32,
+    /// Policy hidden widths, tanh (default: [64, 64]; mjrl `MLP`).
+    pub hidden: Vec<usize>,
+    /// Initial log σ (default: 0.0; mjrl `init_log_std`).
+    pub init_log_std: f32,
+    /// log σ lower clamp (default: −3; mjrl `min_log_std`).
+    pub min_log_std: f32,
+    /// log σ upper clamp (default: 1; mjrl `max_log_std`).
+    pub max_log_std: f32,
+    /// Baseline hidden widths, ReLU (default: [128, 128]; mjrl `MLPBaseline`).
+    pub baseline_hidden: Vec<usize>,
+    /// Baseline Adam learning rate (default: 1e-3; mjrl `MLPBaseline`).
+    pub baseline_lr: f32,
+    /// Baseline minibatch (default: 64; mjrl `MLPBaseline`).
+    pub baseline_batch: usize,
+    /// Baseline epochs per iteration (default: 2; mjrl examples `epochs=2`).
+    pub baseline_epochs: usize,
+    /// Step the env copies on rayon's pool (default: false).
+    pub parallel_envs: bool,
+    /// Seed (default: 1).
+    pub seed: u64,
+}
+
+impl Default for NpgConfig {
+    fn default() -> Self {
+        Self {
+            num_envs: 10,
+            num_steps: 500,
+            normalized_step_size: 0.05,
+            cg_iters: 10,
+            cg_damping: 1e-4,
+            gamma: 0.995,
+            gae_lambda: 0.97,
+            hidden: vec![64, 64],
+            init_log_std: 0.0,
+            min_log_std: -3.0,
+            max_log_std: 1.0,
+            baseline_hidden: vec![128, 128],
+            baseline_lr: 1e-3,
+            baseline_batch: 64,
+            baseline_epochs: 2,
+            parallel_envs: false,
+            seed: 1,
+        }
+    }
+}
+
+/// The NPG learner.
+pub struct Npg {
+    cfg: NpgConfig,
+    spec: EnvSpec,
+    policy: GaussianPolicy,
+    baseline: Box<dyn DiffNet>,
+    baseline_opt: Adam,
+    rng: ChaCha8Rng,
+    env_steps: u64,
+    iterations: u64,
+    buf: RolloutBuffer,
+    started: bool,
+}
+
+fn dot(a: &[f32], b: &[f32]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| *x as f64 * *y as f64).sum()
+}
+
+/// Conjugate gradient for `A x = b` from `x0` (mjrl `utils/cg_solve.py`): `iters` iterations,
+/// stopping early when the squared residual drops below 1e-10.
+pub fn cg_solve(
+    mut f_ax: impl FnMut(&[f32], &mut [f32]) -> Result<()>,
+    b: &[f32],
+    x0: &[f32],
+    iters: usize,
+) -> Result<Vec<f32>> {
+    let n = b.len();
+    let mut x = x0.to_vec();
+    let mut ax = vec![0.0f32; n];
+    f_ax(&x, &mut ax)?;
+    let mut r: Vec<f32> = b.iter().zip(&ax).map(|(b, a)| b - a).collect();
+    let mut p = r.clone();
+    let mut rdotr = dot(&r, &r);
+    let mut z = vec![0.0f32; n];
+    for _ in 0..iters {
+        if rdotr < 1e-10 {
+            break;
+        }
+        f_ax(&p, &mut z)?;
+        let pz = dot(&p, &z);
+        if pz == 0.0 || !pz.is_finite() {
+            break;
+        }
+        let v = rdotr / pz;
+        for i in 0..n {
+            x[i] += (v * p[i] as f64) as f32;
+            r[i] -= (v * z[i] as f64) as f32;
+        }
+        let new = dot(&r, &r);
+        let mu = new / rdotr;
+        for i in 0..n {
+            p[i] = r[i] + (mu * p[i] as f64) as f32;
+        }
+        rdotr = new;
+    }
+    Ok(x)
+}
+
+impl Npg {
+    /// Builds NPG with mjrl's networks (PyTorch default init, last policy layer scaled by 0.01).
+    pub fn new(cfg: NpgConfig, spec: &EnvSpec) -> Result<Self> {
+        let c = "NpgConfig";
+        if cfg.num_envs == 0 || cfg.num_steps == 0 {
+            return Err(bad_config(
+                c,
+                "num_envs/num_steps",
+                cfg.num_envs,
+                "must be > 0",
+            ));
+        }
+        if !(cfg.normalized_step_size > 0.0) {
+            return Err(bad_config(
+                c,
+                "normalized_step_size",
+                cfg.normalized_step_size,
+                "must be > 0",
+            ));
+        }
+        if !(cfg.cg_damping >= 0.0) || cfg.cg_iters == 0 {
+            return Err(bad_config(
+                c,
+                "cg_damping/cg_iters",
+                cfg.cg_damping,
+                "damping >= 0, iters > 0",
+            ));
+        }
+        if cfg.min_log_std > cfg.max_log_std || cfg.baseline_batch == 0 {
+            return Err(bad_config(
+                c,
+                "min_log_std/baseline_batch",
+                cfg.min_log_std,
+                "min <= max, batch > 0",
+            ));
+        }
+        let (od, ad) = (spec.obs_dim, spec.action_space.dim());
+        let mean = MlpConfig::new(od, &cfg.hidden, ad, Activation::Tanh)
+            .with_last_layer_scale(0.01)
+            .build(cfg.seed.wrapping_mul(104_729))?;
+        let baseline = MlpConfig::new(od + 4, &cfg.baseline_hidden, 1, Activation::Relu)
+            .build(cfg.seed.wrapping_mul(104_729).wrapping_add(1))?;
+        Ok(Self {
+            policy: GaussianPolicy::new(
+                Box::new(mean),
+                cfg.init_log_std,
+                Some(cfg.min_log_std),
+                Some(cfg.max_log_std),
+            ),
+            baseline_opt: AdamConfig {
+                lr: cfg.baseline_lr,
+                ..AdamConfig::default()
+            }
+            .build(baseline.params().len())?,
+            baseline: Box::new(baseline),
+            rng: ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x6e7067),
+            env_steps: 0,
+            iterations: 0,
+            buf: RolloutBuffer::new(cfg.num_steps, cfg.num_envs, od, ad),
+            started: false,
+            spec: spec.clone(),
+            cfg,
+        })
+    }
+    /// The config.
+    pub fn config(&self) -> &NpgConfig {
+        &self.cfg
+    }
+    /// The policy.
+    pub fn policy_mut(&mut self) -> &mut GaussianPolicy {
+        &mut self.policy
+    }
+    /// Builds the VecEnv of `num_envs` copies this learner expects.
+    pub fn make_vec_env<E: Env>(&self, make: impl Fn() -> Result<E>) -> Result<VecEnv<E>> {
+        let envs = (0..self.cfg.num_envs)
+            .map(|_| make())
+            .collect::<Result<Vec<_>>>()?;
+        VecEnv::new(envs, self.cfg.parallel_envs)
+    }
+
+    fn features(obs: &[f32], t: u32, out: &mut [f32]) {
+        let od = obs.len();
+        for i in 0..od {
+            out[i] = obs[i].clamp(-10.0, 10.0) / 10.0;
+        }
+        let al = t as f32 / 1000.0;
+        out[od] = al;
+        out[od + 1] = al * al;
+        out[od + 2] = al * al * al;
+        out[od + 3] = al * al * al * al;
+    }
+
+    fn baseline_values(&mut self, obs: &[f32], ts: &[u32], out: &mut [f32]) -> Result<()> {
+        let od = self.spec.obs_dim;
+        let n = ts.len();
+        let mut f = vec![0.0f32; n * (od + 4)];
+        for i in 0..n {
+            Self::features(
+                &obs[i * od..(i + 1) * od],
+                ts[i],
+                &mut f[i * (od + 4)..(i + 1) * (od + 4)],
+            );
+        }
+        self.baseline.forward(&f, n, out)
+    }
+
+    /// Collects one batch of `num_envs × num_steps` steps with sampled actions.
+    pub fn collect<E: Env>(&mut self, venv: &mut VecEnv<E>) -> Result<()> {
+        let n = self.cfg.num_envs;
+        check_len("vec env copies", n, venv.len())?;
+        let (od, ad) = (self.spec.obs_dim, self.spec.action_space.dim());
+        if !self.started {
+            venv.reset(self.cfg.seed.wrapping_mul(1_000_003))?;
+            self.started = true;
+        }
+        let mut mu = vec![0.0f32; n * ad];
+        let mut env_act = vec![0.0f32; n * ad];
+        let mut cur = vec![0.0f32; n * od];
+        let mut final_obs = Vec::new();
+        let mut final_t = Vec::new();
+        let mut final_idx = Vec::new();
+        for t in 0..self.cfg.num_steps {
+            let base = t * n;
+            for e in 0..n {
+                cur[e * od..(e + 1) * od].copy_from_slice(venv.obs(e));
+                self.buf.timestep[base + e] = venv.episode_len(e) as u32;
+            }
+            self.buf.obs[base * od..(base + n) * od].copy_from_slice(&cur);
+            self.policy.mean.forward(&cur, n, &mut mu)?;
+            for e in 0..n {
+                let i = base + e;
+                for k in 0..ad {
+                    let z: f32 = self.rng.sample(StandardNormal);
+                    let a = mu[e * ad + k] + self.policy.log_std[k].exp() * z;
+                    self.buf.actions[i * ad + k] = a;
+                    env_act[e * ad + k] = a.clamp(
+                        self.spec.action_space.low[k],
+                        self.spec.action_space.high[k],
+                    );
+                }
+                self.buf.log_probs[i] = self.policy.log_prob_given_mean(
+                    &mu[e * ad..(e + 1) * ad],
+                    &self.buf.actions[i * ad..(i + 1) * ad],
+                );
+            }
+            venv.step(&env_act)?;
+            self.env_steps += n as u64;
+            for e in 0..n {
+                let i = base + e;
+                let (te, tr) = (venv.terminated(e), venv.truncated(e));
+                self.buf.rewards[i] = venv.reward(e);
+                self.buf.terminated[i] = te;
+                self.buf.episode_end[i] = te || tr;
+                if tr && !te {
+                    final_obs.extend_from_slice(venv.final_obs(e));
+                    final_t.push(self.buf.timestep[i] + 1);
+                    final_idx.push(i);
+                }
+            }
+        }
+        // Values of every stored observation, then next values.
+        let total = self.buf.len();
+        let mut vals = vec![0.0f32; total];
+        let (obs, ts) = (self.buf.obs.clone(), self.buf.timestep.clone());
+        self.baseline_values(&obs, &ts, &mut vals)?;
+        self.buf.values.copy_from_slice(&vals);
+        for i in 0..total {
+            self.buf.next_values[i] = if i + n < total { vals[i + n] } else { 0.0 };
+        }
+        let mut last = vec![0.0f32; n];
+        let last_t: Vec<u32> = (0..n).map(|e| venv.episode_len(e) as u32).collect();
+        for e in 0..n {
+            cur[e * od..(e + 1) * od].copy_from_slice(venv.obs(e));
+        }
+        self.baseline_values(&cur, &last_t, &mut last)?;
+        for e in 0..n {
+            self.buf.next_values[total - n + e] = last[e];
+        }
+        for i in 0..total {
+            if self.buf.episode_end[i] {
+                self.buf.next_values[i] = 0.0;
+            }
+        }
+        if !final_idx.is_empty() {
+            let mut fv = vec![0.0f32; final_idx.len()];
+            self.baseline_values(&final_obs, &final_t, &mut fv)?;
+            for (k, &i) in final_idx.iter().enumerate() {
+                self.buf.next_values[i] = fv[k];
+            }
+        }
+        Ok(())
+    }
+
+    /// One NPG iteration on the collected batch (policy step, then baseline fit).
+    pub fn update(&mut self) -> Result<UpdateStats> {
+        let cfg = self.cfg.clone();
+        let n_total = self.buf.len();
+        let (od, ad) = (self.spec.obs_dim, self.spec.action_space.dim());
+        self.buf.compute_gae(cfg.gamma, cfg.gae_lambda)?;
+        let mut adv = self.buf.advantages.clone();
+        let mean = adv.iter().map(|x| *x as f64).sum::<f64>() / n_total as f64;
+        let sd =
+            (adv.iter().map(|x| (*x as f64 - mean).powi(2)).sum::<f64>() / n_total as f64).sqrt();
+        for a in adv.iter_mut() {
+            *a = ((*a as f64 - mean) / (sd + 1e-6)) as f32;
+        }
+        // Vanilla gradient of mean(A · log π).
+        let obs = self.buf.obs.clone();
+        let acts = self.buf.actions.clone();
+        let mut logp = vec![0.0f32; n_total];
+        self.policy.zero_grad();
+        self.policy
+            .forward_log_prob(&obs, &acts, n_total, &mut logp)?;
+        let dlogp: Vec<f32> = adv.iter().map(|a| a / n_total as f32).collect();
+        self.policy
+            .backward_log_prob(&acts, &dlogp, &vec![0.0; ad])?;
+        let mut g = Vec::new();
+        self.policy.flat_grads(&mut g);
+        self.policy.zero_grad();
+        // Natural direction.
+        let damping = cfg.cg_damping;
+        let policy = &mut self.policy;
+        let x = cg_solve(
+            |v, out| policy.fisher_vector_product(&obs, n_total, v, damping, out),
+            &g,
+            &g.clone(),
+            cfg.cg_iters,
+        )?;
+        let gx = dot(&g, &x);
+        let alpha = (cfg.normalized_step_size as f64 / (gx + 1e-20))
+            .abs()
+            .sqrt();
+        if !alpha.is_finite() || !x.iter().all(|v| v.is_finite()) {
+            return Err(MarlError::NonFinite {
+                algo: "npg",
+                what: "natural gradient",
+                update: self.iterations,
+            });
+        }
+        let mut theta = Vec::new();
+        self.policy.flat_params(&mut theta);
+        for (t, xi) in theta.iter_mut().zip(&x) {
+            *t += (alpha * *xi as f64) as f32;
+        }
+        self.policy.set_flat_params(&theta)?;
+        // Baseline fit on discounted returns (λ = 1), bootstrapped on truncation.
+        let mut adv1 = vec![0.0f32; n_total];
+        let mut rets = vec![0.0f32; n_total];
+        gae(
+            self.buf.n_envs,
+            &self.buf.rewards,
+            &self.buf.values,
+            &self.buf.next_values,
+            &self.buf.terminated,
+            &self.buf.episode_end,
+            cfg.gamma,
+            1.0,
+            &mut adv1,
+            &mut rets,
+        )?;
+        let fd = od + 4;
+        let mut feats = vec![0.0f32; n_total * fd];
+        for i in 0..n_total {
+            Self::features(
+                &obs[i * od..(i + 1) * od],
+                self.buf.timestep[i],
+                &mut feats[i * fd..(i + 1) * fd],
+            );
+        }
+        let bsz = cfg.baseline_batch;
+        let mut perm: Vec<usize> = (0..n_total).collect();
+        let (mut xb, mut yb, mut pred, mut gout) = (
+            vec![0.0f32; bsz * fd],
+            vec![0.0f32; bsz],
+            vec![0.0f32; bsz],
+            vec![0.0f32; bsz],
+        );
+        let mut bl_loss = 0.0f64;
+        for _ in 0..cfg.baseline_epochs {
+            for i in (1..n_total).rev() {
+                let j = self.rng.gen_range(0..=i);
+                perm.swap(i, j);
+            }
+            // mjrl: `for mb in range(int(num_samples / batch_size) - 1)`.
+            let nb = (n_total / bsz).saturating_sub(1);
+            for mb in 0..nb {
+                for r in 0..bsz {
+                    let i = perm[mb * bsz + r];
+                    xb[r * fd..(r + 1) * fd].copy_from_slice(&feats[i * fd..(i + 1) * fd]);
+                    yb[r] = rets[i];
+                }
+                self.baseline.forward_train(&xb, bsz, &mut pred)?;
+                let mut l = 0.0f64;
+                for r in 0..bsz {
+                    let e = pred[r] - yb[r];
+                    l += (e * e) as f64;
+                    gout[r] = 2.0 * e / bsz as f32;
+                }
+                bl_loss = l / bsz as f64;
+                self.baseline.backward(&gout, None)?;
+                adam_step(self.baseline.as_mut(), &mut self.baseline_opt)?;
+            }
+        }
+        self.iterations += 1;
+        Ok(UpdateStats {
+            updates: self.iterations,
+            values: vec![
+                ("alpha", alpha as f32),
+                ("g_dot_x", gx as f32),
+                ("baseline_mse", bl_loss as f32),
+                ("std", self.policy.log_std[0].exp()),
+            ],
+        })
+    }
+}
+
+impl Agent for Npg {
+    fn obs_dim(&self) -> usize {
+        self.spec.obs_dim
+    }
+    fn action_space(&self) -> &BoxSpace {
+        &self.spec.action_space
+    }
+    fn act(&mut self, obs: &[f32], mode: Mode, action: &mut [f32]) -> Result<()> {
+        check_len("obs", self.spec.obs_dim, obs.len())?;
+        check_len("action", self.spec.action_space.dim(), action.len())?;
+        self.policy
+            .act(obs, mode == Mode::Explore, &mut self.rng, action)?;
+        for (k, a) in action.iter_mut().enumerate() {
+            *a = a.clamp(
+                self.spec.action_space.low[k],
+                self.spec.action_space.high[k],
+            );
+        }
+        Ok(())
+    }
+}
+
+impl Learner for Npg {
+    fn algo(&self) -> &'static str {
+        "npg"
+    }
+    fn env_steps(&self) -> u64 {
+        self.env_steps
+    }
+    fn save(&self, path: &Path, _include_replay: bool) -> Result<()> {
+        let mut c = Checkpoint::new("npg");
+        c.put_meta(
+            "config",
+            serde_json::to_string(&self.cfg).unwrap_or_default(),
+        );
+        c.put("policy.mean", self.policy.mean.params());
+        c.put("policy.log_std", &self.policy.log_std);
+        c.put("baseline", self.baseline.params());
+        c.put("baseline_adam.m", &self.baseline_opt.m);
+        c.put("baseline_adam.v", &self.baseline_opt.v);
+        c.put_meta("baseline_adam.t", self.baseline_opt.t);
+        c.put_rng("rng", &self.rng);
+        c.put_meta("env_steps", self.env_steps);
+        c.put_meta("iterations", self.iterations);
+        c.save(path)
+    }
+    fn load(&mut self, path: &Path) -> Result<()> {
+        let c = Checkpoint::load(path, "npg")?;
+        let (n, ad, nb) = (
+            self.policy.mean.params().len(),
+            self.policy.log_std.len(),
+            self.baseline.params().len(),
+        );
+        let mean = c.get("policy.mean", n)?.to_vec();
+        let ls = c.get("policy.log_std", ad)?.to_vec();
+        let bl = c.get("baseline", nb)?.to_vec();
+        let m = c.get("baseline_adam.m", nb)?.to_vec();
+        let v = c.get("baseline_adam.v", nb)?.to_vec();
+        self.policy.mean.params_mut().copy_from_slice(&mean);
+        self.policy.log_std.copy_from_slice(&ls);
+        self.baseline.params_mut().copy_from_slice(&bl);
+        self.baseline_opt.m = m;
+        self.baseline_opt.v = v;
+        self.baseline_opt.t = c.meta_parse("baseline_adam.t")?;
+        self.rng = c.get_rng("rng")?;
+        self.env_steps = c.meta_parse("env_steps")?;
+        self.iterations = c.meta_parse("iterations")?;
+        Ok(())
+    }
+}
+
+pub(crate) fn pendulum_run(
+    seed: u64,
+    budget: u64,
+    eval_every: u64,
+    on_point: &mut dyn FnMut(&crate::runner::CurvePoint, Option<&UpdateStats>),
+) -> Result<(f64, u64)> {
+    let make = || crate::pendulum::PendulumConfig::default().build();
+    let mut eval_env = make()?;
+    let mut npg = Npg::new(
+        NpgConfig {
+            seed,
+            ..NpgConfig::default()
+        },
+        eval_env.spec(),
+    )?;
+    let mut venv = npg.make_vec_env(make)?;
+    let batch = (npg.cfg.num_envs * npg.cfg.num_steps) as u64;
+    let mut next_eval = eval_every;
+    while npg.env_steps + batch <= budget {
+        npg.collect(&mut venv)?;
+        let stats = npg.update()?;
+        let done = venv.drain_completed();
+        if eval_every > 0 && npg.env_steps >= next_eval {
+            next_eval += eval_every;
+            let e = crate::runner::evaluate(&mut eval_env, &mut npg, 10)?;
+            let train = done.iter().map(|d| d.0).sum::<f64>() / done.len().max(1) as f64;
+            on_point(
+                &crate::runner::CurvePoint {
+                    env_steps: npg.env_steps,
+                    eval_return: e.mean_return,
+                    train_return: train,
+                },
+                Some(&stats),
+            );
+        }
+    }
+    let e = crate::runner::evaluate(&mut eval_env, &mut npg, 10)?;
+    Ok((e.mean_return, npg.env_steps))
+}
