@@ -1,0 +1,526 @@
+//! Learners: checkpoint round trips and bit-for-bit resume, heterogeneous agents with different
+//! network types in one MADDPG learner, agent conformance, and short seeded smoke runs.
+
+use vt_marl::{
+    check_agent, evaluate, evaluate_parallel, train_off_policy, Activation, Agent, CriticInput,
+    DiffNet, DummyEnv, DummyParallelEnv, Env, Learner, Maddpg, MaddpgConfig, MarlError, Mlp,
+    MlpConfig, Mode, MultiAgent, Npg, NpgConfig, OffPolicyRun, ParallelEnv, PendulumConfig, Ppo,
+    PpoConfig, RandomAgent, SingleAgent, SpreadConfig,
+};
+
+fn small_ddpg(seed: u64) -> MaddpgConfig {
+    MaddpgConfig {
+        hidden: vec![32, 32],
+        batch_size: 64,
+        learning_starts: 200,
+        buffer_capacity: 5_000,
+        seed,
+        ..MaddpgConfig::ddpg()
+    }
+}
+
+fn run(total: u64) -> OffPolicyRun {
+    OffPolicyRun {
+        total_env_steps: total,
+        seed: 11,
+        eval_every: 0,
+        eval_episodes: 0,
+    }
+}
+
+fn all_params(l: &Maddpg, n: usize) -> Vec<f32> {
+    let mut v = Vec::new();
+    for i in 0..n {
+        v.extend_from_slice(l.actor(i).params());
+        let (c, t) = l.critic_and_target(i, 0);
+        v.extend_from_slice(c.params());
+        v.extend_from_slice(t.params());
+    }
+    v
+}
+
+#[test]
+fn ddpg_resume_continues_bit_for_bit() -> anyhow::Result<()> {
+    let dir = tempfile::tempdir()?;
+    let path = dir.path().join("ddpg.safetensors");
+    for cfg in [
+        small_ddpg(3),
+        MaddpgConfig {
+            noise: vt_marl::NoiseConfig {
+                kind: vt_marl::NoiseKind::OrnsteinUhlenbeck,
+                ..Default::default()
+            },
+            ..MaddpgConfig {
+                twin_critics: true,
+                target_noise: 0.2,
+                ..small_ddpg(4)
+            }
+        },
+    ] {
+        let mk = || SingleAgent::new(PendulumConfig::default().build().unwrap());
+        let (mut env, mut ev) = (mk(), mk());
+        // Straight run of 1 000 steps (5 episodes).
+        let mut a = Maddpg::new(cfg.clone(), env.spec())?;
+        train_off_policy(&mut env, &mut ev, &mut a, &run(1000), &mut |_, _| {})?;
+        // 600 steps, checkpoint (with replay), fresh learner, load, 400 more.
+        let mut b = Maddpg::new(cfg.clone(), env.spec())?;
+        train_off_policy(&mut env, &mut ev, &mut b, &run(600), &mut |_, _| {})?;
+        b.save(&path, true)?;
+        let mut c = Maddpg::new(
+            MaddpgConfig {
+                seed: 99,
+                ..cfg.clone()
+            },
+            env.spec(),
+        )?;
+        c.load(&path)?;
+        assert_eq!(c.env_steps(), 600);
+        assert_eq!(all_params(&b, 1), all_params(&c, 1));
+        train_off_policy(&mut env, &mut ev, &mut c, &run(1000), &mut |_, _| {})?;
+        assert_eq!(a.env_steps(), c.env_steps());
+        assert_eq!(a.updates(), c.updates());
+        let (pa, pc) = (all_params(&a, 1), all_params(&c, 1));
+        assert!(
+            pa.iter().zip(&pc).all(|(x, y)| x.to_bits() == y.to_bits()),
+            "resumed run diverged"
+        );
+        // Without the replay buffer the learner state still loads (replay starts empty).
+        b.save(&path, false)?;
+        let mut d = Maddpg::new(cfg, env.spec())?;
+        d.load(&path)?;
+        assert_eq!(d.replay().len(), 0);
+        assert_eq!(all_params(&b, 1), all_params(&d, 1));
+    }
+    Ok(())
+}
+
+#[test]
+fn bad_checkpoints_are_errors() -> anyhow::Result<()> {
+    let dir = tempfile::tempdir()?;
+    let path = dir.path().join("x.safetensors");
+    let env = SingleAgent::new(PendulumConfig::default().build()?);
+    let l = Maddpg::new(small_ddpg(1), env.spec())?;
+    l.save(&path, false)?;
+    // Another shape.
+    let mut other = Maddpg::new(
+        MaddpgConfig {
+            hidden: vec![16],
+            ..small_ddpg(1)
+        },
+        env.spec(),
+    )?;
+    assert!(matches!(
+        other.load(&path),
+        Err(MarlError::Checkpoint { .. })
+    ));
+    // Another learner kind.
+    let mut ppo = Ppo::new(
+        PpoConfig::default(),
+        &PendulumConfig::default().build()?.spec().clone(),
+    )?;
+    assert!(matches!(ppo.load(&path), Err(MarlError::Checkpoint { .. })));
+    // A truncated file and a missing file.
+    let bytes = std::fs::read(&path)?;
+    std::fs::write(&path, &bytes[..bytes.len() / 2])?;
+    let mut l2 = Maddpg::new(small_ddpg(1), env.spec())?;
+    assert!(l2.load(&path).is_err());
+    assert!(matches!(
+        l2.load(&dir.path().join("missing")),
+        Err(MarlError::Io { .. })
+    ));
+    // No temp file is left behind by saves.
+    l.save(&path, true)?;
+    let names: Vec<_> = std::fs::read_dir(dir.path())?
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names.len(), 1, "{names:?}");
+    Ok(())
+}
+
+#[test]
+fn ddpg_learns_the_dummy_task() -> anyhow::Result<()> {
+    // DummyEnv: reward −x², the action moves x. Zero action scores ≈ −Σ x0²; a learned policy
+    // should drive x towards 0.
+    let mk = || SingleAgent::new(DummyEnv::new(20));
+    let (mut env, mut ev) = (mk(), mk());
+    let mut l = Maddpg::new(
+        MaddpgConfig {
+            gamma: 0.9,
+            ..small_ddpg(5)
+        },
+        env.spec(),
+    )?;
+    struct Zero;
+    impl MultiAgent for Zero {
+        fn n_agents(&self) -> usize {
+            1
+        }
+        fn act_all(
+            &mut self,
+            _o: &[Vec<f32>],
+            _m: Mode,
+            a: &mut [Vec<f32>],
+        ) -> vt_marl::Result<()> {
+            a[0][0] = 0.0;
+            Ok(())
+        }
+    }
+    let zero = evaluate_parallel(&mut ev, &mut Zero, 20)?.mean_return;
+    train_off_policy(&mut env, &mut ev, &mut l, &run(3000), &mut |_, _| {})?;
+    let learned = evaluate_parallel(&mut ev, &mut l, 20)?.mean_return;
+    assert!(
+        learned > zero * 0.6,
+        "learned {learned} vs zero-action {zero}"
+    );
+    Ok(())
+}
+
+/// A network type other than `Mlp` (stands in for vt-nets' fusion actor): an MLP whose output
+/// is halved, implemented only through the `DiffNet` trait.
+#[derive(Clone)]
+struct Halved(Mlp, Vec<f32>);
+impl DiffNet for Halved {
+    fn kind(&self) -> &str {
+        "halved"
+    }
+    fn in_dim(&self) -> usize {
+        self.0.in_dim()
+    }
+    fn out_dim(&self) -> usize {
+        self.0.out_dim()
+    }
+    fn params(&self) -> &[f32] {
+        self.0.params()
+    }
+    fn params_mut(&mut self) -> &mut [f32] {
+        self.0.params_mut()
+    }
+    fn grads(&self) -> &[f32] {
+        self.0.grads()
+    }
+    fn grads_mut(&mut self) -> &mut [f32] {
+        self.0.grads_mut()
+    }
+    fn params_grads_mut(&mut self) -> (&mut [f32], &mut [f32]) {
+        self.0.params_grads_mut()
+    }
+    fn forward(&mut self, x: &[f32], b: usize, out: &mut [f32]) -> vt_marl::Result<()> {
+        self.0.forward(x, b, out)?;
+        out.iter_mut().for_each(|v| *v *= 0.5);
+        Ok(())
+    }
+    fn forward_train(&mut self, x: &[f32], b: usize, out: &mut [f32]) -> vt_marl::Result<()> {
+        self.0.forward_train(x, b, out)?;
+        out.iter_mut().for_each(|v| *v *= 0.5);
+        Ok(())
+    }
+    fn backward(&mut self, g: &[f32], gi: Option<&mut [f32]>) -> vt_marl::Result<()> {
+        self.1.clear();
+        self.1.extend(g.iter().map(|v| v * 0.5));
+        let h = std::mem::take(&mut self.1);
+        let r = self.0.backward(&h, gi);
+        self.1 = h;
+        r
+    }
+    fn clone_box(&self) -> Box<dyn DiffNet> {
+        Box::new(self.clone())
+    }
+}
+
+#[test]
+fn heterogeneous_agents_and_network_types_share_one_learner() -> anyhow::Result<()> {
+    let mut env = DummyParallelEnv::new(3, 10);
+    let mut ev = DummyParallelEnv::new(3, 10);
+    let spec = env.spec().clone();
+    for critic in [CriticInput::Centralised, CriticInput::Local] {
+        let cfg = MaddpgConfig {
+            hidden: vec![16],
+            batch_size: 32,
+            learning_starts: 100,
+            update_every: 5,
+            critic,
+            twin_critics: true,
+            target_noise: 0.1,
+            policy_delay: 2,
+            ..MaddpgConfig::default()
+        };
+        let probe = Maddpg::new(cfg.clone(), &spec)?;
+        let mut actors: Vec<Box<dyn DiffNet>> = Vec::new();
+        let mut critics: Vec<Vec<Box<dyn DiffNet>>> = Vec::new();
+        for (i, a) in spec.agents.iter().enumerate() {
+            let m = MlpConfig::new(a.obs_dim, &[8 + i], a.action_space.dim(), Activation::Tanh)
+                .with_output(Activation::Tanh)
+                .build(i as u64)?;
+            actors.push(if i == 1 {
+                Box::new(Halved(m, Vec::new()))
+            } else {
+                Box::new(m)
+            });
+            critics.push(
+                (0..2)
+                    .map(|k| -> vt_marl::Result<Box<dyn DiffNet>> {
+                        Ok(Box::new(
+                            MlpConfig::new(probe.critic_input_dim(i), &[12], 1, Activation::Relu)
+                                .build(10 + k)?,
+                        ))
+                    })
+                    .collect::<vt_marl::Result<_>>()?,
+            );
+        }
+        let mut l = Maddpg::with_networks(cfg.clone(), &spec, actors, critics)?;
+        let before: Vec<Vec<f32>> = (0..3).map(|i| l.actor(i).params().to_vec()).collect();
+        train_off_policy(&mut env, &mut ev, &mut l, &run(400), &mut |_, _| {})?;
+        assert!(l.updates() > 0);
+        for (i, b) in before.iter().enumerate() {
+            assert_ne!(
+                &l.actor(i).params().to_vec(),
+                b,
+                "agent {i}'s actor never moved"
+            );
+        }
+        assert_eq!(l.actor(1).kind(), "halved");
+        // A wrongly shaped actor is refused.
+        let bad: Vec<Box<dyn DiffNet>> = (0..3)
+            .map(|_| {
+                Box::new(
+                    MlpConfig::new(5, &[4], 1, Activation::Tanh)
+                        .build(0)
+                        .unwrap(),
+                ) as Box<dyn DiffNet>
+            })
+            .collect();
+        let crit = (0..3)
+            .map(|i| {
+                (0..2)
+                    .map(|_| {
+                        Box::new(
+                            MlpConfig::new(probe.critic_input_dim(i), &[4], 1, Activation::Relu)
+                                .build(0)
+                                .unwrap(),
+                        ) as Box<dyn DiffNet>
+                    })
+                    .collect()
+            })
+            .collect();
+        assert!(Maddpg::with_networks(cfg, &spec, bad, crit).is_err());
+    }
+    Ok(())
+}
+
+#[test]
+fn maddpg_smoke_on_spread_is_deterministic() -> anyhow::Result<()> {
+    let go = || -> anyhow::Result<(Vec<f32>, f64)> {
+        let mut env = SpreadConfig::default().build()?;
+        let mut ev = SpreadConfig::default().build()?;
+        let cfg = MaddpgConfig {
+            batch_size: 128,
+            learning_starts: 500,
+            hidden: vec![32, 32],
+            seed: 2,
+            ..MaddpgConfig::default()
+        };
+        let mut l = Maddpg::new(cfg, env.spec())?;
+        train_off_policy(
+            &mut env,
+            &mut ev,
+            &mut l,
+            &OffPolicyRun {
+                total_env_steps: 2000,
+                seed: 1,
+                eval_every: 1000,
+                eval_episodes: 2,
+            },
+            &mut |_, _| {},
+        )?;
+        assert_eq!(l.env_steps(), 2000);
+        assert_eq!(l.episodes(), 80);
+        let r = evaluate_parallel(&mut ev, &mut l, 3)?.mean_return;
+        Ok((all_params(&l, 3), r))
+    };
+    let (a, ra) = go()?;
+    let (b, rb) = go()?;
+    assert_eq!(a, b);
+    assert_eq!(ra.to_bits(), rb.to_bits());
+    assert!(ra.is_finite());
+    Ok(())
+}
+
+#[test]
+fn on_policy_learners_round_trip_and_pass_the_agent_check() -> anyhow::Result<()> {
+    let dir = tempfile::tempdir()?;
+    let make = || PendulumConfig::default().build();
+    let spec = make()?.spec().clone();
+    // PPO: two short iterations, deterministic, checkpoint round trip.
+    let ppo_run = || -> anyhow::Result<Ppo> {
+        let mut p = Ppo::new(
+            PpoConfig {
+                num_steps: 256,
+                num_envs: 2,
+                num_minibatches: 4,
+                update_epochs: 2,
+                seed: 3,
+                ..Default::default()
+            },
+            &spec,
+        )?;
+        let mut v = p.make_vec_env(make)?;
+        for _ in 0..2 {
+            p.collect(&mut v)?;
+            p.update()?;
+        }
+        Ok(p)
+    };
+    let mut p1 = ppo_run()?;
+    let p2 = ppo_run()?;
+    assert_eq!(p1.policy().mean.params(), p2.policy().mean.params());
+    assert_eq!(p1.env_steps(), 1024);
+    let path = dir.path().join("ppo.safetensors");
+    p1.save(&path, false)?;
+    let mut p3 = Ppo::new(
+        PpoConfig {
+            num_steps: 256,
+            num_envs: 2,
+            num_minibatches: 4,
+            seed: 9,
+            ..Default::default()
+        },
+        &spec,
+    )?;
+    p3.load(&path)?;
+    let obs = [0.3f32, -0.9, 1.5];
+    let (mut a1, mut a3) = ([0.0f32], [0.0f32]);
+    p1.act(&obs, Mode::Eval, &mut a1)?;
+    p3.act(&obs, Mode::Eval, &mut a3)?;
+    assert_eq!(a1, a3);
+    check_agent(&mut p1, 1, 50)?;
+    // NPG likewise.
+    let mut n1 = Npg::new(
+        NpgConfig {
+            num_envs: 2,
+            num_steps: 200,
+            seed: 4,
+            ..Default::default()
+        },
+        &spec,
+    )?;
+    let mut v = n1.make_vec_env(make)?;
+    for _ in 0..2 {
+        n1.collect(&mut v)?;
+        let st = n1.update()?;
+        assert!(st.values.iter().all(|(_, x)| x.is_finite()));
+    }
+    let path = dir.path().join("npg.safetensors");
+    n1.save(&path, false)?;
+    let mut n2 = Npg::new(
+        NpgConfig {
+            num_envs: 2,
+            num_steps: 200,
+            seed: 5,
+            ..Default::default()
+        },
+        &spec,
+    )?;
+    n2.load(&path)?;
+    n1.act(&obs, Mode::Eval, &mut a1)?;
+    n2.act(&obs, Mode::Eval, &mut a3)?;
+    assert_eq!(a1, a3);
+    check_agent(&mut n1, 2, 50)?;
+    check_agent(
+        &mut RandomAgent::new(3, spec.action_space.clone(), 0),
+        3,
+        50,
+    )?;
+    let e = evaluate(&mut make()?, &mut n1, 2)?;
+    assert!(e.mean_return.is_finite() && e.returns.len() == 2);
+    Ok(())
+}
+
+#[test]
+fn npg_improves_on_the_dummy_task() -> anyhow::Result<()> {
+    let make = || Ok::<_, MarlError>(DummyEnv::new(20));
+    let spec = DummyEnv::new(20).spec().clone();
+    let mut npg = Npg::new(
+        NpgConfig {
+            num_envs: 4,
+            num_steps: 200,
+            gamma: 0.9,
+            seed: 1,
+            ..Default::default()
+        },
+        &spec,
+    )?;
+    let mut v = npg.make_vec_env(make)?;
+    let mut ev = DummyEnv::new(20);
+    let mut sampled = |npg: &mut Npg| -> anyhow::Result<f64> {
+        // Mean return of the stochastic policy over 20 episodes.
+        let mut obs = [0.0f32; 2];
+        let mut act = [0.0f32];
+        let mut total = 0.0;
+        for k in 0..20 {
+            ev.reset(Some(500 + k), &mut obs)?;
+            loop {
+                npg.act(&obs, Mode::Explore, &mut act)?;
+                let s = ev.step(&act, &mut obs)?;
+                total += s.reward as f64;
+                if s.done() {
+                    break;
+                }
+            }
+        }
+        Ok(total / 20.0)
+    };
+    let before = sampled(&mut npg)?;
+    for _ in 0..15 {
+        npg.collect(&mut v)?;
+        npg.update()?;
+    }
+    let after = sampled(&mut npg)?;
+    assert!(after > before * 0.7, "before {before}, after {after}");
+    Ok(())
+}
+
+#[test]
+fn bad_learner_configs_are_errors() {
+    let spec = SingleAgent::new(DummyEnv::new(5)).spec().clone();
+    assert!(Maddpg::new(
+        MaddpgConfig {
+            tau: 0.0,
+            ..Default::default()
+        },
+        &spec
+    )
+    .is_err());
+    assert!(Maddpg::new(
+        MaddpgConfig {
+            batch_size: 0,
+            ..Default::default()
+        },
+        &spec
+    )
+    .is_err());
+    assert!(Maddpg::new(
+        MaddpgConfig {
+            gamma: 1.5,
+            ..Default::default()
+        },
+        &spec
+    )
+    .is_err());
+    let es = DummyEnv::new(5).spec().clone();
+    assert!(Ppo::new(
+        PpoConfig {
+            num_minibatches: 3,
+            ..Default::default()
+        },
+        &es
+    )
+    .is_err());
+    assert!(Npg::new(
+        NpgConfig {
+            normalized_step_size: 0.0,
+            ..Default::default()
+        },
+        &es
+    )
+    .is_err());
+}
