@@ -80,6 +80,9 @@ pub enum MarlError {
         /// What is wrong.
         problem: String,
     },
+    /// A vt-nets network reported an error (shape, layout, unsupported operation, I/O).
+    #[error("network: {0}")]
+    Nets(#[from] vt_nets::NetError),
     /// A numerical failure (NaN loss, non-finite gradient) during an update.
     #[error("{algo}: non-finite {what} at update {update}")]
     NonFinite {

@@ -12,6 +12,7 @@ mod env;
 mod error;
 mod gaussian;
 mod maddpg;
+mod nets_adapter;
 mod nn;
 mod noise;
 mod npg;
@@ -35,6 +36,7 @@ pub use env::{
 pub use error::{MarlError, Result};
 pub use gaussian::{GaussianPolicy, RunningMeanStd};
 pub use maddpg::{CriticInput, Ddpg, Maddpg, MaddpgConfig, Transition};
+pub use nets_adapter::NetsNet;
 pub use nn::{
     adam_step, clip_grad_norm, grad_norm, soft_update, Activation, Adam, AdamConfig, DiffNet, Init,
     Mlp, MlpConfig,

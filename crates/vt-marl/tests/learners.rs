@@ -251,10 +251,23 @@ fn heterogeneous_agents_and_network_types_share_one_learner() -> anyhow::Result<
             let m = MlpConfig::new(a.obs_dim, &[8 + i], a.action_space.dim(), Activation::Tanh)
                 .with_output(Activation::Tanh)
                 .build(i as u64)?;
-            actors.push(if i == 1 {
-                Box::new(Halved(m, Vec::new()))
-            } else {
-                Box::new(m)
+            // Agent 1: a different DiffNet type; agent 2: vt-nets' visuo-tactile fusion actor.
+            actors.push(match i {
+                1 => Box::new(Halved(m, Vec::new())),
+                2 => vt_marl::NetsNet::boxed(
+                    vt_nets::FusionActorConfig {
+                        visual_dim: 3,
+                        tactile_dim: 1,
+                        act_dim: 3,
+                        d_model: 8,
+                        heads: 2,
+                        ffn_hidden: 8,
+                        head_hidden: vec![8],
+                        ..Default::default()
+                    }
+                    .build::<f32>(7)?,
+                ),
+                _ => Box::new(m),
             });
             critics.push(
                 (0..2)
@@ -279,6 +292,7 @@ fn heterogeneous_agents_and_network_types_share_one_learner() -> anyhow::Result<
             );
         }
         assert_eq!(l.actor(1).kind(), "halved");
+        assert_eq!(l.actor(2).kind(), "fusion_actor");
         // A wrongly shaped actor is refused.
         let bad: Vec<Box<dyn DiffNet>> = (0..3)
             .map(|_| {

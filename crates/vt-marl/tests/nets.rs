@@ -312,3 +312,76 @@ fn log_prob_gradient_matches_finite_differences() {
         );
     }
 }
+
+#[test]
+fn vt_nets_networks_plug_in_through_the_adapter() {
+    use vt_marl::NetsNet;
+    let fusion = vt_nets::FusionActorConfig {
+        visual_dim: 3,
+        tactile_dim: 2,
+        act_dim: 2,
+        d_model: 8,
+        heads: 2,
+        ffn_hidden: 8,
+        head_hidden: vec![8],
+        ..Default::default()
+    }
+    .build::<f32>(1)
+    .unwrap();
+    let actor = vt_nets::ActorConfig {
+        obs_dim: 5,
+        act_dim: 2,
+        hidden: vec![6],
+        ..Default::default()
+    }
+    .build::<f32>(2)
+    .unwrap();
+    for mut net in [NetsNet::boxed(fusion), NetsNet::boxed(actor)] {
+        let b = 3;
+        let x: Vec<f32> = (0..b * 5)
+            .map(|i| ((i * 37 % 11) as f32 - 5.0) / 5.0)
+            .collect();
+        let w: Vec<f32> = (0..b * 2)
+            .map(|i| ((i * 13 % 7) as f32 - 3.0) / 3.0)
+            .collect();
+        let mut y = vec![0.0; b * 2];
+        net.zero_grad();
+        net.forward_train(&x, b, &mut y).unwrap();
+        let mut gx = vec![0.0; b * 5];
+        net.backward(&w, Some(&mut gx)).unwrap();
+        let g = net.grads().to_vec();
+        assert!(g.iter().any(|v| *v != 0.0));
+        let eps = 1e-2f32;
+        // Input gradient and a sample of parameter gradients against finite differences.
+        for i in 0..x.len() {
+            let mut xp = x.clone();
+            xp[i] += eps;
+            let lp = loss(net.as_mut(), &xp, b, &w);
+            xp[i] -= 2.0 * eps;
+            let lm = loss(net.as_mut(), &xp, b, &w);
+            let fd = (lp - lm) / (2.0 * eps as f64);
+            assert!(
+                (fd - gx[i] as f64).abs() < 3e-3 + 2e-2 * fd.abs(),
+                "{} input {i}: {fd} vs {}",
+                net.kind(),
+                gx[i]
+            );
+        }
+        let n = net.params().len();
+        for p in (0..n).step_by((n / 40).max(1)) {
+            let orig = net.params()[p];
+            net.params_mut()[p] = orig + eps;
+            let lp = loss(net.as_mut(), &x, b, &w);
+            net.params_mut()[p] = orig - eps;
+            let lm = loss(net.as_mut(), &x, b, &w);
+            net.params_mut()[p] = orig;
+            let fd = (lp - lm) / (2.0 * eps as f64);
+            assert!(
+                (fd - g[p] as f64).abs() < 3e-3 + 2e-2 * fd.abs(),
+                "{} param {p}: {fd} vs {}",
+                net.kind(),
+                g[p]
+            );
+        }
+    }
+}
