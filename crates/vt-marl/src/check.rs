@@ -17,6 +17,11 @@ pub struct CheckReport {
     pub steps: usize,
 }
 
+/// (action, obs, reward, terminated, truncated) of one recorded step.
+type Recorded = (Vec<f32>, Vec<f32>, f32, bool, bool);
+/// (actions, obs, rewards, state, terminated, truncated) of one recorded parallel step.
+type RecordedParallel = (Vec<Vec<f32>>, Vec<Vec<f32>>, Vec<f32>, Vec<f32>, bool, bool);
+
 fn fail(env: &str, problem: impl Into<String>) -> MarlError {
     MarlError::Conformance {
         env: env.to_string(),
@@ -102,7 +107,7 @@ pub fn check_env<E: Env + ?Sized>(env: &mut E, seed: u64, min_steps: usize) -> R
     }
     // Random episodes, recorded for replay.
     let (mut steps, mut episodes) = (0usize, 0usize);
-    let mut record: Vec<(Vec<f32>, Vec<f32>, f32, bool, bool)> = Vec::new();
+    let mut record: Vec<Recorded> = Vec::new();
     env.reset(Some(seed), &mut obs)?;
     let mut t = 0usize;
     let max_steps = min_steps.max(spec.max_episode_steps.unwrap_or(min_steps)) * 4 + 10;
@@ -244,8 +249,7 @@ pub fn check_parallel_env<E: ParallelEnv + ?Sized>(
         return Err(fail(&name, "a wrong-length agent action was accepted"));
     }
     let (mut steps, mut episodes) = (0usize, 0usize);
-    let mut record: Vec<(Vec<Vec<f32>>, Vec<Vec<f32>>, Vec<f32>, Vec<f32>, bool, bool)> =
-        Vec::new();
+    let mut record: Vec<RecordedParallel> = Vec::new();
     env.reset(Some(seed), &mut obs)?;
     let mut t = 0;
     let max_steps = min_steps.max(spec.max_episode_steps.unwrap_or(min_steps)) * 4 + 10;

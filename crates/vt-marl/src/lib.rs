@@ -4,6 +4,9 @@
 //! Nothing here knows about physics: vt-tasks implements [`ParallelEnv`]/[`Env`] for the hand and
 //! drives these learners through the runners.
 
+// Numeric kernels index several arrays in lockstep; `!(x > 0.0)` is deliberate (rejects NaN).
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+
 mod agent;
 mod buffer;
 mod check;

@@ -7,9 +7,9 @@
 //! `−Q_i(s, a_1..μ_i(o_i)..a_N)` with the other agents' actions from the replay (as openai/maddpg).
 //! With `critic = Local` the critic sees only `(o_i, a_i)`: independent DDPG per agent. With one
 //! agent both are DDPG (Lillicrap et al. 2016; CleanRL `ddpg_continuous_action.py`, whose actor
-//! update cadence `policy_frequency = 2` is `policy_delay` here). `twin_critics` + `target_noise`
-//! + `policy_delay = 2` give TD3 (CleanRL `td3_continuous_action.py`) and, multi-agent, MATD3
-//! (Ackermann et al. 2019).
+//! update cadence `policy_frequency = 2` is `policy_delay` here). Twin critics with target
+//! smoothing and `policy_delay = 2` give TD3 (CleanRL `td3_continuous_action.py`) and,
+//! multi-agent, MATD3 (Ackermann et al. 2019).
 //!
 //! Actions are normalised to [-1, 1] inside the learner (actor outputs, replay, critic inputs) and
 //! mapped to each agent's box only when handed to the env, so agents with different action ranges

@@ -114,10 +114,9 @@ pub fn train_off_policy<E: ParallelEnv + ?Sized, V: ParallelEnv + ?Sized>(
     let mut curve = Vec::new();
     let mut last_stats = None;
     let (mut ep_sum, mut ep_count, mut ep_ret) = (0.0f64, 0usize, 0.0f64);
-    let mut next_eval = if run.eval_every > 0 {
-        (learner.env_steps() / run.eval_every + 1) * run.eval_every
-    } else {
-        u64::MAX
+    let mut next_eval = match learner.env_steps().checked_div(run.eval_every) {
+        Some(k) => (k + 1) * run.eval_every,
+        None => u64::MAX,
     };
     'outer: while learner.env_steps() < run.total_env_steps {
         env.reset(Some(episode_seed(run.seed, learner.episodes())), &mut obs)?;

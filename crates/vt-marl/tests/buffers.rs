@@ -1,5 +1,7 @@
 //! Replay-buffer properties, GAE against a hand-computed case, noise schedule.
 
+#![allow(clippy::needless_range_loop)]
+
 use proptest::prelude::*;
 use rand::SeedableRng;
 use vt_marl::{gae, NoiseConfig, NoiseKind, ReplayBuffer};

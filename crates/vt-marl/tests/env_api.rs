@@ -2,6 +2,8 @@
 //! Pendulum-v1 matches Gymnasium's formulas on a golden trajectory; spread's rewards follow
 //! PettingZoo's definition.
 
+#![allow(clippy::needless_range_loop)]
+
 use vt_marl::{
     angle_normalize, check_env, check_parallel_env, BoxSpace, DummyEnv, DummyParallelEnv, Env,
     EnvSpec, MarlError, ParallelEnv, PendulumConfig, SingleAgent, SpreadConfig, Step, VecEnv,

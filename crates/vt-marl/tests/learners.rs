@@ -1,6 +1,8 @@
 //! Learners: checkpoint round trips and bit-for-bit resume, heterogeneous agents with different
 //! network types in one MADDPG learner, agent conformance, and short seeded smoke runs.
 
+#![allow(clippy::needless_range_loop)]
+
 use vt_marl::{
     check_agent, evaluate, evaluate_parallel, train_off_policy, Activation, Agent, CriticInput,
     DiffNet, DummyEnv, DummyParallelEnv, Env, Learner, Maddpg, MaddpgConfig, MarlError, Mlp,

@@ -1,6 +1,8 @@
 //! The MLP's derivatives against finite differences, Adam against PyTorch's formula, exact soft
 //! target updates, and NPG's Fisher-vector product against a dense Fisher on a tiny policy.
 
+#![allow(clippy::needless_range_loop)]
+
 use vt_marl::{
     cg_solve, soft_update, Activation, AdamConfig, DiffNet, GaussianPolicy, Init, MlpConfig,
 };
