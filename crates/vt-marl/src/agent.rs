@@ -162,3 +162,97 @@ pub fn check_agent<A: Agent + ?Sized>(agent: &mut A, seed: u64, samples: usize) 
     }
     Ok(())
 }
+
+/// A team of independent single agents is a [`MultiAgent`] (agent i acts on `obs[i]`); with
+/// [`RandomAgent`]s it is the dummy multi-agent.
+impl<A: Agent> MultiAgent for Vec<A> {
+    fn n_agents(&self) -> usize {
+        self.len()
+    }
+    fn act_all(&mut self, obs: &[Vec<f32>], mode: Mode, actions: &mut [Vec<f32>]) -> Result<()> {
+        crate::error::check_len("obs", self.len(), obs.len())?;
+        crate::error::check_len("actions", self.len(), actions.len())?;
+        for ((a, o), act) in self.iter_mut().zip(obs).zip(actions.iter_mut()) {
+            a.act(o, mode, act)?;
+        }
+        Ok(())
+    }
+}
+
+/// Conformance check for a [`MultiAgent`] on the agents of `spec`: every agent's actions are
+/// finite and inside its own box for random observations, eval mode is deterministic, and a wrong
+/// number of observations is an error.
+pub fn check_multi_agent<A: MultiAgent + ?Sized>(
+    agent: &mut A,
+    spec: &crate::env::ParallelEnvSpec,
+    seed: u64,
+    samples: usize,
+) -> Result<()> {
+    let fail = |p: String| MarlError::Conformance {
+        env: "multi-agent".into(),
+        problem: p,
+    };
+    if agent.n_agents() != spec.agents.len() {
+        return Err(fail(format!(
+            "{} agents for a {}-agent env",
+            agent.n_agents(),
+            spec.agents.len()
+        )));
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut obs = crate::env::obs_buffers(spec);
+    let mut a1 = crate::env::action_buffers(spec);
+    let mut a2 = crate::env::action_buffers(spec);
+    for k in 0..samples {
+        for o in obs.iter_mut().flat_map(|o| o.iter_mut()) {
+            *o = rng.gen_range(-2.0..2.0);
+        }
+        for mode in [Mode::Explore, Mode::Eval] {
+            agent.act_all(&obs, mode, &mut a1)?;
+            for (i, (a, s)) in a1.iter().zip(&spec.agents).enumerate() {
+                if !a.iter().all(|v| v.is_finite()) || !s.action_space.contains(a) {
+                    return Err(fail(format!(
+                        "sample {k} {mode:?}: agent {i} action {a:?} outside its box"
+                    )));
+                }
+            }
+        }
+        agent.act_all(&obs, Mode::Eval, &mut a2)?;
+        if a1 != a2 {
+            return Err(fail(format!("sample {k}: eval mode not deterministic")));
+        }
+    }
+    if agent
+        .act_all(&obs[..obs.len() - 1], Mode::Eval, &mut a1)
+        .is_ok()
+    {
+        return Err(fail("a wrong number of observations was accepted".into()));
+    }
+    Ok(())
+}
+
+/// Conformance check for a [`Learner`]'s checkpoints: save, load back into the same learner,
+/// save again; the two files must hold identical tensors (bitwise) and metadata, and `env_steps` unchanged (the state written
+/// is the state read). Uses `dir` for the files.
+pub fn check_learner_checkpoint<L: Learner + ?Sized>(learner: &mut L, dir: &Path) -> Result<()> {
+    let (p1, p2) = (
+        dir.join("check_a.safetensors"),
+        dir.join("check_b.safetensors"),
+    );
+    let steps = learner.env_steps();
+    learner.save(&p1, true)?;
+    learner.load(&p1)?;
+    learner.save(&p2, true)?;
+    let kind = learner.algo();
+    let (a, b) = (
+        crate::checkpoint::Checkpoint::load(&p1, kind)?,
+        crate::checkpoint::Checkpoint::load(&p2, kind)?,
+    );
+    if !a.same_content(&b) || learner.env_steps() != steps {
+        return Err(MarlError::Conformance {
+            env: kind.into(),
+            problem: "checkpoint changed after a save/load round trip".into(),
+        });
+    }
+    Ok(())
+}

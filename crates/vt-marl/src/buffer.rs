@@ -78,6 +78,26 @@ impl ReplayBuffer {
         self.len = (self.len + 1).min(self.capacity);
         Ok(())
     }
+    /// Writes field `k` of the transition being assembled in the next slot (allocation-free
+    /// alternative to [`ReplayBuffer::push`]: write every field, then [`ReplayBuffer::commit`]).
+    pub fn write(&mut self, k: usize, data: &[f32]) -> Result<()> {
+        if k >= self.widths.len() {
+            return Err(crate::error::MarlError::Shape {
+                what: "replay field index",
+                expected: self.widths.len(),
+                got: k,
+            });
+        }
+        let w = self.widths[k];
+        check_len("replay field", w, data.len())?;
+        self.data[k][self.pos * w..(self.pos + 1) * w].copy_from_slice(data);
+        Ok(())
+    }
+    /// Commits the transition assembled with [`ReplayBuffer::write`].
+    pub fn commit(&mut self) {
+        self.pos = (self.pos + 1) % self.capacity;
+        self.len = (self.len + 1).min(self.capacity);
+    }
     /// Draws `batch` slot indices uniformly with replacement into `out` (cleared first).
     pub fn sample_indices(&mut self, batch: usize, out: &mut Vec<usize>) {
         out.clear();

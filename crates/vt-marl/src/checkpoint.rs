@@ -55,6 +55,20 @@ impl Checkpoint {
             format!("{seed}:{}:{}", rng.get_stream(), rng.get_word_pos()),
         );
     }
+    /// True if both hold the same tensors (bitwise) and metadata (the file path is ignored).
+    pub fn same_content(&self, other: &Checkpoint) -> bool {
+        self.meta == other.meta
+            && self.tensors.len() == other.tensors.len()
+            && self
+                .tensors
+                .iter()
+                .zip(&other.tensors)
+                .all(|((ka, va), (kb, vb))| {
+                    ka == kb
+                        && va.len() == vb.len()
+                        && va.iter().zip(vb).all(|(x, y)| x.to_bits() == y.to_bits())
+                })
+    }
     /// Reads a tensor and checks its length.
     pub fn get(&self, name: &str, expected_len: usize) -> Result<&[f32]> {
         let t = self

@@ -27,7 +27,8 @@ mod validation;
 mod vec_env;
 
 pub use agent::{
-    check_agent, Agent, Learner, Mode, MultiAgent, NullLearner, RandomAgent, UpdateStats,
+    check_agent, check_learner_checkpoint, check_multi_agent, Agent, Learner, Mode, MultiAgent,
+    NullLearner, RandomAgent, UpdateStats,
 };
 pub use buffer::{gae, ReplayBuffer, RolloutBuffer};
 pub use check::{check_env, check_parallel_env, CheckReport};
@@ -41,8 +42,8 @@ pub use gaussian::{GaussianPolicy, RunningMeanStd};
 pub use maddpg::{CriticInput, Ddpg, Maddpg, MaddpgConfig, Transition};
 pub use nets_adapter::NetsNet;
 pub use nn::{
-    adam_step, clip_grad_norm, grad_norm, soft_update, Activation, Adam, AdamConfig, DiffNet, Init,
-    Mlp, MlpConfig,
+    adam_step, check_diff_net, clip_grad_norm, grad_norm, soft_update, Activation, Adam,
+    AdamConfig, DiffNet, Init, Mlp, MlpConfig,
 };
 pub use noise::{Noise, NoiseConfig, NoiseKind};
 pub use npg::{cg_solve, Npg, NpgConfig};

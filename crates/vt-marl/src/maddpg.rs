@@ -445,11 +445,12 @@ impl Maddpg {
             self.spec.state_dim,
             t.next_state.len(),
         )?;
-        let mut unit = std::mem::take(&mut self.s.unit);
-        let mut fields: Vec<&[f32]> = Vec::with_capacity(4 * n + 3);
-        unit.clear();
         for (i, a) in self.agents.iter().enumerate() {
             check_len("transition action", a.act_dim, t.actions[i].len())?;
+        }
+        let mut unit = std::mem::take(&mut self.s.unit);
+        for (i, a) in self.agents.iter().enumerate() {
+            unit.clear();
             for (k, v) in t.actions[i].iter().enumerate() {
                 let (l, h) = (a.space.low[k], a.space.high[k]);
                 let u = if h > l {
@@ -459,24 +460,17 @@ impl Maddpg {
                 };
                 unit.push(u.clamp(-1.0, 1.0));
             }
+            self.replay.write(4 * i, &t.obs[i])?;
+            self.replay.write(4 * i + 1, &unit)?;
+            self.replay.write(4 * i + 2, &[t.rewards[i]])?;
+            self.replay.write(4 * i + 3, &t.next_obs[i])?;
         }
-        let rewards: Vec<[f32; 1]> = t.rewards.iter().map(|r| [*r]).collect();
-        let term = [if t.terminated { 1.0 } else { 0.0 }];
-        let mut off = 0;
-        for (i, a) in self.agents.iter().enumerate() {
-            fields.push(&t.obs[i]);
-            fields.push(&unit[off..off + a.act_dim]);
-            off += a.act_dim;
-            fields.push(&rewards[i]);
-            fields.push(&t.next_obs[i]);
-        }
-        fields.push(t.state);
-        fields.push(t.next_state);
-        fields.push(&term);
-        let r = self.replay.push(&fields);
-        drop(fields);
         self.s.unit = unit;
-        r?;
+        self.replay.write(4 * n, t.state)?;
+        self.replay.write(4 * n + 1, t.next_state)?;
+        self.replay
+            .write(4 * n + 2, &[if t.terminated { 1.0 } else { 0.0 }])?;
+        self.replay.commit();
         self.env_steps += 1;
         if t.episode_end {
             self.episodes += 1;

@@ -104,8 +104,15 @@ impl DiffNet for NetsNet {
     }
     fn jvp(&mut self, x: &[f32], batch: usize, tangent: &[f32], out: &mut [f32]) -> Result<()> {
         let mut y = vec![0.0f32; batch * self.net.out_dim()];
-        self.net.jvp(x, batch, tangent, &mut y, out)?;
-        Ok(())
+        match self.net.jvp(x, batch, tangent, &mut y, out) {
+            Err(vt_nets::NetError::Unsupported { .. }) => {
+                Err(crate::error::MarlError::Unsupported {
+                    net: self.net.kind().to_string(),
+                    op: "jvp",
+                })
+            }
+            r => Ok(r?),
+        }
     }
     fn clone_box(&self) -> Box<dyn DiffNet> {
         Box::new(Self {

@@ -620,3 +620,131 @@ pub fn soft_update(target: &mut dyn DiffNet, online: &dyn DiffNet, tau: f32) {
         *t = tau * o + (1.0 - tau) * *t;
     }
 }
+
+/// Conformance check for any [`DiffNet`] (run it on every network type that is plugged into a
+/// learner, e.g. through [`crate::NetsNet`]): `forward` and `forward_train` agree, batch rows are
+/// independent, `backward`'s parameter and input gradients and (if supported) `jvp` match central
+/// finite differences, `zero_grad` zeroes, `clone_box` copies parameters, and wrong lengths are
+/// errors. Finite differences use step `eps` (1e-2 suits f32 networks) and tolerance
+/// `abs_tol + rel_tol·|fd|` (e.g. 3e-3 and 2e-2). Checks at most `max_params` parameters.
+pub fn check_diff_net(
+    net: &mut dyn DiffNet,
+    seed: u64,
+    eps: f32,
+    abs_tol: f64,
+    rel_tol: f64,
+    max_params: usize,
+) -> Result<()> {
+    let kind = format!("network `{}`", net.kind());
+    let fail = |p: String| MarlError::Conformance {
+        env: kind.clone(),
+        problem: p,
+    };
+    let (din, dout) = (net.in_dim(), net.out_dim());
+    let b = 3;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let x: Vec<f32> = (0..b * din).map(|_| rng.gen_range(-1.0..1.0)).collect();
+    let w: Vec<f32> = (0..b * dout).map(|_| rng.gen_range(-1.0..1.0)).collect();
+    let mut y = vec![0.0; b * dout];
+    let mut y2 = vec![0.0; b * dout];
+    net.forward(&x, b, &mut y)?;
+    net.forward_train(&x, b, &mut y2)?;
+    if y.iter().zip(&y2).any(|(a, c)| (a - c).abs() > 1e-5) {
+        return Err(fail("forward and forward_train differ".into()));
+    }
+    let mut y1 = vec![0.0; dout];
+    net.forward(&x[din..2 * din], 1, &mut y1)?;
+    if y1
+        .iter()
+        .zip(&y[dout..2 * dout])
+        .any(|(a, c)| (a - c).abs() > 1e-5)
+    {
+        return Err(fail(
+            "row 1 of a batch differs from the same row alone".into(),
+        ));
+    }
+    if net.forward(&x, b + 1, &mut y).is_ok() {
+        return Err(fail("a wrong batch size was accepted".into()));
+    }
+    let weighted = |net: &mut dyn DiffNet, x: &[f32]| -> Result<f64> {
+        let mut y = vec![0.0; b * dout];
+        net.forward(x, b, &mut y)?;
+        Ok(y.iter().zip(&w).map(|(a, c)| *a as f64 * *c as f64).sum())
+    };
+    net.zero_grad();
+    net.forward_train(&x, b, &mut y)?;
+    let mut gx = vec![0.0; b * din];
+    net.backward(&w, Some(&mut gx))?;
+    let g = net.grads().to_vec();
+    let close = |fd: f64, an: f32| (fd - an as f64).abs() <= abs_tol + rel_tol * fd.abs();
+    for i in 0..x.len() {
+        let mut xp = x.clone();
+        xp[i] += eps;
+        let lp = weighted(net, &xp)?;
+        xp[i] -= 2.0 * eps;
+        let lm = weighted(net, &xp)?;
+        let fd = (lp - lm) / (2.0 * eps as f64);
+        if !close(fd, gx[i]) {
+            return Err(fail(format!(
+                "input gradient {i}: analytic {} vs finite difference {fd}",
+                gx[i]
+            )));
+        }
+    }
+    let n = net.params().len();
+    let stride = (n / max_params.max(1)).max(1);
+    for p in (0..n).step_by(stride) {
+        let orig = net.params()[p];
+        net.params_mut()[p] = orig + eps;
+        let lp = weighted(net, &x)?;
+        net.params_mut()[p] = orig - eps;
+        let lm = weighted(net, &x)?;
+        net.params_mut()[p] = orig;
+        let fd = (lp - lm) / (2.0 * eps as f64);
+        if !close(fd, g[p]) {
+            return Err(fail(format!(
+                "parameter gradient {p}: analytic {} vs finite difference {fd}",
+                g[p]
+            )));
+        }
+    }
+    // JVP along a random direction, if supported.
+    let v: Vec<f32> = (0..n).map(|_| rng.gen_range(-1.0..1.0)).collect();
+    let mut jv = vec![0.0; b * dout];
+    match net.jvp(&x, b, &v, &mut jv) {
+        Err(MarlError::Unsupported { .. }) => {}
+        Err(e) => return Err(e),
+        Ok(()) => {
+            let base = net.params().to_vec();
+            let (mut yp, mut ym) = (vec![0.0; b * dout], vec![0.0; b * dout]);
+            let h = eps * 0.1;
+            for (t, (p, d)) in net.params_mut().iter_mut().zip(base.iter().zip(&v)) {
+                *t = p + h * d;
+            }
+            net.forward(&x, b, &mut yp)?;
+            for (t, (p, d)) in net.params_mut().iter_mut().zip(base.iter().zip(&v)) {
+                *t = p - h * d;
+            }
+            net.forward(&x, b, &mut ym)?;
+            net.params_mut().copy_from_slice(&base);
+            for k in 0..jv.len() {
+                let fd = ((yp[k] - ym[k]) / (2.0 * h)) as f64;
+                if !close(fd, jv[k]) {
+                    return Err(fail(format!(
+                        "jvp {k}: analytic {} vs finite difference {fd}",
+                        jv[k]
+                    )));
+                }
+            }
+        }
+    }
+    net.zero_grad();
+    if net.grads().iter().any(|g| *g != 0.0) {
+        return Err(fail("zero_grad left non-zero gradients".into()));
+    }
+    let c = net.clone_box();
+    if c.params() != net.params() || c.in_dim() != din || c.out_dim() != dout {
+        return Err(fail("clone_box does not copy the network".into()));
+    }
+    Ok(())
+}

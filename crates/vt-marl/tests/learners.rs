@@ -295,6 +295,16 @@ fn heterogeneous_agents_and_network_types_share_one_learner() -> anyhow::Result<
         }
         assert_eq!(l.actor(1).kind(), "halved");
         assert_eq!(l.actor(2).kind(), "fusion_actor");
+        vt_marl::check_multi_agent(&mut l, &spec, 1, 20)?;
+        let dir = tempfile::tempdir()?;
+        vt_marl::check_learner_checkpoint(&mut l, dir.path())?;
+        let mut randoms: Vec<RandomAgent> = spec
+            .agents
+            .iter()
+            .enumerate()
+            .map(|(i, a)| RandomAgent::new(a.obs_dim, a.action_space.clone(), i as u64))
+            .collect();
+        vt_marl::check_multi_agent(&mut randoms, &spec, 2, 20)?;
         // A wrongly shaped actor is refused.
         let bad: Vec<Box<dyn DiffNet>> = (0..3)
             .map(|_| {

@@ -387,3 +387,99 @@ fn vt_nets_networks_plug_in_through_the_adapter() {
         }
     }
 }
+
+#[test]
+fn every_network_type_passes_the_diff_net_check() {
+    use vt_marl::{check_diff_net, NetsNet};
+    let mut nets: Vec<Box<dyn DiffNet>> = vec![
+        Box::new(
+            MlpConfig::new(4, &[6, 5], 3, Activation::Tanh)
+                .build(1)
+                .unwrap(),
+        ),
+        Box::new(
+            MlpConfig::new(4, &[6], 2, Activation::Relu)
+                .with_output(Activation::Tanh)
+                .build(2)
+                .unwrap(),
+        ),
+        NetsNet::boxed(
+            vt_nets::ActorConfig {
+                obs_dim: 4,
+                act_dim: 2,
+                hidden: vec![6],
+                ..Default::default()
+            }
+            .build::<f32>(3)
+            .unwrap(),
+        ),
+        NetsNet::boxed(
+            vt_nets::FusionActorConfig {
+                visual_dim: 2,
+                tactile_dim: 2,
+                act_dim: 2,
+                d_model: 4,
+                heads: 1,
+                ffn_hidden: 4,
+                head_hidden: vec![4],
+                ..Default::default()
+            }
+            .build::<f32>(4)
+            .unwrap(),
+        ),
+    ];
+    for n in nets.iter_mut() {
+        check_diff_net(n.as_mut(), 7, 1e-3, 3e-3, 2e-2, 60)
+            .unwrap_or_else(|e| panic!("{}: {e}", n.kind()));
+    }
+    // The check can fail: a network whose backward drops the input gradient.
+    struct NoInputGrad(vt_marl::Mlp);
+    impl DiffNet for NoInputGrad {
+        fn kind(&self) -> &str {
+            "broken"
+        }
+        fn in_dim(&self) -> usize {
+            self.0.in_dim()
+        }
+        fn out_dim(&self) -> usize {
+            self.0.out_dim()
+        }
+        fn params(&self) -> &[f32] {
+            self.0.params()
+        }
+        fn params_mut(&mut self) -> &mut [f32] {
+            self.0.params_mut()
+        }
+        fn grads(&self) -> &[f32] {
+            self.0.grads()
+        }
+        fn grads_mut(&mut self) -> &mut [f32] {
+            self.0.grads_mut()
+        }
+        fn params_grads_mut(&mut self) -> (&mut [f32], &mut [f32]) {
+            self.0.params_grads_mut()
+        }
+        fn forward(&mut self, x: &[f32], b: usize, o: &mut [f32]) -> vt_marl::Result<()> {
+            self.0.forward(x, b, o)
+        }
+        fn forward_train(&mut self, x: &[f32], b: usize, o: &mut [f32]) -> vt_marl::Result<()> {
+            self.0.forward_train(x, b, o)
+        }
+        fn backward(&mut self, g: &[f32], gi: Option<&mut [f32]>) -> vt_marl::Result<()> {
+            self.0.backward(g, None)?;
+            if let Some(gi) = gi {
+                gi.fill(0.0);
+            }
+            Ok(())
+        }
+        fn clone_box(&self) -> Box<dyn DiffNet> {
+            Box::new(NoInputGrad(self.0.clone()))
+        }
+    }
+    let mut broken = NoInputGrad(
+        MlpConfig::new(3, &[4], 1, Activation::Tanh)
+            .build(0)
+            .unwrap(),
+    );
+    assert!(check_diff_net(&mut broken, 0, 1e-2, 3e-3, 2e-2, 60).is_err());
+}
