@@ -1,8 +1,28 @@
 //! vt-marl: environment APIs, Agent/Learner traits, buffers and the learners (NPG, PPO,
-//! DDPG/TD3, MADDPG/MATD3), validated on physics-free tasks. See ARCHITECTURE.md, "Learning".
+//! DDPG/TD3, MADDPG/MATD3), validated on physics-free tasks (Gymnasium Pendulum-v1, MPE-style
+//! cooperative navigation). Nothing here knows about physics: vt-tasks implements [`Env`] /
+//! [`ParallelEnv`] for the hand and drives these learners.
 //!
-//! Nothing here knows about physics: vt-tasks implements [`ParallelEnv`]/[`Env`] for the hand and
-//! drives these learners through the runners.
+//! # Plugging in a multi-agent environment (what vt-tasks does for the 7-agent grasp phase)
+//! 1. Implement [`ParallelEnv`]: a [`ParallelEnvSpec`] with one [`AgentSpec`] per agent (own
+//!    `obs_dim` and action box), `state_dim` for the centralised critics, `reset(seed, obs)`,
+//!    `step(actions, obs, rewards) -> ParallelStep { terminated, truncated }` and `state(out)`.
+//!    Test it with [`check_parallel_env`].
+//! 2. Build the learner: [`Maddpg::new`] (MLP actors/critics from [`MaddpgConfig`]) or
+//!    [`Maddpg::with_networks`] with any `Box<dyn DiffNet>` per agent — e.g. vt-nets' fusion actor
+//!    through [`NetsNet::boxed`]. MATD3: `twin_critics`, `target_noise`, `policy_delay`.
+//! 3. Train with [`train_off_policy`] (episode seeds from [`episode_seed`], so a run resumed from a
+//!    checkpoint saved at an episode boundary continues bit for bit), evaluate with
+//!    [`evaluate_parallel`], checkpoint with [`Learner::save`] / [`Learner::load`].
+//!
+//! Single-agent tasks (the approach phase, SAPG/SAPPO baselines) implement [`Env`] and use
+//! [`Npg`] / [`Ppo`] with a [`VecEnv`] (`collect` then `update`), evaluated with [`evaluate`].
+//!
+//! # Conventions
+//! `terminated` = the MDP ended (no bootstrap), `truncated` = time limit (bootstrap from the value
+//! of the final observation, which `step` writes before the caller resets). Actions handed to envs
+//! are inside each agent's box; learners work in normalised `[-1, 1]` units internally. Every
+//! random thing is seeded; the same seed gives bitwise the same run.
 
 // Numeric kernels index several arrays in lockstep; `!(x > 0.0)` is deliberate (rejects NaN).
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]

@@ -550,3 +550,25 @@ fn bad_learner_configs_are_errors() {
     )
     .is_err());
 }
+
+#[test]
+fn maddpg_with_one_agent_is_ddpg() -> anyhow::Result<()> {
+    // With one agent the centralised critic sees (state = observation, action): MADDPG reduces
+    // to DDPG exactly, and local critics are the same thing.
+    let mk = || SingleAgent::new(PendulumConfig::default().build().unwrap());
+    let mut out = Vec::new();
+    for critic in [CriticInput::Centralised, CriticInput::Local] {
+        let (mut env, mut ev) = (mk(), mk());
+        let mut l = Maddpg::new(
+            MaddpgConfig {
+                critic,
+                ..small_ddpg(8)
+            },
+            env.spec(),
+        )?;
+        train_off_policy(&mut env, &mut ev, &mut l, &run(600), &mut |_, _| {})?;
+        out.push(all_params(&l, 1));
+    }
+    assert_eq!(out[0], out[1]);
+    Ok(())
+}
