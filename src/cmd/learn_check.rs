@@ -48,6 +48,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     })
     .with_context(|| format!("learn-check --algo {} --env {}", args.algo, args.env))?;
+    eprintln!(
+        "final: mean return {:.2} over 10 evaluation episodes, {:.2} over 100",
+        report.final_mean_return, report.mean_return_100
+    );
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {

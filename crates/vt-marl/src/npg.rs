@@ -25,17 +25,17 @@ use crate::env::{BoxSpace, Env, EnvSpec};
 use crate::error::{bad_config, check_len, MarlError, Result};
 use crate::gaussian::GaussianPolicy;
 use crate::nn::{adam_step, Activation, Adam, AdamConfig, DiffNet, MlpConfig};
-use crate::vec_env::VecEnv;
 
 /// NPG hyper-parameters (defaults: mjrl `NPG`, `MLP` policy and `MLPBaseline`, and issue 5).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct NpgConfig {
-    /// Env copies stepped together (default: 10).
-    pub num_envs: usize,
-    /// Steps per env per iteration (default: 500, so 5 000 steps = 25 Pendulum episodes per
-    /// iteration; mjrl counts trajectories instead).
-    pub num_steps: usize,
+    /// Complete trajectories per iteration (default: 25, i.e. 5 000 Pendulum steps; mjrl
+    /// `num_traj`).
+    pub num_traj: usize,
+    /// Length at which a trajectory of an env without a time limit is cut (and bootstrapped as
+    /// truncated) (default: 1000; mjrl's `horizon`).
+    pub horizon: usize,
     /// Normalised step size δ (default: 0.05; issue 5; mjrl's default is 0.01).
     pub normalized_step_size: f32,
     /// Conjugate-gradient iterations (default: 10; mjrl `FIM_invert_args['iters']`).
@@ -62,8 +62,6 @@ pub struct NpgConfig {
     pub baseline_batch: usize,
     /// Baseline epochs per iteration (default: 2; mjrl examples `epochs=2`).
     pub baseline_epochs: usize,
-    /// Step the env copies on rayon's pool (default: false).
-    pub parallel_envs: bool,
     /// Seed (default: 1).
     pub seed: u64,
 }
@@ -71,8 +69,8 @@ pub struct NpgConfig {
 impl Default for NpgConfig {
     fn default() -> Self {
         Self {
-            num_envs: 10,
-            num_steps: 500,
+            num_traj: 25,
+            horizon: 1000,
             normalized_step_size: 0.05,
             cg_iters: 10,
             cg_damping: 1e-4,
@@ -86,7 +84,6 @@ impl Default for NpgConfig {
             baseline_lr: 1e-3,
             baseline_batch: 64,
             baseline_epochs: 2,
-            parallel_envs: false,
             seed: 1,
         }
     }
@@ -103,7 +100,16 @@ pub struct Npg {
     env_steps: u64,
     iterations: u64,
     buf: RolloutBuffer,
-    started: bool,
+}
+
+/// One sampled trajectory.
+struct Traj {
+    obs: Vec<f32>,
+    actions: Vec<f32>,
+    log_probs: Vec<f32>,
+    rewards: Vec<f32>,
+    terminated: bool,
+    final_obs: Vec<f32>,
 }
 
 fn dot(a: &[f32], b: &[f32]) -> f64 {
@@ -154,11 +160,11 @@ impl Npg {
     /// Builds NPG with mjrl's networks (PyTorch default init, last policy layer scaled by 0.01).
     pub fn new(cfg: NpgConfig, spec: &EnvSpec) -> Result<Self> {
         let c = "NpgConfig";
-        if cfg.num_envs == 0 || cfg.num_steps == 0 {
+        if cfg.num_traj == 0 || cfg.horizon == 0 {
             return Err(bad_config(
                 c,
-                "num_envs/num_steps",
-                cfg.num_envs,
+                "num_traj/horizon",
+                cfg.num_traj,
                 "must be > 0",
             ));
         }
@@ -208,8 +214,7 @@ impl Npg {
             rng: ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x6e7067),
             env_steps: 0,
             iterations: 0,
-            buf: RolloutBuffer::new(cfg.num_steps, cfg.num_envs, od, ad),
-            started: false,
+            buf: RolloutBuffer::new(0, 1, od, ad),
             spec: spec.clone(),
             cfg,
         })
@@ -219,17 +224,13 @@ impl Npg {
         &self.cfg
     }
     /// The policy.
+    pub fn policy(&self) -> &GaussianPolicy {
+        &self.policy
+    }
+    /// The policy, mutably.
     pub fn policy_mut(&mut self) -> &mut GaussianPolicy {
         &mut self.policy
     }
-    /// Builds the VecEnv of `num_envs` copies this learner expects.
-    pub fn make_vec_env<E: Env>(&self, make: impl Fn() -> Result<E>) -> Result<VecEnv<E>> {
-        let envs = (0..self.cfg.num_envs)
-            .map(|_| make())
-            .collect::<Result<Vec<_>>>()?;
-        VecEnv::new(envs, self.cfg.parallel_envs)
-    }
-
     fn features(obs: &[f32], t: u32, out: &mut [f32]) {
         let od = obs.len();
         for i in 0..od {
@@ -256,90 +257,131 @@ impl Npg {
         self.baseline.forward(&f, n, out)
     }
 
-    /// Collects one batch of `num_envs × num_steps` steps with sampled actions.
-    pub fn collect<E: Env>(&mut self, venv: &mut VecEnv<E>) -> Result<()> {
-        let n = self.cfg.num_envs;
-        check_len("vec env copies", n, venv.len())?;
-        let (od, ad) = (self.spec.obs_dim, self.spec.action_space.dim());
-        if !self.started {
-            venv.reset(self.cfg.seed.wrapping_mul(1_000_003))?;
-            self.started = true;
+    /// Collects `num_traj` complete trajectories (mjrl `sample_paths`). Trajectory k of iteration
+    /// j resets with seed `episode_seed(seed, j·num_traj + k)` and samples its actions from a
+    /// generator seeded the same way; trajectories are spread over the env copies in `envs` (one
+    /// rayon task per copy) and gathered in order, so the batch does not depend on the number of
+    /// copies, and a run resumed from a checkpoint continues bit for bit.
+    pub fn collect<E: Env>(&mut self, envs: &mut [E]) -> Result<()> {
+        use rayon::prelude::*;
+        if envs.is_empty() {
+            return Err(bad_config(
+                "Npg::collect",
+                "envs",
+                0,
+                "needs at least one env copy",
+            ));
         }
-        let mut mu = vec![0.0f32; n * ad];
-        let mut env_act = vec![0.0f32; n * ad];
-        let mut cur = vec![0.0f32; n * od];
+        for e in envs.iter() {
+            if e.spec() != &self.spec {
+                return Err(bad_config(
+                    "Npg::collect",
+                    "envs",
+                    e.spec().name.clone(),
+                    "spec differs from the learner's",
+                ));
+            }
+        }
+        let w = envs.len();
+        let nt = self.cfg.num_traj;
+        let base = self.iterations * nt as u64;
+        let seed = self.cfg.seed;
+        let horizon = self.spec.max_episode_steps.unwrap_or(self.cfg.horizon);
+        let spec = self.spec.clone();
+        let policy = &self.policy;
+        let results: Vec<Result<Vec<(usize, Traj)>>> = envs
+            .par_iter_mut()
+            .enumerate()
+            .map(|(wi, env)| {
+                let mut pol = policy.clone();
+                let (od, ad) = (spec.obs_dim, spec.action_space.dim());
+                let mut out = Vec::new();
+                let mut obs = vec![0.0f32; od];
+                let mut mu = vec![0.0f32; ad];
+                let mut a = vec![0.0f32; ad];
+                let mut env_a = vec![0.0f32; ad];
+                for k in (wi..nt).step_by(w) {
+                    let s = crate::runner::episode_seed(seed, base + k as u64);
+                    let mut rng = ChaCha8Rng::seed_from_u64(s ^ 0x6e7067);
+                    env.reset(Some(s), &mut obs)?;
+                    let mut t = Traj {
+                        obs: Vec::new(),
+                        actions: Vec::new(),
+                        log_probs: Vec::new(),
+                        rewards: Vec::new(),
+                        terminated: false,
+                        final_obs: Vec::new(),
+                    };
+                    for _ in 0..horizon {
+                        t.obs.extend_from_slice(&obs);
+                        pol.mean.forward(&obs, 1, &mut mu)?;
+                        for j in 0..ad {
+                            let z: f32 = rng.sample(StandardNormal);
+                            a[j] = mu[j] + pol.log_std[j].exp() * z;
+                            env_a[j] =
+                                a[j].clamp(spec.action_space.low[j], spec.action_space.high[j]);
+                        }
+                        t.log_probs.push(pol.log_prob_given_mean(&mu, &a));
+                        t.actions.extend_from_slice(&a);
+                        let st = env.step(&env_a, &mut obs)?;
+                        t.rewards.push(st.reward);
+                        if st.done() {
+                            t.terminated = st.terminated;
+                            break;
+                        }
+                    }
+                    t.final_obs = obs.clone();
+                    out.push((k, t));
+                }
+                Ok(out)
+            })
+            .collect();
+        let mut trajs: Vec<(usize, Traj)> = Vec::with_capacity(nt);
+        for r in results {
+            trajs.extend(r?);
+        }
+        trajs.sort_by_key(|(k, _)| *k);
+        let (od, ad) = (self.spec.obs_dim, self.spec.action_space.dim());
+        let total: usize = trajs.iter().map(|(_, t)| t.rewards.len()).sum();
+        let mut buf = RolloutBuffer::new(total, 1, od, ad);
+        let mut i = 0;
         let mut final_obs = Vec::new();
         let mut final_t = Vec::new();
         let mut final_idx = Vec::new();
-        for t in 0..self.cfg.num_steps {
-            let base = t * n;
-            for e in 0..n {
-                cur[e * od..(e + 1) * od].copy_from_slice(venv.obs(e));
-                self.buf.timestep[base + e] = venv.episode_len(e) as u32;
+        for (_, t) in &trajs {
+            let l = t.rewards.len();
+            buf.obs[i * od..(i + l) * od].copy_from_slice(&t.obs);
+            buf.actions[i * ad..(i + l) * ad].copy_from_slice(&t.actions);
+            buf.log_probs[i..i + l].copy_from_slice(&t.log_probs);
+            buf.rewards[i..i + l].copy_from_slice(&t.rewards);
+            for s in 0..l {
+                buf.timestep[i + s] = s as u32;
             }
-            self.buf.obs[base * od..(base + n) * od].copy_from_slice(&cur);
-            self.policy.mean.forward(&cur, n, &mut mu)?;
-            for e in 0..n {
-                let i = base + e;
-                for k in 0..ad {
-                    let z: f32 = self.rng.sample(StandardNormal);
-                    let a = mu[e * ad + k] + self.policy.log_std[k].exp() * z;
-                    self.buf.actions[i * ad + k] = a;
-                    env_act[e * ad + k] = a.clamp(
-                        self.spec.action_space.low[k],
-                        self.spec.action_space.high[k],
-                    );
-                }
-                self.buf.log_probs[i] = self.policy.log_prob_given_mean(
-                    &mu[e * ad..(e + 1) * ad],
-                    &self.buf.actions[i * ad..(i + 1) * ad],
-                );
+            buf.episode_end[i + l - 1] = true;
+            buf.terminated[i + l - 1] = t.terminated;
+            if !t.terminated {
+                final_obs.extend_from_slice(&t.final_obs);
+                final_t.push(l as u32);
+                final_idx.push(i + l - 1);
             }
-            venv.step(&env_act)?;
-            self.env_steps += n as u64;
-            for e in 0..n {
-                let i = base + e;
-                let (te, tr) = (venv.terminated(e), venv.truncated(e));
-                self.buf.rewards[i] = venv.reward(e);
-                self.buf.terminated[i] = te;
-                self.buf.episode_end[i] = te || tr;
-                if tr && !te {
-                    final_obs.extend_from_slice(venv.final_obs(e));
-                    final_t.push(self.buf.timestep[i] + 1);
-                    final_idx.push(i);
-                }
-            }
+            i += l;
         }
-        // Values of every stored observation, then next values.
-        let total = self.buf.len();
+        self.env_steps += total as u64;
         let mut vals = vec![0.0f32; total];
-        let (obs, ts) = (self.buf.obs.clone(), self.buf.timestep.clone());
-        self.baseline_values(&obs, &ts, &mut vals)?;
-        self.buf.values.copy_from_slice(&vals);
+        let (o, ts) = (buf.obs.clone(), buf.timestep.clone());
+        self.baseline_values(&o, &ts, &mut vals)?;
+        buf.values.copy_from_slice(&vals);
         for i in 0..total {
-            self.buf.next_values[i] = if i + n < total { vals[i + n] } else { 0.0 };
-        }
-        let mut last = vec![0.0f32; n];
-        let last_t: Vec<u32> = (0..n).map(|e| venv.episode_len(e) as u32).collect();
-        for e in 0..n {
-            cur[e * od..(e + 1) * od].copy_from_slice(venv.obs(e));
-        }
-        self.baseline_values(&cur, &last_t, &mut last)?;
-        for e in 0..n {
-            self.buf.next_values[total - n + e] = last[e];
-        }
-        for i in 0..total {
-            if self.buf.episode_end[i] {
-                self.buf.next_values[i] = 0.0;
-            }
+            buf.next_values[i] = if buf.episode_end[i] { 0.0 } else { vals[i + 1] };
         }
         if !final_idx.is_empty() {
             let mut fv = vec![0.0f32; final_idx.len()];
             self.baseline_values(&final_obs, &final_t, &mut fv)?;
             for (k, &i) in final_idx.iter().enumerate() {
-                self.buf.next_values[i] = fv[k];
+                buf.next_values[i] = fv[k];
             }
         }
+        self.buf = buf;
         Ok(())
     }
 
@@ -542,7 +584,7 @@ pub(crate) fn pendulum_run(
     budget: u64,
     eval_every: u64,
     on_point: &mut dyn FnMut(&crate::runner::CurvePoint, Option<&UpdateStats>),
-) -> Result<(f64, u64)> {
+) -> Result<(f64, f64, u64)> {
     let make = || crate::pendulum::PendulumConfig::default().build();
     let mut eval_env = make()?;
     let mut npg = Npg::new(
@@ -552,17 +594,17 @@ pub(crate) fn pendulum_run(
         },
         eval_env.spec(),
     )?;
-    let mut venv = npg.make_vec_env(make)?;
-    let batch = (npg.cfg.num_envs * npg.cfg.num_steps) as u64;
+    let mut envs = vec![make()?];
+    let batch = (npg.cfg.num_traj * 200) as u64;
     let mut next_eval = eval_every;
     while npg.env_steps + batch <= budget {
-        npg.collect(&mut venv)?;
+        npg.collect(&mut envs)?;
+        let train =
+            npg.buf.rewards.iter().map(|r| *r as f64).sum::<f64>() / npg.cfg.num_traj as f64;
         let stats = npg.update()?;
-        let done = venv.drain_completed();
         if eval_every > 0 && npg.env_steps >= next_eval {
             next_eval += eval_every;
             let e = crate::runner::evaluate(&mut eval_env, &mut npg, 10)?;
-            let train = done.iter().map(|d| d.0).sum::<f64>() / done.len().max(1) as f64;
             on_point(
                 &crate::runner::CurvePoint {
                     env_steps: npg.env_steps,
@@ -573,6 +615,7 @@ pub(crate) fn pendulum_run(
             );
         }
     }
-    let e = crate::runner::evaluate(&mut eval_env, &mut npg, 10)?;
-    Ok((e.mean_return, npg.env_steps))
+    let e = crate::runner::evaluate(&mut eval_env, &mut npg, 100)?;
+    let ten = e.returns[..10].iter().sum::<f64>() / 10.0;
+    Ok((ten, e.mean_return, npg.env_steps))
 }

@@ -606,7 +606,7 @@ pub(crate) fn pendulum_run(
     budget: u64,
     eval_every: u64,
     on_point: &mut dyn FnMut(&crate::runner::CurvePoint, Option<&UpdateStats>),
-) -> Result<(f64, u64)> {
+) -> Result<(f64, f64, u64)> {
     let make = || crate::pendulum::PendulumConfig::default().build();
     let mut eval_env = make()?;
     let mut ppo = Ppo::new(pendulum_preset(seed, budget), eval_env.spec())?;
@@ -633,6 +633,7 @@ pub(crate) fn pendulum_run(
         }
     }
     let _ = stats;
-    let e = crate::runner::evaluate(&mut eval_env, &mut ppo, 10)?;
-    Ok((e.mean_return, ppo.env_steps))
+    let e = crate::runner::evaluate(&mut eval_env, &mut ppo, 100)?;
+    let ten = e.returns[..10].iter().sum::<f64>() / 10.0;
+    Ok((ten, e.mean_return, ppo.env_steps))
 }

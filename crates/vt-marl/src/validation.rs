@@ -97,6 +97,10 @@ pub struct LearnCheckReport {
     pub env_steps: u64,
     /// Wall-clock seconds of the whole run (training and evaluations).
     pub wall_s: f64,
+    /// Mean return over 100 evaluation episodes (seeds `eval_seed(0..100)`, a superset of the
+    /// final 10): a lower-variance figure for comparisons, logged but not part of the JSON.
+    #[serde(skip)]
+    pub mean_return_100: f64,
 }
 
 /// Default env-step budget of each (algo, task) pair: the budgets of the targets in issue 5.
@@ -179,7 +183,7 @@ pub fn learn_check(
         eval_every,
         eval_episodes: 10,
     };
-    let (final_mean_return, env_steps) = match (algo, task) {
+    let (final_mean_return, mean_return_100, env_steps) = match (algo, task) {
         (Algo::Ppo, Task::Pendulum) => {
             crate::ppo::pendulum_run(seed, budget, eval_every, on_point)?
         }
@@ -198,8 +202,9 @@ pub fn learn_check(
             let mut eval_env = SingleAgent::new(PendulumConfig::default().build()?);
             let mut l = Maddpg::new(cfg, crate::env::ParallelEnv::spec(&env))?;
             train_off_policy(&mut env, &mut eval_env, &mut l, &run, on_point)?;
-            let e = evaluate_parallel(&mut eval_env, &mut l, 10)?;
-            (e.mean_return, crate::agent::Learner::env_steps(&l))
+            let e = evaluate_parallel(&mut eval_env, &mut l, 100)?;
+            let ten = e.returns[..10].iter().sum::<f64>() / 10.0;
+            (ten, e.mean_return, crate::agent::Learner::env_steps(&l))
         }
         (_, Task::Spread) => {
             let cfg = off_policy_preset(algo, task, seed)?;
@@ -207,8 +212,9 @@ pub fn learn_check(
             let mut eval_env = SpreadConfig::default().build()?;
             let mut l = Maddpg::new(cfg, crate::env::ParallelEnv::spec(&env))?;
             train_off_policy(&mut env, &mut eval_env, &mut l, &run, on_point)?;
-            let e = evaluate_parallel(&mut eval_env, &mut l, 10)?;
-            (e.mean_return, crate::agent::Learner::env_steps(&l))
+            let e = evaluate_parallel(&mut eval_env, &mut l, 100)?;
+            let ten = e.returns[..10].iter().sum::<f64>() / 10.0;
+            (ten, e.mean_return, crate::agent::Learner::env_steps(&l))
         }
     };
     Ok(LearnCheckReport {
@@ -217,5 +223,6 @@ pub fn learn_check(
         final_mean_return,
         env_steps,
         wall_s: t0.elapsed().as_secs_f64(),
+        mean_return_100,
     })
 }

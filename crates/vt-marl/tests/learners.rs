@@ -422,14 +422,13 @@ fn on_policy_learners_round_trip_and_pass_the_agent_check() -> anyhow::Result<()
     // NPG likewise.
     let mut n1 = Npg::new(
         NpgConfig {
-            num_envs: 2,
-            num_steps: 200,
+            num_traj: 2,
             seed: 4,
             ..Default::default()
         },
         &spec,
     )?;
-    let mut v = n1.make_vec_env(make)?;
+    let mut v = vec![make()?];
     for _ in 0..2 {
         n1.collect(&mut v)?;
         let st = n1.update()?;
@@ -439,8 +438,7 @@ fn on_policy_learners_round_trip_and_pass_the_agent_check() -> anyhow::Result<()
     n1.save(&path, false)?;
     let mut n2 = Npg::new(
         NpgConfig {
-            num_envs: 2,
-            num_steps: 200,
+            num_traj: 2,
             seed: 5,
             ..Default::default()
         },
@@ -467,15 +465,14 @@ fn npg_improves_on_the_dummy_task() -> anyhow::Result<()> {
     let spec = DummyEnv::new(20).spec().clone();
     let mut npg = Npg::new(
         NpgConfig {
-            num_envs: 4,
-            num_steps: 200,
+            num_traj: 40,
             gamma: 0.9,
             seed: 1,
             ..Default::default()
         },
         &spec,
     )?;
-    let mut v = npg.make_vec_env(make)?;
+    let mut v = vec![make()?, make()?];
     let mut ev = DummyEnv::new(20);
     let mut sampled = |npg: &mut Npg| -> anyhow::Result<f64> {
         // Mean return of the stochastic policy over 20 episodes.
@@ -570,5 +567,53 @@ fn maddpg_with_one_agent_is_ddpg() -> anyhow::Result<()> {
         out.push(all_params(&l, 1));
     }
     assert_eq!(out[0], out[1]);
+    Ok(())
+}
+
+#[test]
+fn npg_resume_continues_bit_for_bit_and_ignores_the_number_of_copies() -> anyhow::Result<()> {
+    let dir = tempfile::tempdir()?;
+    let path = dir.path().join("npg.safetensors");
+    let make = || PendulumConfig::default().build();
+    let spec = make()?.spec().clone();
+    let cfg = NpgConfig {
+        num_traj: 3,
+        hidden: vec![16],
+        baseline_hidden: vec![16],
+        seed: 6,
+        ..Default::default()
+    };
+    let params = |n: &Npg| {
+        let mut p = Vec::new();
+        n.policy().flat_params(&mut p);
+        p
+    };
+    // Four iterations straight, on one env copy.
+    let mut a = Npg::new(cfg.clone(), &spec)?;
+    let mut one = vec![make()?];
+    for _ in 0..4 {
+        a.collect(&mut one)?;
+        a.update()?;
+    }
+    // Two iterations on three copies, checkpoint, fresh learner, two more.
+    let mut b = Npg::new(cfg.clone(), &spec)?;
+    let mut three = vec![make()?, make()?, make()?];
+    for _ in 0..2 {
+        b.collect(&mut three)?;
+        b.update()?;
+    }
+    b.save(&path, false)?;
+    let mut c = Npg::new(NpgConfig { seed: 6, ..cfg }, &spec)?;
+    c.load(&path)?;
+    for _ in 0..2 {
+        c.collect(&mut three)?;
+        c.update()?;
+    }
+    assert_eq!(a.env_steps(), c.env_steps());
+    let (pa, pc) = (params(&a), params(&c));
+    assert!(
+        pa.iter().zip(&pc).all(|(x, y)| x.to_bits() == y.to_bits()),
+        "resumed NPG diverged"
+    );
     Ok(())
 }
