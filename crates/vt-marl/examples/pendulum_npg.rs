@@ -1,28 +1,20 @@
-//! NPG (mjrl, normalised step 0.05) on Pendulum-v1, 500k env steps, printing the learning curve
-//! (evaluation mean return over 10 episodes every 25000 env steps).
+//! NPG (mjrl, normalised step 0.05) on Pendulum-v1, 500k env steps: prints the learning curve (evaluation mean return over 10 episodes every
+//! 25000 env steps) as CSV.
 //!
 //! Run: `cargo run --release -p vt-marl --example pendulum_npg [SEED]`
 
 fn main() -> anyhow::Result<()> {
-    let seed: u64 = std::env::args()
+    let seed = std::env::args()
         .nth(1)
         .map(|s| s.parse())
         .transpose()?
         .unwrap_or(1);
-    println!("env_steps,eval_return,train_return");
-    let r = vt_marl::learn_check(
+    vt_marl::print_learning_curve(
         vt_marl::Algo::Npg,
         vt_marl::Task::Pendulum,
         seed,
         None,
         25000,
-        &mut |p, _| {
-            println!("{},{:.2},{:.2}", p.env_steps, p.eval_return, p.train_return);
-        },
     )?;
-    println!(
-        "# final mean return {:.2} after {} env steps ({:.1} s)",
-        r.final_mean_return, r.env_steps, r.wall_s
-    );
     Ok(())
 }

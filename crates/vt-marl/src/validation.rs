@@ -226,3 +226,30 @@ pub fn learn_check(
         mean_return_100,
     })
 }
+
+/// Runs [`learn_check`] and prints its learning curve as CSV on stdout
+/// (`env_steps,eval_return,train_return`, one row every `eval_every` env steps, then a `#` summary
+/// line) — what the examples do.
+pub fn print_learning_curve(
+    algo: Algo,
+    task: Task,
+    seed: u64,
+    budget: Option<u64>,
+    eval_every: u64,
+) -> Result<LearnCheckReport> {
+    println!("algo,env_steps,eval_return,train_return");
+    let r = learn_check(algo, task, seed, budget, eval_every, &mut |p, _| {
+        println!(
+            "{},{},{:.2},{:.2}",
+            algo.name(),
+            p.env_steps,
+            p.eval_return,
+            p.train_return
+        );
+    })?;
+    println!(
+        "# {} on {}: final mean return {:.2} (10 episodes), {:.2} (100 episodes), {} env steps, {:.1} s",
+        r.algo, r.env, r.final_mean_return, r.mean_return_100, r.env_steps, r.wall_s
+    );
+    Ok(r)
+}
