@@ -70,8 +70,8 @@ pub use npg::{cg_solve, Npg, NpgConfig};
 pub use pendulum::{angle_normalize, Pendulum, PendulumConfig};
 pub use ppo::{Ppo, PpoConfig};
 pub use runner::{
-    episode_seed, eval_seed, evaluate, evaluate_parallel, train_off_policy, CurvePoint, EvalResult,
-    OffPolicyRun,
+    episode_seed, eval_seed, evaluate, evaluate_parallel, train_off_policy, train_off_policy_vec,
+    CurvePoint, EvalResult, OffPolicyRun,
 };
 pub use spread::{Spread, SpreadConfig};
 pub use validation::{

@@ -204,3 +204,138 @@ pub fn evaluate<E: crate::env::Env + ?Sized, A: crate::agent::Agent + ?Sized>(
         returns,
     })
 }
+
+struct VecSlot {
+    obs: Vec<Vec<f32>>,
+    next_obs: Vec<Vec<f32>>,
+    acts: Vec<Vec<f32>>,
+    rew: Vec<f32>,
+    state: Vec<f32>,
+    next_state: Vec<f32>,
+    live: bool,
+    ep_ret: f64,
+    last: Option<crate::env::ParallelStep>,
+}
+
+/// [`train_off_policy`] over several copies of a parallel env, stepped together on rayon's pool
+/// (physics-heavy envs such as the hand: one world per thread). Each round, every copy acts
+/// (decentralised actors, in copy order), all copies step in parallel, and their transitions are
+/// fed to the learner in copy order, so the run is deterministic whatever the thread count.
+/// Episode `k` started by the run (counted across copies in start order) resets with
+/// `episode_seed(run.seed, k)`. Unlike the single-copy runner, a checkpoint does not capture the
+/// copies' unfinished episodes, so resuming is not bit-for-bit; and Ornstein–Uhlenbeck noise state
+/// is shared by the copies (prefer Gaussian noise here).
+pub fn train_off_policy_vec<E: ParallelEnv, V: ParallelEnv + ?Sized>(
+    envs: &mut [E],
+    eval_env: &mut V,
+    learner: &mut Maddpg,
+    run: &OffPolicyRun,
+    on_point: &mut dyn FnMut(&CurvePoint, Option<&UpdateStats>),
+) -> Result<Vec<CurvePoint>> {
+    use rayon::prelude::*;
+    let Some(first) = envs.first() else {
+        return Err(crate::error::bad_config(
+            "train_off_policy_vec",
+            "envs",
+            0,
+            "needs at least one env",
+        ));
+    };
+    let spec = first.spec().clone();
+    if envs.iter().any(|e| e.spec() != &spec) {
+        return Err(crate::error::bad_config(
+            "train_off_policy_vec",
+            "envs",
+            spec.name,
+            "all copies must share one spec",
+        ));
+    }
+    let n = spec.agents.len();
+    let mut slots: Vec<VecSlot> = envs
+        .iter()
+        .map(|_| VecSlot {
+            obs: obs_buffers(&spec),
+            next_obs: obs_buffers(&spec),
+            acts: action_buffers(&spec),
+            rew: vec![0.0; n],
+            state: vec![0.0; spec.state_dim],
+            next_state: vec![0.0; spec.state_dim],
+            live: false,
+            ep_ret: 0.0,
+            last: None,
+        })
+        .collect();
+    let mut episode = learner.episodes();
+    let mut curve = Vec::new();
+    let mut last_stats = None;
+    let (mut ep_sum, mut ep_count) = (0.0f64, 0usize);
+    let mut next_eval = match learner.env_steps().checked_div(run.eval_every) {
+        Some(k) => (k + 1) * run.eval_every,
+        None => u64::MAX,
+    };
+    while learner.env_steps() < run.total_env_steps {
+        for (env, s) in envs.iter_mut().zip(slots.iter_mut()) {
+            if !s.live {
+                env.reset(Some(episode_seed(run.seed, episode)), &mut s.obs)?;
+                env.state(&mut s.state);
+                episode += 1;
+                s.live = true;
+                s.ep_ret = 0.0;
+            }
+            learner.act_all(&s.obs, Mode::Explore, &mut s.acts)?;
+        }
+        envs.par_iter_mut()
+            .zip(slots.par_iter_mut())
+            .try_for_each(|(env, s)| -> Result<()> {
+                let st = env.step(&s.acts, &mut s.next_obs, &mut s.rew)?;
+                env.state(&mut s.next_state);
+                s.last = Some(st);
+                Ok(())
+            })?;
+        for s in slots.iter_mut() {
+            let st = s.last.take().expect("stepped above");
+            s.ep_ret += s.rew.iter().map(|r| *r as f64).sum::<f64>() / n as f64;
+            let stats = learner.observe(&Transition {
+                obs: &s.obs,
+                actions: &s.acts,
+                rewards: &s.rew,
+                next_obs: &s.next_obs,
+                state: &s.state,
+                next_state: &s.next_state,
+                terminated: st.terminated,
+                episode_end: st.done(),
+            })?;
+            if stats.is_some() {
+                last_stats = stats;
+            }
+            std::mem::swap(&mut s.obs, &mut s.next_obs);
+            std::mem::swap(&mut s.state, &mut s.next_state);
+            if st.done() {
+                s.live = false;
+                ep_sum += s.ep_ret;
+                ep_count += 1;
+            }
+            if learner.env_steps() >= next_eval {
+                next_eval += run.eval_every;
+                let e = evaluate_parallel(eval_env, learner, run.eval_episodes)?;
+                let p = CurvePoint {
+                    env_steps: learner.env_steps(),
+                    eval_return: e.mean_return,
+                    train_return: if ep_count > 0 {
+                        ep_sum / ep_count as f64
+                    } else {
+                        f64::NAN
+                    },
+                };
+                on_point(&p, last_stats.as_ref());
+                curve.push(p);
+                ep_sum = 0.0;
+                ep_count = 0;
+            }
+            if learner.env_steps() >= run.total_env_steps {
+                break;
+            }
+        }
+    }
+    Ok(curve)
+}

@@ -617,3 +617,37 @@ fn npg_resume_continues_bit_for_bit_and_ignores_the_number_of_copies() -> anyhow
     );
     Ok(())
 }
+
+#[test]
+fn vectorised_off_policy_runner_is_deterministic() -> anyhow::Result<()> {
+    // One copy: the same run as the single-env runner, bit for bit.
+    let mk = || SingleAgent::new(PendulumConfig::default().build().unwrap());
+    let (mut env, mut ev) = (mk(), mk());
+    let mut a = Maddpg::new(small_ddpg(12), env.spec())?;
+    train_off_policy(&mut env, &mut ev, &mut a, &run(700), &mut |_, _| {})?;
+    let mut b = Maddpg::new(small_ddpg(12), env.spec())?;
+    vt_marl::train_off_policy_vec(&mut [mk()], &mut ev, &mut b, &run(700), &mut |_, _| {})?;
+    assert_eq!(all_params(&a, 1), all_params(&b, 1));
+    // Three spread copies on the thread pool: two runs agree.
+    let go = || -> anyhow::Result<Vec<f32>> {
+        let mut envs: Vec<_> = (0..3)
+            .map(|_| SpreadConfig::default().build())
+            .collect::<Result<_, _>>()?;
+        let mut ev = SpreadConfig::default().build()?;
+        let cfg = MaddpgConfig {
+            batch_size: 64,
+            learning_starts: 300,
+            hidden: vec![16],
+            update_every: 10,
+            seed: 3,
+            ..MaddpgConfig::default()
+        };
+        let mut l = Maddpg::new(cfg, envs[0].spec())?;
+        vt_marl::train_off_policy_vec(&mut envs, &mut ev, &mut l, &run(1500), &mut |_, _| {})?;
+        assert_eq!(l.env_steps(), 1500);
+        assert_eq!(l.episodes(), 60);
+        Ok(all_params(&l, 3))
+    };
+    assert_eq!(go()?, go()?);
+    Ok(())
+}
