@@ -22,6 +22,9 @@ pub struct Args {
     /// Print a learning-curve point to stderr every this many env steps (0 = none).
     #[arg(long, default_value_t = 0)]
     pub eval_every: u64,
+    /// Networks of the off-policy learners: native (vt-marl's MLP) | vt-nets.
+    #[arg(long, default_value = "native")]
+    pub nets: String,
     /// Print one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
@@ -29,24 +32,38 @@ pub struct Args {
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let algo = vt_marl::Algo::parse(&args.algo)
-        .with_context(|| format!("--algo `{}`: expected ddpg|td3|ppo|npg|maddpg|matd3", args.algo))?;
+    let algo = vt_marl::Algo::parse(&args.algo).with_context(|| {
+        format!(
+            "--algo `{}`: expected ddpg|td3|ppo|npg|maddpg|matd3",
+            args.algo
+        )
+    })?;
     let task = vt_marl::Task::parse(&args.env)
         .with_context(|| format!("--env `{}`: expected pendulum|spread", args.env))?;
-    let report = vt_marl::learn_check(algo, task, args.seed, args.steps, args.eval_every, &mut |p, st| {
-        let extra = st
-            .map(|s| {
-                s.values
-                    .iter()
-                    .map(|(k, v)| format!(" {k}={v:.4}"))
-                    .collect::<String>()
-            })
-            .unwrap_or_default();
-        eprintln!(
-            "steps={} eval_return={:.2} train_return={:.2}{extra}",
-            p.env_steps, p.eval_return, p.train_return
-        );
-    })
+    let backend = vt_marl::NetBackend::parse(&args.nets)
+        .with_context(|| format!("--nets `{}`: expected native|vt-nets", args.nets))?;
+    let report = vt_marl::learn_check_with(
+        algo,
+        task,
+        args.seed,
+        args.steps,
+        args.eval_every,
+        backend,
+        &mut |p, st| {
+            let extra = st
+                .map(|s| {
+                    s.values
+                        .iter()
+                        .map(|(k, v)| format!(" {k}={v:.4}"))
+                        .collect::<String>()
+                })
+                .unwrap_or_default();
+            eprintln!(
+                "steps={} eval_return={:.2} train_return={:.2}{extra}",
+                p.env_steps, p.eval_return, p.train_return
+            );
+        },
+    )
     .with_context(|| format!("learn-check --algo {} --env {}", args.algo, args.env))?;
     eprintln!(
         "final: mean return {:.2} over 10 evaluation episodes, {:.2} over 100",

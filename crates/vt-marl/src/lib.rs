@@ -75,7 +75,7 @@ pub use runner::{
 };
 pub use spread::{Spread, SpreadConfig};
 pub use validation::{
-    default_budget, learn_check, off_policy_preset, print_learning_curve, Algo, LearnCheckReport,
-    Task, SPREAD_BUDGET,
+    default_budget, learn_check, learn_check_with, off_policy_preset, print_learning_curve, Algo,
+    LearnCheckReport, NetBackend, Task, SPREAD_BUDGET,
 };
 pub use vec_env::VecEnv;
