@@ -62,6 +62,16 @@ pub enum MarlError {
         /// Operation name.
         op: &'static str,
     },
+    /// An algorithm was asked to run on a task it does not handle.
+    #[error("algorithm `{algo}` cannot run on `{task}`: {reason}")]
+    UnsupportedTask {
+        /// Algorithm name.
+        algo: &'static str,
+        /// Task name.
+        task: &'static str,
+        /// Why.
+        reason: &'static str,
+    },
     /// Reading or writing a file failed.
     #[error("{path:?}: {source}")]
     Io {

@@ -200,9 +200,10 @@ pub fn off_policy_preset(algo: Algo, task: Task, seed: u64) -> Result<MaddpgConf
             Algo::Ddpg | Algo::Maddpg => MaddpgConfig::ddpg(),
             Algo::Td3 | Algo::Matd3 => MaddpgConfig::td3(),
             _ => {
-                return Err(MarlError::Unsupported {
-                    net: algo.name().into(),
-                    op: "off-policy preset",
+                return Err(MarlError::UnsupportedTask {
+                    algo: algo.name(),
+                    task: task.name(),
+                    reason: "not an off-policy algorithm",
                 })
             }
         },
@@ -220,9 +221,10 @@ pub fn off_policy_preset(algo: Algo, task: Task, seed: u64) -> Result<MaddpgConf
                     ..base
                 },
                 _ => {
-                    return Err(MarlError::Unsupported {
-                        net: algo.name().into(),
-                        op: "off-policy preset",
+                    return Err(MarlError::UnsupportedTask {
+                        algo: algo.name(),
+                        task: task.name(),
+                        reason: "not an off-policy algorithm",
                     })
                 }
             }
@@ -284,9 +286,10 @@ pub fn learn_check_with(
             crate::npg::pendulum_run(seed, budget, eval_every, on_point)?
         }
         (Algo::Ppo | Algo::Npg, Task::Spread) => {
-            return Err(MarlError::Unsupported {
-                net: algo.name().into(),
-                op: "the multi-agent spread task (single-agent algorithm)",
+            return Err(MarlError::UnsupportedTask {
+                algo: algo.name(),
+                task: task.name(),
+                reason: "single-agent algorithm on a multi-agent task",
             })
         }
         (_, Task::Pendulum) => {
