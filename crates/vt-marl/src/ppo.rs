@@ -216,21 +216,18 @@ impl Ppo {
         VecEnv::new(envs, self.cfg.parallel_envs)
     }
 
-    fn norm_obs(&mut self, raw: &[f32], update: bool, out_off: Option<usize>) -> Vec<f32> {
+    /// Updates the observation statistics with `raw` (if `update`) and writes the normalised
+    /// observation into `cur_obs[off..]` (Gymnasium `NormalizeObservation` + clip).
+    fn push_obs(&mut self, raw: &[f32], update: bool, off: usize) {
         if update && self.cfg.normalize_obs {
             self.obs_rms.update(raw);
         }
-        let mut o = vec![0.0; raw.len()];
+        let out = &mut self.cur_obs[off..off + raw.len()];
         if self.cfg.normalize_obs {
-            self.obs_rms
-                .normalize(raw, self.cfg.clip_obs_reward, &mut o);
+            self.obs_rms.normalize(raw, self.cfg.clip_obs_reward, out);
         } else {
-            o.copy_from_slice(raw);
+            out.copy_from_slice(raw);
         }
-        if let Some(off) = out_off {
-            self.cur_obs[off..off + raw.len()].copy_from_slice(&o);
-        }
-        o
     }
 
     /// Collects one rollout of `num_steps` steps from every env copy.
@@ -241,8 +238,7 @@ impl Ppo {
         if !self.started {
             venv.reset(self.cfg.seed.wrapping_mul(1_000_003))?;
             for e in 0..n {
-                let raw = venv.obs(e).to_vec();
-                self.norm_obs(&raw, true, Some(e * od));
+                self.push_obs(venv.obs(e), true, e * od);
             }
             self.started = true;
         }
@@ -295,13 +291,20 @@ impl Ppo {
                 self.buf.episode_end[i] = te || tr;
                 self.buf.next_values[i] = 0.0;
                 if tr && !te {
-                    let fo = venv.final_obs(e).to_vec();
-                    let o = self.norm_obs(&fo, false, None);
-                    self.value.forward(&o, 1, &mut v1)?;
+                    let mut o = std::mem::take(&mut self.tmp);
+                    o.resize(od, 0.0);
+                    if self.cfg.normalize_obs {
+                        self.obs_rms
+                            .normalize(venv.final_obs(e), self.cfg.clip_obs_reward, &mut o);
+                    } else {
+                        o.copy_from_slice(venv.final_obs(e));
+                    }
+                    let r = self.value.forward(&o, 1, &mut v1);
+                    self.tmp = o;
+                    r?;
                     self.buf.next_values[i] = v1[0];
                 }
-                let raw = venv.obs(e).to_vec();
-                self.norm_obs(&raw, true, Some(e * od));
+                self.push_obs(venv.obs(e), true, e * od);
             }
         }
         self.value.forward(&self.cur_obs, n, &mut vals)?;
