@@ -156,51 +156,74 @@ pub fn cg_solve(
     Ok(x)
 }
 
+fn validate(cfg: &NpgConfig) -> Result<()> {
+    let c = "NpgConfig";
+    if cfg.num_traj == 0 || cfg.horizon == 0 {
+        return Err(bad_config(
+            c,
+            "num_traj/horizon",
+            cfg.num_traj,
+            "must be > 0",
+        ));
+    }
+    if !(cfg.normalized_step_size > 0.0) {
+        return Err(bad_config(
+            c,
+            "normalized_step_size",
+            cfg.normalized_step_size,
+            "must be > 0",
+        ));
+    }
+    if !(cfg.cg_damping >= 0.0) || cfg.cg_iters == 0 {
+        return Err(bad_config(
+            c,
+            "cg_damping/cg_iters",
+            cfg.cg_damping,
+            "damping >= 0, iters > 0",
+        ));
+    }
+    if cfg.min_log_std > cfg.max_log_std || cfg.baseline_batch == 0 {
+        return Err(bad_config(
+            c,
+            "min_log_std/baseline_batch",
+            cfg.min_log_std,
+            "min <= max, batch > 0",
+        ));
+    }
+    Ok(())
+}
+
 impl Npg {
     /// Builds NPG with mjrl's networks (PyTorch default init, last policy layer scaled by 0.01).
     pub fn new(cfg: NpgConfig, spec: &EnvSpec) -> Result<Self> {
-        let c = "NpgConfig";
-        if cfg.num_traj == 0 || cfg.horizon == 0 {
-            return Err(bad_config(
-                c,
-                "num_traj/horizon",
-                cfg.num_traj,
-                "must be > 0",
-            ));
-        }
-        if !(cfg.normalized_step_size > 0.0) {
-            return Err(bad_config(
-                c,
-                "normalized_step_size",
-                cfg.normalized_step_size,
-                "must be > 0",
-            ));
-        }
-        if !(cfg.cg_damping >= 0.0) || cfg.cg_iters == 0 {
-            return Err(bad_config(
-                c,
-                "cg_damping/cg_iters",
-                cfg.cg_damping,
-                "damping >= 0, iters > 0",
-            ));
-        }
-        if cfg.min_log_std > cfg.max_log_std || cfg.baseline_batch == 0 {
-            return Err(bad_config(
-                c,
-                "min_log_std/baseline_batch",
-                cfg.min_log_std,
-                "min <= max, batch > 0",
-            ));
-        }
+        validate(&cfg)?;
         let (od, ad) = (spec.obs_dim, spec.action_space.dim());
         let mean = MlpConfig::new(od, &cfg.hidden, ad, Activation::Tanh)
             .with_last_layer_scale(0.01)
             .build(cfg.seed.wrapping_mul(104_729))?;
         let baseline = MlpConfig::new(od + 4, &cfg.baseline_hidden, 1, Activation::Relu)
             .build(cfg.seed.wrapping_mul(104_729).wrapping_add(1))?;
+        Self::with_networks(cfg, spec, Box::new(mean), Box::new(baseline))
+    }
+
+    /// Builds NPG around caller-supplied networks: `mean` maps the observation to the Gaussian's
+    /// mean (it must support [`DiffNet::jvp`] for the exact Fisher-vector product), `baseline`
+    /// maps `obs_dim + 4` features (see the module docs) to V. ℓ starts at `init_log_std`.
+    pub fn with_networks(
+        cfg: NpgConfig,
+        spec: &EnvSpec,
+        mean: Box<dyn DiffNet>,
+        baseline: Box<dyn DiffNet>,
+    ) -> Result<Self> {
+        validate(&cfg)?;
+        let (od, ad) = (spec.obs_dim, spec.action_space.dim());
+        check_len("policy mean input", od, mean.in_dim())?;
+        check_len("policy mean output", ad, mean.out_dim())?;
+        check_len("baseline input", od + 4, baseline.in_dim())?;
+        check_len("baseline output", 1, baseline.out_dim())?;
         Ok(Self {
             policy: GaussianPolicy::new(
-                Box::new(mean),
+                mean,
                 cfg.init_log_std,
                 Some(cfg.min_log_std),
                 Some(cfg.max_log_std),
@@ -210,7 +233,7 @@ impl Npg {
                 ..AdamConfig::default()
             }
             .build(baseline.params().len())?,
-            baseline: Box::new(baseline),
+            baseline,
             rng: ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x6e7067),
             env_steps: 0,
             iterations: 0,

@@ -128,38 +128,43 @@ pub struct Ppo {
     tmp: Vec<f32>,
 }
 
+fn validate(cfg: &PpoConfig) -> Result<()> {
+    let c = "PpoConfig";
+    if cfg.num_envs == 0 || cfg.num_steps == 0 {
+        return Err(bad_config(
+            c,
+            "num_envs/num_steps",
+            cfg.num_envs,
+            "must be > 0",
+        ));
+    }
+    let batch = cfg.num_envs * cfg.num_steps;
+    if cfg.num_minibatches == 0 || batch % cfg.num_minibatches != 0 {
+        return Err(bad_config(
+            c,
+            "num_minibatches",
+            cfg.num_minibatches,
+            "must divide num_envs*num_steps",
+        ));
+    }
+    if !(0.0..=1.0).contains(&cfg.gamma) || !(0.0..=1.0).contains(&cfg.gae_lambda) {
+        return Err(bad_config(
+            c,
+            "gamma/gae_lambda",
+            cfg.gamma,
+            "must be in [0, 1]",
+        ));
+    }
+    if !(cfg.clip_coef > 0.0) {
+        return Err(bad_config(c, "clip_coef", cfg.clip_coef, "must be > 0"));
+    }
+    Ok(())
+}
+
 impl Ppo {
     /// Builds PPO with CleanRL's networks (orthogonal init, gains √2 / 0.01 actor / 1.0 critic).
     pub fn new(cfg: PpoConfig, spec: &EnvSpec) -> Result<Self> {
-        let c = "PpoConfig";
-        if cfg.num_envs == 0 || cfg.num_steps == 0 {
-            return Err(bad_config(
-                c,
-                "num_envs/num_steps",
-                cfg.num_envs,
-                "must be > 0",
-            ));
-        }
-        let batch = cfg.num_envs * cfg.num_steps;
-        if cfg.num_minibatches == 0 || batch % cfg.num_minibatches != 0 {
-            return Err(bad_config(
-                c,
-                "num_minibatches",
-                cfg.num_minibatches,
-                "must divide num_envs*num_steps",
-            ));
-        }
-        if !(0.0..=1.0).contains(&cfg.gamma) || !(0.0..=1.0).contains(&cfg.gae_lambda) {
-            return Err(bad_config(
-                c,
-                "gamma/gae_lambda",
-                cfg.gamma,
-                "must be in [0, 1]",
-            ));
-        }
-        if !(cfg.clip_coef > 0.0) {
-            return Err(bad_config(c, "clip_coef", cfg.clip_coef, "must be > 0"));
-        }
+        validate(&cfg)?;
         let (od, ad) = (spec.obs_dim, spec.action_space.dim());
         let sq2 = std::f32::consts::SQRT_2;
         let mean = MlpConfig::new(od, &cfg.hidden, ad, Activation::Tanh)
@@ -174,6 +179,23 @@ impl Ppo {
                 output_gain: 1.0,
             })
             .build(cfg.seed.wrapping_mul(7919).wrapping_add(1))?;
+        Self::with_networks(cfg, spec, Box::new(mean), Box::new(value))
+    }
+
+    /// Builds PPO around caller-supplied networks: `mean` (obs → Gaussian mean) and `value`
+    /// (obs → V). ℓ starts at `init_log_std`.
+    pub fn with_networks(
+        cfg: PpoConfig,
+        spec: &EnvSpec,
+        mean: Box<dyn DiffNet>,
+        value: Box<dyn DiffNet>,
+    ) -> Result<Self> {
+        validate(&cfg)?;
+        let (od, ad) = (spec.obs_dim, spec.action_space.dim());
+        check_len("policy mean input", od, mean.in_dim())?;
+        check_len("policy mean output", ad, mean.out_dim())?;
+        check_len("value input", od, value.in_dim())?;
+        check_len("value output", 1, value.out_dim())?;
         let adam = AdamConfig {
             lr: cfg.learning_rate,
             eps: cfg.adam_eps,
@@ -183,8 +205,8 @@ impl Ppo {
             opt_mean: adam.build(mean.params().len())?,
             opt_log_std: adam.build(ad)?,
             opt_value: adam.build(value.params().len())?,
-            policy: GaussianPolicy::new(Box::new(mean), cfg.init_log_std, None, None),
-            value: Box::new(value),
+            policy: GaussianPolicy::new(mean, cfg.init_log_std, None, None),
+            value,
             obs_rms: RunningMeanStd::new(od),
             ret_rms: RunningMeanStd::new(1),
             returns: vec![0.0; cfg.num_envs],
