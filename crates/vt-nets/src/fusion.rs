@@ -57,8 +57,9 @@ pub struct FusionActorConfig {
     pub ffn_hidden: usize,
     /// Self-attention blocks per modality, the "primary cortex" (default: 1, as Fig. 3).
     pub self_layers: usize,
-    /// Hidden widths of the head over the concatenated fused streams (default: `[64]`; `[]` is
-    /// the paper's single fully connected layer).
+    /// Hidden widths of the head over the concatenated fused streams (default: `[]`, the
+    /// paper's "mapped through a fully connected layer"; the attention blocks' feed-forward
+    /// sublayers supply the nonlinearity. `[64]` costs ~10 % more per training step).
     pub head_hidden: Vec<usize>,
     /// Activation of the feed-forward sublayers and the head (default: `relu`).
     pub activation: Activation,
@@ -80,7 +81,7 @@ impl Default for FusionActorConfig {
             heads: 2,
             ffn_hidden: 32,
             self_layers: 1,
-            head_hidden: vec![64],
+            head_hidden: vec![],
             activation: Activation::Relu,
             tactile_gate: TactileGate::Always,
             ln_eps: 1e-5,
@@ -204,10 +205,15 @@ impl FusionActorConfig {
             arch: Arc::new(arch),
             params: pb.finish(),
             cfg: self.clone(),
-            pool: Pool::default(),
+            pool: Arc::default(),
+            scratch: Arc::default(),
         })
     }
 }
+
+/// Offsets of a feed-forward sublayer: linear1 (weight, bias), linear2 (weight, bias), norm2
+/// (weight, bias).
+type Ffn = (usize, usize, usize, usize, (usize, usize));
 
 /// Offsets of one attention block's parameters: attention (in-projection `(D, 3D)` = [Wq|Wk|Wv],
 /// its bias, out-projection `(D, D)`, bias), layer norm 1, and optionally the feed-forward
@@ -219,7 +225,7 @@ struct Block {
     w_out: usize,
     b_out: usize,
     ln1: (usize, usize),
-    ffn: Option<(usize, usize, usize, usize, (usize, usize))>,
+    ffn: Option<Ffn>,
 }
 
 impl Block {
@@ -299,9 +305,9 @@ struct BlockCache<E> {
     xq: Vec<E>,
     xkv: Vec<E>,
     q: Vec<E>,
-    k: Vec<E>,
-    v: Vec<E>,
+    kv: Vec<E>,
     p: Vec<E>,
+    t: Vec<E>,
     o: Vec<E>,
     a_pre: Vec<E>,
     r1: Vec<E>,
@@ -333,45 +339,71 @@ struct FusionCache<E> {
     head: MlpCache<E>,
 }
 
+/// Reusable zeroed buffers for the backward pass (pooled with the actor, so a training step
+/// does not fault in fresh pages for its temporaries).
+#[derive(Debug, Default)]
+struct Scratch<E>(Vec<Vec<E>>);
+
+impl<E: Float> Scratch<E> {
+    fn get(&mut self, n: usize) -> Vec<E> {
+        let mut v = self.0.pop().unwrap_or_default();
+        v.clear();
+        v.resize(n, E::zero());
+        v
+    }
+    /// A buffer of length `n` with unspecified (finite, stale) contents, for outputs the kernels
+    /// overwrite entirely.
+    fn get_dirty(&mut self, n: usize) -> Vec<E> {
+        let mut v = self.0.pop().unwrap_or_default();
+        v.resize(n, E::zero());
+        v
+    }
+    fn put(&mut self, v: Vec<E>) {
+        self.0.push(v);
+    }
+}
+
 fn resize<E: Float>(v: &mut Vec<E>, n: usize) {
     v.resize(n, E::zero());
 }
 
-/// `y (rows × D) = b + x (rows × D) · W[:, c0..c0+D]` where W is `(D, 3D)` at `w`.
+/// `y (rows × n) = b[c0..c0+n] + x (rows × D) · W[:, c0..c0+n]` where W is `(D, 3D)` at `w`
+/// (columns 0..D are the query projection, D..3D the key and value projections).
+#[allow(clippy::too_many_arguments)]
 fn proj_fwd<E: Float>(
     x: &[E],
     rows: usize,
     d: usize,
+    n: usize,
     p: &[E],
     w: usize,
     b: usize,
     c0: usize,
     y: &mut Vec<E>,
 ) {
-    resize(y, rows * d);
-    for r in 0..rows {
-        y[r * d..(r + 1) * d].copy_from_slice(&p[b + c0..b + c0 + d]);
-    }
+    resize(y, rows * n);
     gemm(
         rows,
         d,
-        d,
+        n,
         x,
         (d, 1),
         &p[w + c0..],
         (3 * d, 1),
-        E::one(),
+        E::zero(),
         y,
-        d,
+        n,
     );
+    crate::kernels::add_rows(y, rows, n, &p[b + c0..b + c0 + n]);
 }
 
-/// Backward of [`proj_fwd`]: dW[:, c0..] += xᵀ dy, db[c0..] += Σ dy, dx += dy Wᵀ.
+/// Backward of [`proj_fwd`]: dW[:, c0..c0+n] += xᵀ dy, db[c0..] += Σ dy, dx += dy Wᵀ.
 #[allow(clippy::too_many_arguments)]
 fn proj_bwd<E: Float>(
     x: &[E],
     rows: usize,
     d: usize,
+    n: usize,
     p: &[E],
     w: usize,
     b: usize,
@@ -383,26 +415,26 @@ fn proj_bwd<E: Float>(
     gemm(
         d,
         rows,
-        d,
+        n,
         x,
         (1, d),
         dy,
-        (d, 1),
+        (n, 1),
         E::one(),
         &mut dp[w + c0..],
         3 * d,
     );
-    for r in 0..rows {
-        for j in 0..d {
-            dp[b + c0 + j] += dy[r * d + j];
+    for row in dy[..rows * n].chunks_exact(n) {
+        for (g, v) in dp[b + c0..b + c0 + n].iter_mut().zip(row) {
+            *g += *v;
         }
     }
     gemm(
         rows,
-        d,
+        n,
         d,
         dy,
-        (d, 1),
+        (n, 1),
         &p[w + c0..],
         (1, 3 * d),
         E::one(),
@@ -441,6 +473,7 @@ impl FusionArch {
         }
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn tokenize_bwd<E: Float>(
         &self,
         x: &[E],
@@ -478,6 +511,7 @@ impl FusionArch {
         rows: usize,
         nq: usize,
         nk: usize,
+        is_self: bool,
         mask: Option<&[E]>,
         c: &mut BlockCache<E>,
     ) {
@@ -490,12 +524,22 @@ impl FusionArch {
             heads: self.heads,
             dh: d / self.heads,
         };
-        proj_fwd(&c.xq, mq, d, p, blk.w_in, blk.b_in, 0, &mut c.q);
-        proj_fwd(&c.xkv, rows * nk, d, p, blk.w_in, blk.b_in, d, &mut c.k);
-        proj_fwd(&c.xkv, rows * nk, d, p, blk.w_in, blk.b_in, 2 * d, &mut c.v);
+        proj_fwd(&c.xq, mq, d, d, p, blk.w_in, blk.b_in, 0, &mut c.q);
+        let xkv = if is_self { &c.xq } else { &c.xkv };
+        proj_fwd(
+            xkv,
+            rows * nk,
+            d,
+            2 * d,
+            p,
+            blk.w_in,
+            blk.b_in,
+            d,
+            &mut c.kv,
+        );
         resize(&mut c.p, rows * self.heads * nq * nk);
         resize(&mut c.o, mq * d);
-        attn_fwd(a, &c.q, &c.k, &c.v, &mut c.p, &mut c.o);
+        attn_fwd(a, &c.q, &c.kv, &mut c.p, &mut c.o, &mut c.t);
         resize(&mut c.r1, mq * d);
         linear_fwd(
             &c.o,
@@ -508,9 +552,9 @@ impl FusionArch {
         );
         if let Some(m) = mask {
             c.a_pre.clone_from(&c.r1);
-            for r in 0..rows {
-                for v in &mut c.r1[r * nq * d..(r + 1) * nq * d] {
-                    *v *= m[r];
+            for (seg, mr) in c.r1.chunks_exact_mut(nq * d).zip(m) {
+                for v in seg {
+                    *v *= *mr;
                 }
             }
         }
@@ -591,6 +635,7 @@ impl FusionArch {
         rows: usize,
         nq: usize,
         nk: usize,
+        is_self: bool,
         mask: Option<&[E]>,
         c: &BlockCache<E>,
         dout: &[E],
@@ -598,18 +643,18 @@ impl FusionArch {
         dxq: &mut [E],
         dxkv: &mut [E],
         dmask: &mut [E],
+        sc: &mut Scratch<E>,
     ) {
         let d = self.d;
         let mq = rows * nq;
         let mk = rows * nk;
-        let z = E::zero();
         // dH1
-        let mut dh1 = vec![z; mq * d];
+        let mut dh1 = sc.get_dirty(mq * d);
         match blk.ffn {
             None => dh1.copy_from_slice(dout),
             Some((w1, c1, w2, c2, (g2, b2))) => {
                 let f = self.ffn;
-                let mut dr2 = vec![z; mq * d];
+                let mut dr2 = sc.get_dirty(mq * d);
                 let (dg2, db2) = crate::mlp::split2(dp, g2, d, b2, d);
                 layer_norm_bwd(
                     dout,
@@ -622,7 +667,7 @@ impl FusionArch {
                     db2,
                     &mut dr2,
                 );
-                let mut df1 = vec![z; mq * f];
+                let mut df1 = sc.get_dirty(mq * f);
                 {
                     let (dw2, dc2) = crate::mlp::split2(dp, w2, f * d, c2, d);
                     linear_bwd(
@@ -655,9 +700,11 @@ impl FusionArch {
                 for (a, b) in dh1.iter_mut().zip(&dr2) {
                     *a += *b;
                 }
+                sc.put(dr2);
+                sc.put(df1);
             }
         }
-        let mut dr1 = vec![z; mq * d];
+        let mut dr1 = sc.get_dirty(mq * d);
         let (g1, b1) = blk.ln1;
         {
             let (dg1, db1) = crate::mlp::split2(dp, g1, d, b1, d);
@@ -689,7 +736,7 @@ impl FusionArch {
                 }
             }
         }
-        let mut d_o = vec![z; mq * d];
+        let mut d_o = sc.get_dirty(mq * d);
         {
             let (dwo, dbo) = crate::mlp::split2(dp, blk.w_out, d * d, blk.b_out, d);
             linear_bwd(
@@ -711,16 +758,16 @@ impl FusionArch {
             heads: self.heads,
             dh: d / self.heads,
         };
-        let mut dq = vec![z; mq * d];
-        let mut dk = vec![z; mk * d];
-        let mut dv = vec![z; mk * d];
-        let mut ds = Vec::new();
-        attn_bwd(
-            a, &c.q, &c.k, &c.v, &c.p, &d_o, &mut dq, &mut dk, &mut dv, &mut ds,
-        );
-        proj_bwd(&c.xq, mq, d, p, blk.w_in, blk.b_in, 0, &dq, dp, dxq);
-        proj_bwd(&c.xkv, mk, d, p, blk.w_in, blk.b_in, d, &dk, dp, dxkv);
-        proj_bwd(&c.xkv, mk, d, p, blk.w_in, blk.b_in, 2 * d, &dv, dp, dxkv);
+        let mut dq = sc.get_dirty(mq * d);
+        let mut dkv = sc.get_dirty(mk * 2 * d);
+        let mut ds = sc.get(0);
+        attn_bwd(a, &c.q, &c.kv, &c.p, &c.t, &d_o, &mut dq, &mut dkv, &mut ds);
+        proj_bwd(&c.xq, mq, d, d, p, blk.w_in, blk.b_in, 0, &dq, dp, dxq);
+        let xkv = if is_self { &c.xq } else { &c.xkv };
+        proj_bwd(xkv, mk, d, 2 * d, p, blk.w_in, blk.b_in, d, &dkv, dp, dxkv);
+        for b in [dh1, dr1, d_o, dq, dkv, ds] {
+            sc.put(b);
+        }
     }
 
     fn forward<E: Float>(&self, p: &[E], x: &[E], rows: usize, c: &mut FusionCache<E>) {
@@ -733,36 +780,42 @@ impl FusionArch {
             c.xv[r * nv..(r + 1) * nv].copy_from_slice(&x[r * w..r * w + nv]);
             c.xt[r * nt..(r + 1) * nt].copy_from_slice(&x[r * w + nv..r * w + nv + nt]);
         }
+        // Buffers are reused across calls (the pool hands back the same cache): no allocation
+        // after warm-up on the acting path.
+        let mut m = c.mask.take().unwrap_or_default();
+        m.clear();
+        c.raw_gate.clear();
         c.mask = match self.gate {
             TactileGate::Always => None,
-            TactileGate::Off => Some(vec![E::zero(); rows]),
-            TactileGate::InputColumn => Some(
-                (0..rows)
-                    .map(|r| x[r * w + nv + nt].max(E::zero()).min(E::one()))
-                    .collect(),
-            ),
+            TactileGate::Off => {
+                m.resize(rows, E::zero());
+                Some(m)
+            }
+            TactileGate::InputColumn => {
+                c.raw_gate.extend((0..rows).map(|r| x[r * w + nv + nt]));
+                m.extend(c.raw_gate.iter().map(|g| g.max(E::zero()).min(E::one())));
+                Some(m)
+            }
         };
-        if self.gate == TactileGate::InputColumn {
-            c.raw_gate = (0..rows).map(|r| x[r * w + nv + nt]).collect();
-        }
         let mut tv = std::mem::take(&mut c.tv);
         let mut tt = std::mem::take(&mut c.tt);
         self.tokenize(&c.xv, rows, nv, self.tok_v, p, &mut tv);
         self.tokenize(&c.xt, rows, nt, self.tok_t, p, &mut tt);
         c.self_v.resize_with(self.self_v.len(), Default::default);
         c.self_t.resize_with(self.self_t.len(), Default::default);
-        let mut sv = tv.clone();
+        // The streams live in the tactile cross block's query/key buffers between blocks.
+        let mut sv = std::mem::take(&mut c.cross_t.xkv);
+        sv.clone_from(&tv);
         for (blk, bc) in self.self_v.iter().zip(c.self_v.iter_mut()) {
             bc.xq.clone_from(&sv);
-            bc.xkv.clone_from(&sv);
-            self.block_fwd(blk, p, rows, nv, nv, None, bc);
+            self.block_fwd(blk, p, rows, nv, nv, true, None, bc);
             sv.clone_from(&bc.out);
         }
-        let mut st = tt.clone();
+        let mut st = std::mem::take(&mut c.cross_t.xq);
+        st.clone_from(&tt);
         for (blk, bc) in self.self_t.iter().zip(c.self_t.iter_mut()) {
             bc.xq.clone_from(&st);
-            bc.xkv.clone_from(&st);
-            self.block_fwd(blk, p, rows, nt, nt, None, bc);
+            self.block_fwd(blk, p, rows, nt, nt, true, None, bc);
             st.clone_from(&bc.out);
         }
         c.tv = tv;
@@ -777,12 +830,13 @@ impl FusionArch {
             rows,
             nv,
             nt,
+            false,
             mask.as_deref(),
             &mut c.cross_v,
         );
         c.cross_t.xq = st;
         c.cross_t.xkv = sv;
-        self.block_fwd(&self.cross_t, p, rows, nt, nv, None, &mut c.cross_t);
+        self.block_fwd(&self.cross_t, p, rows, nt, nv, false, None, &mut c.cross_t);
         let zw = (nv + nt) * d;
         resize(&mut c.z, rows * zw);
         for r in 0..rows {
@@ -809,17 +863,17 @@ impl FusionArch {
         dy: &[E],
         dp: &mut [E],
         dx: &mut [E],
+        sc: &mut Scratch<E>,
     ) {
         let (nv, nt, d) = (self.nv, self.nt, self.d);
         let rows = c.rows;
         let zw = (nv + nt) * d;
-        let z = E::zero();
-        let mut dz = vec![z; rows * zw];
+        let mut dz = sc.get_dirty(rows * zw);
         self.head.backward(p, &c.head, dy, dp, Some(&mut dz));
         let mask = c.mask.as_deref();
-        let mut dfv = vec![z; rows * nv * d];
-        let mut dft = vec![z; rows * nt * d];
-        let mut dmask = vec![z; rows];
+        let mut dfv = sc.get_dirty(rows * nv * d);
+        let mut dft = sc.get_dirty(rows * nt * d);
+        let mut dmask = sc.get(rows);
         for r in 0..rows {
             dfv[r * nv * d..(r + 1) * nv * d].copy_from_slice(&dz[r * zw..r * zw + nv * d]);
             let m = mask.map_or(E::one(), |m| m[r]);
@@ -833,14 +887,15 @@ impl FusionArch {
                 dmask[r] += *b * *f;
             }
         }
-        let mut dsv = vec![z; rows * nv * d];
-        let mut dst = vec![z; rows * nt * d];
+        let mut dsv = sc.get(rows * nv * d);
+        let mut dst = sc.get(rows * nt * d);
         self.block_bwd(
             &self.cross_t,
             p,
             rows,
             nt,
             nv,
+            false,
             None,
             &c.cross_t,
             &dft,
@@ -848,6 +903,7 @@ impl FusionArch {
             &mut dst,
             &mut dsv,
             &mut dmask,
+            sc,
         );
         self.block_bwd(
             &self.cross_v,
@@ -855,6 +911,7 @@ impl FusionArch {
             rows,
             nv,
             nt,
+            false,
             mask,
             &c.cross_v,
             &dfv,
@@ -862,31 +919,34 @@ impl FusionArch {
             &mut dsv,
             &mut dst,
             &mut dmask,
+            sc,
         );
         for (blk, bc) in self.self_v.iter().zip(&c.self_v).rev() {
-            let mut dq = vec![z; rows * nv * d];
-            let mut dkv = vec![z; rows * nv * d];
+            let mut dq = sc.get(rows * nv * d);
+            let mut dkv = sc.get(rows * nv * d);
             self.block_bwd(
-                blk, p, rows, nv, nv, None, bc, &dsv, dp, &mut dq, &mut dkv, &mut dmask,
+                blk, p, rows, nv, nv, true, None, bc, &dsv, dp, &mut dq, &mut dkv, &mut dmask, sc,
             );
             for (a, b) in dq.iter_mut().zip(&dkv) {
                 *a += *b;
             }
-            dsv = dq;
+            sc.put(dkv);
+            sc.put(std::mem::replace(&mut dsv, dq));
         }
         for (blk, bc) in self.self_t.iter().zip(&c.self_t).rev() {
-            let mut dq = vec![z; rows * nt * d];
-            let mut dkv = vec![z; rows * nt * d];
+            let mut dq = sc.get(rows * nt * d);
+            let mut dkv = sc.get(rows * nt * d);
             self.block_bwd(
-                blk, p, rows, nt, nt, None, bc, &dst, dp, &mut dq, &mut dkv, &mut dmask,
+                blk, p, rows, nt, nt, true, None, bc, &dst, dp, &mut dq, &mut dkv, &mut dmask, sc,
             );
             for (a, b) in dq.iter_mut().zip(&dkv) {
                 *a += *b;
             }
-            dst = dq;
+            sc.put(dkv);
+            sc.put(std::mem::replace(&mut dst, dq));
         }
-        let mut dxv = vec![z; rows * nv];
-        let mut dxt = vec![z; rows * nt];
+        let mut dxv = sc.get_dirty(rows * nv);
+        let mut dxt = sc.get_dirty(rows * nt);
         self.tokenize_bwd(&c.xv, rows, nv, self.tok_v, p, &dsv, dp, &mut dxv);
         self.tokenize_bwd(&c.xt, rows, nt, self.tok_t, p, &dst, dp, &mut dxt);
         let w = self.in_dim();
@@ -937,7 +997,8 @@ pub struct FusionActor<E: Float = f32> {
     arch: Arc<FusionArch>,
     params: Params<E>,
     cfg: FusionActorConfig,
-    pool: Pool<FusionCache<E>>,
+    pool: Arc<Pool<FusionCache<E>>>,
+    scratch: Arc<Pool<Scratch<E>>>,
 }
 
 impl<E: Float> Clone for FusionActor<E> {
@@ -946,7 +1007,8 @@ impl<E: Float> Clone for FusionActor<E> {
             arch: self.arch.clone(),
             params: self.params.clone(),
             cfg: self.cfg.clone(),
-            pool: Pool::default(),
+            pool: Arc::default(),
+            scratch: Arc::default(),
         }
     }
 }
@@ -985,16 +1047,20 @@ impl<E: Float> Network<E> for FusionActor<E> {
         }
         let (datas, rec) = Recorder::start(vec![x]);
         let p = self.params.shared();
-        let mut cache = FusionCache::default();
+        let mut cache = self.pool.take();
         self.arch.forward(&p, &datas[0], b, &mut cache);
         let out = cache.head.acts.last().expect("head output").clone();
         let arch = self.arch.clone();
+        let (pool, spool) = (self.pool.clone(), self.scratch.clone());
         rec.finish(
             out,
             (b, arch.out_dim()),
             Some(self.params.key()),
             move |dy, dxs, dp| {
-                arch.backward(&p, &cache, dy, dp, &mut dxs[0]);
+                let mut sc = spool.take();
+                arch.backward(&p, &cache, dy, dp, &mut dxs[0], &mut sc);
+                spool.give(sc);
+                pool.give(cache);
             },
         )
     }

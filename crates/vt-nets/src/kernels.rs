@@ -82,10 +82,19 @@ pub(crate) fn linear_fwd<E: Float>(
     b: &[E],
     y: &mut [E],
 ) {
-    for r in 0..rows {
-        y[r * o..(r + 1) * o].copy_from_slice(&b[..o]);
+    gemm(rows, i, o, x, (i, 1), w, (o, 1), E::zero(), y, o);
+    add_rows(y, rows, o, &b[..o]);
+}
+
+/// Adds `b` to each of the `rows` rows of `y` (row width `o`). (Written as an add, not a copy,
+/// so small rows do not become `memcpy` calls.)
+#[inline]
+pub(crate) fn add_rows<E: Float>(y: &mut [E], rows: usize, o: usize, b: &[E]) {
+    for row in y[..rows * o].chunks_exact_mut(o) {
+        for (u, v) in row.iter_mut().zip(b) {
+            *u += *v;
+        }
     }
-    gemm(rows, i, o, x, (i, 1), w, (o, 1), E::one(), y, o);
 }
 
 /// Backward of [`linear_fwd`]: `dW += xᵀ·dy`, `db += Σ_rows dy`, and (if given)
@@ -245,6 +254,7 @@ pub(crate) fn layer_norm_bwd<E: Float>(
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct AttnDims {
     pub batch: usize,
+    /// Keys and values share one buffer of row width `2·D`: keys in columns 0..D, values in D..2D.
     pub nq: usize,
     pub nk: usize,
     pub heads: usize,
@@ -257,105 +267,371 @@ impl AttnDims {
     }
 }
 
-/// Multi-head scaled-dot-product attention core on projected `q (B·nq × D)`, `k`, `v
-/// (B·nk × D)`, all contiguous: `o = softmax(q kᵀ / √dh) v` per sample and head. Caches the
-/// attention weights `p (B·H·nq·nk)`.
-pub(crate) fn attn_fwd<E: Float>(a: AttnDims, q: &[E], k: &[E], v: &[E], p: &mut [E], o: &mut [E]) {
+/// Copies head `h` of rows `r0..r0+n` of a `(·, d)` matrix into `out (n × dh)` and, transposed,
+/// into `out_t (dh × n)`.
+#[allow(clippy::too_many_arguments)]
+fn gather_head<E: Float>(
+    m: &[E],
+    r0: usize,
+    n: usize,
+    d: usize,
+    c0: usize,
+    dh: usize,
+    out: &mut [E],
+    out_t: &mut [E],
+) {
+    for j in 0..n {
+        let src = &m[(r0 + j) * d + c0..(r0 + j) * d + c0 + dh];
+        let dst = &mut out[j * dh..(j + 1) * dh];
+        for (t, (o, v)) in dst.iter_mut().zip(src).enumerate() {
+            *o = *v;
+            out_t[t * n + j] = *v;
+        }
+    }
+}
+
+/// `y = a · x`.
+#[inline(always)]
+fn scaled<E: Float>(y: &mut [E], a: E, x: &[E]) {
+    for (u, v) in y.iter_mut().zip(x) {
+        *u = a * *v;
+    }
+}
+
+/// `y += a · x` (the loop every attention product reduces to; vectorises).
+#[inline(always)]
+fn axpy<E: Float>(y: &mut [E], a: E, x: &[E]) {
+    for (u, v) in y.iter_mut().zip(x) {
+        *u += a * *v;
+    }
+}
+
+/// Multi-head scaled-dot-product attention core on projected `q (B·nq × D)` and `kv (B·nk × 2D)`
+/// (keys | values), contiguous: `o = softmax(q kᵀ / √dh) v` per sample and head. Caches the
+/// attention weights `p (B·H·nq·nk)`, row `(b, h, i)` contiguous over the keys.
+///
+/// Per (sample, head) the head's K is gathered transposed, so every product is an axpy over
+/// keys or over the head width: no horizontal sums, which dominated a dot-product version.
+fn attn_fwd_rows<E: Float>(a: AttnDims, q: &[E], kv: &[E], p: &mut [E], o: &mut [E]) {
     let d = a.width();
-    let scale = E::one() / E::of(a.dh as f64).sqrt();
+    let (h, dh, nq, nk) = (a.heads, a.dh, a.nq, a.nk);
+    let scale = E::one() / E::of(dh as f64).sqrt();
+    let mut kh = vec![E::zero(); nk * dh];
+    let mut kt = vec![E::zero(); nk * dh];
+    let mut vh = vec![E::zero(); nk * dh];
+    let mut vt = vec![E::zero(); nk * dh];
     for b in 0..a.batch {
-        for h in 0..a.heads {
-            let c0 = h * a.dh;
-            for i in 0..a.nq {
-                let qi = &q[(b * a.nq + i) * d + c0..(b * a.nq + i) * d + c0 + a.dh];
-                let prow = &mut p[((b * a.heads + h) * a.nq + i) * a.nk
-                    ..((b * a.heads + h) * a.nq + i + 1) * a.nk];
-                let mut mx = E::of(f64::NEG_INFINITY);
-                for (j, pj) in prow.iter_mut().enumerate() {
-                    let kj = &k[(b * a.nk + j) * d + c0..(b * a.nk + j) * d + c0 + a.dh];
-                    let mut s = E::zero();
-                    for t in 0..a.dh {
-                        s += qi[t] * kj[t];
-                    }
-                    let s = s * scale;
-                    *pj = s;
-                    mx = mx.max(s);
+        for hh in 0..h {
+            let c0 = hh * dh;
+            gather_head(kv, b * nk, nk, 2 * d, c0, dh, &mut kh, &mut kt);
+            gather_head(&kv[d..], b * nk, nk, 2 * d, c0, dh, &mut vh, &mut vt);
+            for i in 0..nq {
+                let qi = &q[(b * nq + i) * d + c0..(b * nq + i) * d + c0 + dh];
+                let row = &mut p[((b * h + hh) * nq + i) * nk..((b * h + hh) * nq + i + 1) * nk];
+                scaled(row, qi[0] * scale, &kt[..nk]);
+                for (t, qv) in qi.iter().enumerate().skip(1) {
+                    axpy(row, *qv * scale, &kt[t * nk..(t + 1) * nk]);
                 }
-                let mut sum = E::zero();
-                for pj in prow.iter_mut() {
-                    *pj = (*pj - mx).exp();
-                    sum += *pj;
+                let mx = row.iter().fold(E::of(f64::NEG_INFINITY), |m, x| m.max(*x));
+                for x in row.iter_mut() {
+                    *x = (*x - mx).exp_nonpos();
                 }
+                let sum = row.iter().fold(E::zero(), |s, x| s + *x);
                 let inv = E::one() / sum;
-                for pj in prow.iter_mut() {
-                    *pj *= inv;
+                for x in row.iter_mut() {
+                    *x *= inv;
                 }
-                let oi = &mut o[(b * a.nq + i) * d + c0..(b * a.nq + i) * d + c0 + a.dh];
-                oi.fill(E::zero());
-                for (j, pj) in prow.iter().enumerate() {
-                    let vj = &v[(b * a.nk + j) * d + c0..(b * a.nk + j) * d + c0 + a.dh];
-                    for t in 0..a.dh {
-                        oi[t] += *pj * vj[t];
-                    }
+                let oi = &mut o[(b * nq + i) * d + c0..(b * nq + i) * d + c0 + dh];
+                scaled(oi, row[0], &vh[..dh]);
+                for (j, pj) in row.iter().enumerate().skip(1) {
+                    axpy(oi, *pj, &vh[j * dh..(j + 1) * dh]);
                 }
             }
         }
     }
 }
 
-/// Backward of [`attn_fwd`]: given `do (B·nq × D)`, overwrites `dq`, `dk`, `dv`.
+/// Backward of [`attn_fwd`]: given `do (B·nq × D)`, overwrites `dq (B·nq × D)` and `dkv (B·nk × 2D)`.
+#[allow(clippy::too_many_arguments)]
+fn attn_bwd_rows<E: Float>(
+    a: AttnDims,
+    q: &[E],
+    kv: &[E],
+    p: &[E],
+    d_o: &[E],
+    dq: &mut [E],
+    dkv: &mut [E],
+    ds: &mut Vec<E>,
+) {
+    let d = a.width();
+    let (h, dh, nq, nk) = (a.heads, a.dh, a.nq, a.nk);
+    let scale = E::one() / E::of(dh as f64).sqrt();
+    ds.clear();
+    ds.resize(nk, E::zero());
+    let mut kh = vec![E::zero(); nk * dh];
+    let mut kt = vec![E::zero(); nk * dh];
+    let mut vh = vec![E::zero(); nk * dh];
+    let mut vt = vec![E::zero(); nk * dh];
+    dkv.fill(E::zero());
+    for b in 0..a.batch {
+        for hh in 0..h {
+            let c0 = hh * dh;
+            gather_head(kv, b * nk, nk, 2 * d, c0, dh, &mut kh, &mut kt);
+            gather_head(&kv[d..], b * nk, nk, 2 * d, c0, dh, &mut vh, &mut vt);
+            for i in 0..nq {
+                let r = (b * nq + i) * d + c0;
+                let row = &p[((b * h + hh) * nq + i) * nk..((b * h + hh) * nq + i + 1) * nk];
+                let doi = &d_o[r..r + dh];
+                // dP_i = do_i · Vᵀ (axpy over keys); dV_j += P_ij do_i
+                scaled(ds, doi[0], &vt[..nk]);
+                for (t, g) in doi.iter().enumerate().skip(1) {
+                    axpy(ds, *g, &vt[t * nk..(t + 1) * nk]);
+                }
+                for (j, pj) in row.iter().enumerate() {
+                    let rr = (b * nk + j) * 2 * d + d + c0;
+                    axpy(&mut dkv[rr..rr + dh], *pj, doi);
+                }
+                // dS_ij = P_ij (dP_ij − Σ_j' P_ij' dP_ij') · scale
+                let dot = row
+                    .iter()
+                    .zip(ds.iter())
+                    .fold(E::zero(), |s, (x, y)| s + *x * *y);
+                for (g, pj) in ds.iter_mut().zip(row) {
+                    *g = *pj * (*g - dot) * scale;
+                }
+                // dq_i = Σ_j dS_ij k_j ; dk_j += dS_ij q_i
+                let qi = &q[r..r + dh];
+                let dqi = &mut dq[r..r + dh];
+                scaled(dqi, ds[0], &kh[..dh]);
+                for (j, g) in ds.iter().enumerate() {
+                    if j > 0 {
+                        axpy(dqi, *g, &kh[j * dh..(j + 1) * dh]);
+                    }
+                    let rr = (b * nk + j) * 2 * d + c0;
+                    axpy(&mut dkv[rr..rr + dh], *g, qi);
+                }
+            }
+        }
+    }
+}
+
+/// Batches at least this large use the sample-lane attention kernels.
+pub(crate) const LANES_MIN_BATCH: usize = 8;
+
+/// Multi-head scaled-dot-product attention `o = softmax(q kᵀ / √dh) v` per sample and head, on
+/// projected `q (B·nq × D)` and `kv (B·nk × 2D)` (keys in columns 0..D, values in D..2D).
+/// Writes `o (B·nq × D)`, the attention weights `p` (B·H·nq·nk, layout private to these
+/// kernels) and, for large batches, transposed copies of q, k, v in `t` for the backward pass.
+///
+/// Two layouts: for batches ≥ [`LANES_MIN_BATCH`] the work is transposed so the innermost loop
+/// runs over the samples (every product is a long elementwise loop: no horizontal sums, no
+/// per-head gathers); smaller batches (acting) use per-sample loops.
+pub(crate) fn attn_fwd<E: Float>(
+    a: AttnDims,
+    q: &[E],
+    kv: &[E],
+    p: &mut [E],
+    o: &mut [E],
+    t: &mut Vec<E>,
+) {
+    if a.batch < LANES_MIN_BATCH {
+        return attn_fwd_rows(a, q, kv, p, o);
+    }
+    let d = a.width();
+    let (bn, h, dh, nq, nk) = (a.batch, a.heads, a.dh, a.nq, a.nk);
+    let scale = E::one() / E::of(dh as f64).sqrt();
+    // t = [qT (nq·D·B) | kT (nk·D·B) | vT (nk·D·B) | scratch (2·B)], index ((token·D + c)·B + b).
+    let (nqt, nkt) = (nq * d * bn, nk * d * bn);
+    // Every element is written below, so stale contents from a previous call are fine.
+    t.resize(nqt + 2 * nkt + 2 * bn, E::zero());
+    let (qt, rest) = t.split_at_mut(nqt);
+    let (kt, rest) = rest.split_at_mut(nkt);
+    let (vt, tmp) = rest.split_at_mut(nkt);
+    // Transposes with the sample index innermost: contiguous writes; the strided reads of one
+    // token's rows stay in L1 across the channel loop.
+    for i in 0..nq {
+        for c in 0..d {
+            for (b, x) in qt[(i * d + c) * bn..(i * d + c + 1) * bn]
+                .iter_mut()
+                .enumerate()
+            {
+                *x = q[(b * nq + i) * d + c];
+            }
+        }
+    }
+    for j in 0..nk {
+        for c in 0..d {
+            for (b, x) in kt[(j * d + c) * bn..(j * d + c + 1) * bn]
+                .iter_mut()
+                .enumerate()
+            {
+                *x = kv[(b * nk + j) * 2 * d + c];
+            }
+            for (b, x) in vt[(j * d + c) * bn..(j * d + c + 1) * bn]
+                .iter_mut()
+                .enumerate()
+            {
+                *x = kv[(b * nk + j) * 2 * d + d + c];
+            }
+        }
+    }
+    let (mx, sum) = tmp.split_at_mut(bn);
+    let mut ot = vec![E::zero(); d * bn];
+    for i in 0..nq {
+        for hh in 0..h {
+            let pr = &mut p[(hh * nq + i) * nk * bn..(hh * nq + i + 1) * nk * bn];
+            for (j, s) in pr.chunks_exact_mut(bn).enumerate() {
+                s.fill(E::zero());
+                for tt in 0..dh {
+                    let c = hh * dh + tt;
+                    let qv = &qt[(i * d + c) * bn..(i * d + c + 1) * bn];
+                    let kv_ = &kt[(j * d + c) * bn..(j * d + c + 1) * bn];
+                    for ((x, u), v) in s.iter_mut().zip(qv).zip(kv_) {
+                        *x += *u * *v;
+                    }
+                }
+            }
+            mx.fill(E::of(f64::NEG_INFINITY));
+            for s in pr.chunks_exact(bn) {
+                for (m, x) in mx.iter_mut().zip(s) {
+                    *m = m.max(*x * scale);
+                }
+            }
+            sum.fill(E::zero());
+            for s in pr.chunks_exact_mut(bn) {
+                for ((x, m), z) in s.iter_mut().zip(mx.iter()).zip(sum.iter_mut()) {
+                    *x = (*x * scale - *m).exp_nonpos();
+                    *z += *x;
+                }
+            }
+            for z in sum.iter_mut() {
+                *z = E::one() / *z;
+            }
+            for s in pr.chunks_exact_mut(bn) {
+                for (x, z) in s.iter_mut().zip(sum.iter()) {
+                    *x *= *z;
+                }
+            }
+            for tt in 0..dh {
+                let c = hh * dh + tt;
+                let oc = &mut ot[c * bn..(c + 1) * bn];
+                oc.fill(E::zero());
+                for (j, s) in pr.chunks_exact(bn).enumerate() {
+                    let vv = &vt[(j * d + c) * bn..(j * d + c + 1) * bn];
+                    for ((x, w), v) in oc.iter_mut().zip(s).zip(vv) {
+                        *x += *w * *v;
+                    }
+                }
+            }
+        }
+        for b in 0..bn {
+            for c in 0..d {
+                o[(b * nq + i) * d + c] = ot[c * bn + b];
+            }
+        }
+    }
+}
+
+/// Backward of [`attn_fwd`]: given `do (B·nq × D)`, overwrites `dq (B·nq × D)` and
+/// `dkv (B·nk × 2D)`. `t` is what the forward pass left there; `ws` is workspace.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn attn_bwd<E: Float>(
     a: AttnDims,
     q: &[E],
-    k: &[E],
-    v: &[E],
+    kv: &[E],
     p: &[E],
+    t: &[E],
     d_o: &[E],
     dq: &mut [E],
-    dk: &mut [E],
-    dv: &mut [E],
-    ds: &mut Vec<E>,
+    dkv: &mut [E],
+    ws: &mut Vec<E>,
 ) {
+    if a.batch < LANES_MIN_BATCH {
+        return attn_bwd_rows(a, q, kv, p, d_o, dq, dkv, ws);
+    }
     let d = a.width();
-    let scale = E::one() / E::of(a.dh as f64).sqrt();
-    dq.fill(E::zero());
-    dk.fill(E::zero());
-    dv.fill(E::zero());
-    ds.resize(a.nk, E::zero());
-    for b in 0..a.batch {
-        for h in 0..a.heads {
-            let c0 = h * a.dh;
-            for i in 0..a.nq {
-                let prow = &p[((b * a.heads + h) * a.nq + i) * a.nk
-                    ..((b * a.heads + h) * a.nq + i + 1) * a.nk];
-                let doi = &d_o[(b * a.nq + i) * d + c0..(b * a.nq + i) * d + c0 + a.dh];
-                // dP_ij = do_i · v_j ; dv_j += P_ij do_i
-                let mut dot = E::zero();
-                for j in 0..a.nk {
-                    let vr = (b * a.nk + j) * d + c0;
-                    let vj = &v[vr..vr + a.dh];
-                    let mut s = E::zero();
-                    for t in 0..a.dh {
-                        s += doi[t] * vj[t];
+    let (bn, h, dh, nq, nk) = (a.batch, a.heads, a.dh, a.nq, a.nk);
+    let scale = E::one() / E::of(dh as f64).sqrt();
+    let (nqt, nkt) = (nq * d * bn, nk * d * bn);
+    let qt = &t[..nqt];
+    let kt = &t[nqt..nqt + nkt];
+    let vt = &t[nqt + nkt..nqt + 2 * nkt];
+    // ws = [doT (D·B) | dqT (D·B) | dkT (nk·D·B) | dvT (nk·D·B) | dP (nk·B) | dot (B)]
+    ws.resize(2 * d * bn + 2 * nkt + nk * bn + bn, E::zero());
+    let (dot_, rest) = ws.split_at_mut(d * bn);
+    let (dqt, rest) = rest.split_at_mut(d * bn);
+    let (dkt, rest) = rest.split_at_mut(nkt);
+    let (dvt, rest) = rest.split_at_mut(nkt);
+    // Only the accumulated buffers need zeros; the others are overwritten.
+    dkt.fill(E::zero());
+    dvt.fill(E::zero());
+    let (dp, dotp) = rest.split_at_mut(nk * bn);
+    for i in 0..nq {
+        for c in 0..d {
+            for (b, x) in dot_[c * bn..(c + 1) * bn].iter_mut().enumerate() {
+                *x = d_o[(b * nq + i) * d + c];
+            }
+        }
+        for hh in 0..h {
+            let pr = &p[(hh * nq + i) * nk * bn..(hh * nq + i + 1) * nk * bn];
+            // dP_j = Σ_t do_t ⊙ v_jt ; dv_jt += P_j ⊙ do_t
+            for (j, (dpj, pj)) in dp.chunks_exact_mut(bn).zip(pr.chunks_exact(bn)).enumerate() {
+                dpj.fill(E::zero());
+                for tt in 0..dh {
+                    let c = hh * dh + tt;
+                    let g = &dot_[c * bn..(c + 1) * bn];
+                    let vv = &vt[(j * d + c) * bn..(j * d + c + 1) * bn];
+                    for ((x, u), v) in dpj.iter_mut().zip(g).zip(vv) {
+                        *x += *u * *v;
                     }
-                    ds[j] = s;
-                    dot += s * prow[j];
-                    let dvj = &mut dv[vr..vr + a.dh];
-                    for t in 0..a.dh {
-                        dvj[t] += prow[j] * doi[t];
+                    let dv = &mut dvt[(j * d + c) * bn..(j * d + c + 1) * bn];
+                    for ((x, w), u) in dv.iter_mut().zip(pj).zip(g) {
+                        *x += *w * *u;
                     }
                 }
-                // dS_ij = P_ij (dP_ij − Σ_j' P_ij' dP_ij') · scale
-                let qr = (b * a.nq + i) * d + c0;
-                for j in 0..a.nk {
-                    let g = prow[j] * (ds[j] - dot) * scale;
-                    let kr = (b * a.nk + j) * d + c0;
-                    for t in 0..a.dh {
-                        dq[qr + t] += g * k[kr + t];
-                        dk[kr + t] += g * q[qr + t];
+            }
+            // dS_j = P_j ⊙ (dP_j − Σ_j' P_j' ⊙ dP_j') · scale
+            dotp.fill(E::zero());
+            for (dpj, pj) in dp.chunks_exact(bn).zip(pr.chunks_exact(bn)) {
+                for ((z, x), w) in dotp.iter_mut().zip(dpj).zip(pj) {
+                    *z += *x * *w;
+                }
+            }
+            for (dpj, pj) in dp.chunks_exact_mut(bn).zip(pr.chunks_exact(bn)) {
+                for ((x, w), z) in dpj.iter_mut().zip(pj).zip(dotp.iter()) {
+                    *x = *w * (*x - *z) * scale;
+                }
+            }
+            // dq_t = Σ_j dS_j ⊙ k_jt ; dk_jt += dS_j ⊙ q_t
+            for tt in 0..dh {
+                let c = hh * dh + tt;
+                let dqc = &mut dqt[c * bn..(c + 1) * bn];
+                dqc.fill(E::zero());
+                let qv = &qt[(i * d + c) * bn..(i * d + c + 1) * bn];
+                for (j, dsj) in dp.chunks_exact(bn).enumerate() {
+                    let kv_ = &kt[(j * d + c) * bn..(j * d + c + 1) * bn];
+                    for ((x, g), k) in dqc.iter_mut().zip(dsj).zip(kv_) {
+                        *x += *g * *k;
+                    }
+                    let dk = &mut dkt[(j * d + c) * bn..(j * d + c + 1) * bn];
+                    for ((x, g), u) in dk.iter_mut().zip(dsj).zip(qv) {
+                        *x += *g * *u;
                     }
                 }
+            }
+        }
+        for b in 0..bn {
+            for c in 0..d {
+                dq[(b * nq + i) * d + c] = dqt[c * bn + b];
+            }
+        }
+    }
+    for b in 0..bn {
+        for j in 0..nk {
+            let row = &mut dkv[(b * nk + j) * 2 * d..(b * nk + j + 1) * 2 * d];
+            for c in 0..d {
+                row[c] = dkt[(j * d + c) * bn + b];
+                row[d + c] = dvt[(j * d + c) * bn + b];
             }
         }
     }
