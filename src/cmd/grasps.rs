@@ -2,7 +2,7 @@
 
 use anyhow::Context;
 use std::path::PathBuf;
-use vt_tasks::grasp::{synthesize, SynthConfig};
+use vt_tasks::grasp::{synthesize_candidates, SynthConfig};
 
 /// Arguments of `vt-magic grasps`.
 #[derive(clap::Args, Debug)]
@@ -28,6 +28,10 @@ pub enum Sub {
         /// Print one JSON object summarising the grasps.
         #[arg(long)]
         json: bool,
+        /// Physics check: the scripted executor must lift each candidate on this many seeded
+        /// placements (seeds 1000…); 0 skips the check and keeps the best geometric grasp.
+        #[arg(long, default_value_t = 4)]
+        physics_trials: usize,
     },
 }
 
@@ -39,6 +43,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             out_dir,
             seed,
             json,
+            physics_trials,
         } => {
             let objects: Vec<String> = if object == "all" {
                 vt_tasks::PAPER_OBJECTS
@@ -58,14 +63,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             for name in objects {
                 let spec = vt_sim::ObjectSpec::load(vt_tasks::object_path(&name))?;
                 let t0 = std::time::Instant::now();
-                let g = synthesize(
-                    &model,
-                    &hand,
-                    &spec,
-                    &vt_tasks::SceneConfig::default(),
-                    &cfg,
-                )
-                .with_context(|| format!("object `{name}`"))?;
+                let scene_cfg = vt_tasks::SceneConfig::default();
+                let candidates = synthesize_candidates(&model, &hand, &spec, &scene_cfg, &cfg)
+                    .with_context(|| format!("object `{name}`"))?;
+                let (mut g, counts) = if physics_trials > 0 {
+                    let seeds: Vec<u64> = (1000..1000 + physics_trials as u64).collect();
+                    vt_tasks::select_by_physics(
+                        &scene_cfg,
+                        &name,
+                        candidates,
+                        &seeds,
+                        &vt_tasks::scripted::ScriptConfig::default(),
+                    )?
+                } else {
+                    let first = candidates.into_iter().next();
+                    (first.expect("synthesis returns at least one"), vec![])
+                };
+                if physics_trials > 0 {
+                    let best = counts.iter().max().copied().unwrap_or(0);
+                    let which = counts.iter().position(|&c| c == best).unwrap_or(0);
+                    g.method += &format!(
+                        "; physics check: candidate {which} lifted and held {best}/{physics_trials} seeded placements (successes of the candidates tried, best geometric first: {counts:?})"
+                    );
+                }
                 let path = out_dir.join(format!("{}.toml", spec.name));
                 g.save(&path)?;
                 let q = &g.quality;

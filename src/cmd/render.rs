@@ -39,14 +39,44 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             cfg.object_xy[1],
             cfg.table_top_z - scene.object.min_z(),
         );
-        reference_picture(model, &scene.hand, &grasp, &scene.object, &object_world, table.as_ref())?
+        reference_picture(
+            model,
+            &scene.hand,
+            &grasp,
+            &scene.object,
+            &object_world,
+            table.as_ref(),
+        )?
     } else {
         let mut sim = vt_sim::RapierSim::new(scene.spec.clone())?;
-        let mut policy = ScriptedGrasp::new(model.clone(), scene.hand.clone(), grasp, ScriptConfig::default())?;
-        let (r, _) = run_trial(&mut sim, &scene.hand, &mut policy, &EvalConfig::default(), args.seed, None)?;
+        let mut policy = ScriptedGrasp::new(
+            model.clone(),
+            scene.hand.clone(),
+            grasp,
+            ScriptConfig::default(),
+        )?;
+        let (r, _) = run_trial(
+            &mut sim,
+            &scene.hand,
+            &mut policy,
+            &EvalConfig::default(),
+            args.seed,
+            None,
+        )?;
         tracing::info!(success = r.success, rise_m = r.max_rise_m, failure = ?r.failure, "trial {}", args.seed);
-        let poses: Vec<_> = (0..model.links.len()).map(|l| sim.link_pose(vt_sim::LinkId(l))).collect();
-        grasp_picture(model, &scene.hand, &poses, &scene.object, &sim.object_pose(vt_sim::ObjectId(0)), table.as_ref(), 640, 480)?
+        let poses: Vec<_> = (0..model.links.len())
+            .map(|l| sim.link_pose(vt_sim::LinkId(l)))
+            .collect();
+        grasp_picture(
+            model,
+            &scene.hand,
+            &poses,
+            &scene.object,
+            &sim.object_pose(vt_sim::ObjectId(0)),
+            table.as_ref(),
+            640,
+            480,
+        )?
     };
     img.write_png(&args.out)?;
     tracing::info!("wrote {}", args.out.display());

@@ -97,6 +97,9 @@ struct ColliderProto {
     restitution: f32,
 }
 
+/// Sides of the prism that stands for a cylinder (see `shape_protos`).
+const CYLINDER_SIDES: usize = 32;
+
 fn shape_protos(
     shape: &Shape,
     origin: &Isometry3<f64>,
@@ -118,12 +121,22 @@ fn shape_protos(
             pose,
         )],
         Shape::Cylinder { radius, length } => {
-            // rapier's cylinder is along y; URDF's along z.
-            let to_z = Pose::from_rotation(Rot::from_rotation_x(std::f32::consts::FRAC_PI_2));
-            vec![(
-                SharedShape::cylinder(*length as f32 * 0.5, *radius as f32),
-                pose * to_z,
-            )]
+            // A 32-sided prism (convex hull) rather than parry's exact cylinder: in rapier 0.36 an
+            // exact cylinder lying on a box gains energy and rolls away on its own (a water
+            // bottle left on the table rolled 40 cm in 5 s); a prism rests on a facet.
+            let (r, h) = (*radius as f32, *length as f32 * 0.5);
+            let pts: Vec<V3> = (0..CYLINDER_SIDES)
+                .flat_map(|k| {
+                    let a = std::f32::consts::TAU * (k as f32 + 0.5) / CYLINDER_SIDES as f32;
+                    [
+                        V3::new(r * a.cos(), r * a.sin(), -h),
+                        V3::new(r * a.cos(), r * a.sin(), h),
+                    ]
+                })
+                .collect();
+            SharedShape::convex_hull(&pts)
+                .map(|s| vec![(s, pose)])
+                .unwrap_or_default()
         }
         Shape::Mesh {
             vertices,
@@ -530,6 +543,20 @@ impl RapierSim {
         self.branch_wrench
     }
 
+    /// Debug: every active contact pair as (user data 1, user data 2, total normal impulse).
+    #[doc(hidden)]
+    pub fn debug_pairs(&self) -> Vec<(u128, u128, f32)> {
+        let w = &self.world.phys;
+        w.narrow_phase
+            .contact_pairs()
+            .filter(|p| p.has_any_active_contact())
+            .map(|p| {
+                let u = |h| w.colliders.get(h).map_or(u128::MAX, |c| c.user_data);
+                (u(p.collider1), u(p.collider2), p.total_impulse_magnitude())
+            })
+            .collect()
+    }
+
     /// The scene this world was built from.
     pub fn spec(&self) -> &SceneSpec {
         &self.spec
@@ -614,7 +641,11 @@ impl RapierSim {
             ))
             .user_data(TAG_TABLE)
             .build();
-            phys.colliders.insert(col);
+            // On a fixed body: parentless colliders behave differently in rapier's solver (a
+            // lying cylinder slowly rolled away on one).
+            let table = phys.bodies.insert(RigidBodyBuilder::fixed().build());
+            phys.colliders
+                .insert_with_parent(col, table, &mut phys.bodies);
         }
 
         // Base proxy.

@@ -265,3 +265,43 @@ fn bad_commands_are_typed_errors() {
         Err(SimError::UnknownName { .. })
     ));
 }
+
+/// Regression: parry's exact cylinder lying on a box gained energy and rolled away in rapier
+/// 0.36; cylinders are 32-sided prisms now. A lying cylinder must stay put, even yawed.
+#[test]
+fn lying_cylinder_rests_at_its_radius() {
+    // A cylinder part rotated to lie along x (rpy pitch 90°) must rest on its side.
+    let obj = ObjectSpec::parse(
+        "mass = 0.3\n[[parts]]\nshape = \"cylinder\"\nradius = 0.03\nlength = 0.2\nrpy = [0.0, 1.5707963, 0.0]\n",
+        std::path::Path::new("cyl.toml"),
+    )
+    .unwrap();
+    assert!((obj.min_z() + 0.03).abs() < 1e-6, "min z {}", obj.min_z());
+    let scene = SceneSpec::new(robot(PLATE))
+        .with_table(TableSpec {
+            top_z: 0.1,
+            ..Default::default()
+        })
+        .with_object(
+            obj,
+            Placement {
+                yaw: 0.2,
+                ..still([0.0, 0.0])
+            },
+        );
+    let mut sim = RapierSim::new(scene).unwrap();
+    let p0 = sim.object_pose(ObjectId(0));
+    run_for(&mut sim, 3.0);
+    let p = sim.object_pose(ObjectId(0));
+    assert!(
+        (p.translation.vector - p0.translation.vector).norm() < 2e-3,
+        "moved from {:?} to {:?}",
+        p0.translation,
+        p.translation
+    );
+    assert!(
+        p.rotation.angle_to(&p0.rotation) < 0.01,
+        "rolled by {} rad",
+        p.rotation.angle_to(&p0.rotation)
+    );
+}

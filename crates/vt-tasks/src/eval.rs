@@ -250,7 +250,6 @@ pub fn run_trial<S: Simulator, P: GraspPolicy + ?Sized>(
     shake: Option<(&ShakeConfig, usize)>,
 ) -> Result<(TrialResult, Option<ShakeResult>)> {
     let mut ep = Episode::new(sim, hand, seed)?;
-    policy.reset(&ep.obs, seed)?;
     let dt_ctrl = ep.sim.dt() as f64 * cfg.control_steps as f64;
     let mut max_rise: f64 = 0.0;
     let fail = |why: String, max_rise: f64, held: f64| {
@@ -265,11 +264,19 @@ pub fn run_trial<S: Simulator, P: GraspPolicy + ?Sized>(
             None,
         ))
     };
+    // A policy that cannot act (e.g. cannot reach this placement) fails the trial, not the run.
+    if let Err(e) = policy.reset(&ep.obs, seed) {
+        return fail(format!("policy: {e}"), 0.0, 0.0);
+    }
     // 1. The policy grasps (and possibly lifts).
     let mut handed_over = false;
     let mut lifted = false;
     while ep.obs.time < cfg.policy_timeout_s {
-        match policy.act(&ep.obs, &mut ep.commands)? {
+        let step = match policy.act(&ep.obs, &mut ep.commands) {
+            Ok(s) => s,
+            Err(e) => return fail(format!("policy: {e}"), max_rise, 0.0),
+        };
+        match step {
             Step::Continue(mode) => ep.mode = mode,
             Step::Handover => {
                 handed_over = true;

@@ -60,10 +60,8 @@ pub fn grasp_picture(
     let focus_center = object_pose.translation.vector;
     let near = |d: &&Drawable| (d.pose.translation.vector - focus_center).norm() < 0.18;
     let focus: Vec<Drawable> = drawables.iter().chain(&obj).filter(near).cloned().collect();
-    let (center, radius) = bounding_sphere(&focus).unwrap_or((
-        nalgebra::Point3::from(focus_center),
-        0.1,
-    ));
+    let (center, radius) =
+        bounding_sphere(&focus).unwrap_or((nalgebra::Point3::from(focus_center), 0.1));
     drawables.extend(obj);
     if let Some(t) = table {
         drawables.push(table_drawable(t, TABLE));
@@ -71,14 +69,23 @@ pub fn grasp_picture(
     // Fingers' direction (palm z) and across them (palm x), horizontal parts.
     let fingers = palm.rotation * Vector3::z();
     let across = palm.rotation * Vector3::x();
-    let flat = |v: Vector3<f32>| Vector3::new(v.x, v.y, 0.0).try_normalize(1e-6).unwrap_or(Vector3::x());
+    let flat = |v: Vector3<f32>| {
+        Vector3::new(v.x, v.y, 0.0)
+            .try_normalize(1e-6)
+            .unwrap_or(Vector3::x())
+    };
     let front = -flat(fingers) * 0.8 + flat(across) * 0.5 + Vector3::new(0.0, 0.0, -0.55);
     let side = flat(across) + Vector3::new(0.0, 0.0, -0.25);
     let cams = [
         Camera::framing(center, radius, front, Vector3::z(), 0.6, width, height)?,
         Camera::framing(center, radius, side, Vector3::z(), 0.6, width, height)?,
     ];
-    Ok(render_views(&drawables, &cams, &Light::default(), &RenderOptions::default()))
+    Ok(render_views(
+        &drawables,
+        &cams,
+        &Light::default(),
+        &RenderOptions::default(),
+    ))
 }
 
 /// The reference grasp drawn kinematically (no physics): the object at `object_world`, the palm
@@ -101,5 +108,14 @@ pub fn reference_picture(
     let palm_world = object_world * grasp.palm;
     let to_world = palm_world * fk[hand.palm.0].inverse();
     let poses: Vec<Isometry3<f32>> = fk.iter().map(|p| (to_world * p).cast::<f32>()).collect();
-    grasp_picture(model, hand, &poses, object, &object_world.cast::<f32>(), table, 640, 480)
+    grasp_picture(
+        model,
+        hand,
+        &poses,
+        object,
+        &object_world.cast::<f32>(),
+        table,
+        640,
+        480,
+    )
 }

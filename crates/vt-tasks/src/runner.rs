@@ -71,3 +71,49 @@ pub fn eval_scripted(
         objects,
     })
 }
+
+/// Picks, among synthesised candidates (best geometric quality first), the first that the
+/// scripted executor lifts and holds on every one of `seeds` (placements drawn as in the
+/// evaluation, from seeds the evaluation does not use), or else the one with the most
+/// successes. Returns it with the per-candidate success counts. This is the physics sanity
+/// check of issue 3 folded into synthesis: a grasp that is force closure on paper but that
+/// the simulator cannot hold is not a reference grasp.
+pub fn select_by_physics(
+    scene_cfg: &SceneConfig,
+    object: &str,
+    candidates: Vec<ReferenceGrasp>,
+    seeds: &[u64],
+    script: &ScriptConfig,
+) -> Result<(ReferenceGrasp, Vec<usize>)> {
+    let scene = GraspScene::new(scene_cfg, object, None)?;
+    let eval = EvalConfig::default();
+    let mut sim = RapierSim::new(scene.spec.clone())?;
+    let mut counts = Vec::new();
+    let mut best: Option<(usize, usize)> = None;
+    for (i, g) in candidates.iter().enumerate() {
+        let mut policy = ScriptedGrasp::new(
+            scene.spec.robot.clone(),
+            scene.hand.clone(),
+            g.clone(),
+            script.clone(),
+        )?;
+        let mut ok = 0;
+        for &s in seeds {
+            let (r, _) =
+                crate::eval::run_trial(&mut sim, &scene.hand, &mut policy, &eval, s, None)?;
+            ok += r.success as usize;
+        }
+        counts.push(ok);
+        if best.is_none_or(|(_, b)| ok > b) {
+            best = Some((i, ok));
+        }
+        if ok == seeds.len() {
+            break;
+        }
+    }
+    let (i, _) = best.expect("at least one candidate");
+    Ok((
+        candidates.into_iter().nth(i).expect("index from enumerate"),
+        counts,
+    ))
+}

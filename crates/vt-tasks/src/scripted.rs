@@ -24,11 +24,14 @@ pub struct ScriptConfig {
     pub descend_s: f64,
     /// Time to close the fingers (s) [0.6].
     pub close_s: f64,
+    /// Time to squeeze from the reference angles to the squeezed ones (s) [0.3].
+    pub squeeze_s: f64,
     /// Settling time before lifting (s) [0.2].
     pub settle_s: f64,
-    /// Extra closure beyond the reference (first-contact) joint angles, as a fraction of each
-    /// joint's reference angle [0.35]: the overshoot the position servos turn into grip force.
-    pub squeeze: f64,
+    /// Extra closure beyond the reference (first-contact) joint angles (rad) [0.5], added to
+    /// every hand joint that closes (|reference| > 0.05 rad) in its direction of closure: the
+    /// overshoot the position servos (kp 1 N·m/rad) turn into grip torque, ~0.5 N·m per joint.
+    pub squeeze_rad: f64,
     /// Lift of the palm (m) [0.115]: 10 cm plus the servos' sag under load.
     pub lift_m: f64,
     /// Time to lift (s) [1.0].
@@ -42,8 +45,9 @@ impl Default for ScriptConfig {
             approach_s: 1.0,
             descend_s: 0.6,
             close_s: 0.6,
+            squeeze_s: 0.3,
             settle_s: 0.2,
-            squeeze: 0.35,
+            squeeze_rad: 0.5,
             lift_m: 0.115,
             lift_s: 1.0,
         }
@@ -184,7 +188,8 @@ impl GraspPolicy for ScriptedGrasp {
         let t_pre = c.approach_s;
         let t_down = t_pre + c.descend_s;
         let t_close = t_down + c.close_s;
-        let t_lift = t_close + c.settle_s;
+        let t_squeeze = t_close + c.squeeze_s;
+        let t_lift = t_squeeze + c.settle_s;
         if t < t_pre {
             lerp(&self.start, &self.pregrasp, smooth(t / t_pre), cmd);
         } else if t < t_down {
@@ -196,12 +201,20 @@ impl GraspPolicy for ScriptedGrasp {
             );
         } else {
             cmd.copy_from_slice(&self.at_grasp);
-            let s = smooth((t - t_down) / c.close_s);
+            // Close every finger to its reference (first-contact) angles at once, so that they
+            // arrive together and no finger pushes the object away alone; then squeeze.
+            let s_close = smooth((t - t_down) / c.close_s);
+            let s_squeeze = smooth((t - t_close) / c.squeeze_s);
             for &(id, v) in &self.reference {
                 if self.carrier.contains(&id) {
                     continue;
                 }
-                cmd[id.0] = (v * (1.0 + c.squeeze)) as f32 * s;
+                let extra = if v.abs() > 0.05 {
+                    c.squeeze_rad * v.signum()
+                } else {
+                    0.0
+                };
+                cmd[id.0] = (v * s_close as f64 + extra * s_squeeze as f64) as f32;
             }
             if t >= t_lift {
                 let s = smooth((t - t_lift) / c.lift_s);

@@ -7,4 +7,4 @@ mod synth;
 
 pub use geometry::{hand_primitives, ObjectField};
 pub use reference::{GraspContact, GraspQuality, ReferenceGrasp};
-pub use synth::{synthesize, SynthConfig};
+pub use synth::{synthesize, synthesize_candidates, SynthConfig};

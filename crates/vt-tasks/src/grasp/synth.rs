@@ -25,6 +25,27 @@ use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 use vt_sim::{LinkId, ObjectSpec, RobotModel};
 
+/// The best grasp of [`synthesize_candidates`].
+pub fn synthesize(
+    model: &RobotModel,
+    hand: &HandLayout,
+    object: &ObjectSpec,
+    scene: &crate::SceneConfig,
+    cfg: &SynthConfig,
+) -> Result<ReferenceGrasp> {
+    let mut all = synthesize_candidates(
+        model,
+        hand,
+        object,
+        scene,
+        &SynthConfig {
+            candidates: 1,
+            ..cfg.clone()
+        },
+    )?;
+    Ok(all.remove(0))
+}
+
 /// Configuration of [`synthesize`] (defaults in brackets, chosen on the paper's 8 objects).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -34,8 +55,9 @@ pub struct SynthConfig {
     /// Yaw of the fingers' direction in the object frame around which to search (deg) [90:
     /// the arm's natural pointing direction, world +y, for an object at zero yaw].
     pub yaw_center_deg: f64,
-    /// Half-width of the yaw search (deg) [30]: with the object's ±15° placement noise the arm
-    /// (ARRy ±43°, WRJ1 −30°…+10°) must still reach ±45°.
+    /// Half-width of the yaw search (deg) [15]: a yaw of the palm comes mostly from the arm's
+    /// ARRy, which swings the palm sideways about the forearm origin 43 cm behind it; with the
+    /// object's ±15° placement noise, ±30° is what ARTx (±25 cm) can still follow.
     pub yaw_half_range_deg: f64,
     /// Half-width of the (x, y) grid of offsets of the hand's grasp point (4 cm below the palm
     /// centre) from the object's centre of mass (m) [0.03].
@@ -54,8 +76,12 @@ pub struct SynthConfig {
     /// Cone edges used while searching [4]: ~3× faster hulls; the chosen grasp is re-scored
     /// with `quality`.
     pub search_cone_edges: usize,
-    /// Iterations of local refinement [150].
+    /// Iterations of local refinement from each refined seed [60].
     pub refine_iterations: usize,
+    /// How many of the grid's best candidates are refined [4].
+    pub refine_seeds: usize,
+    /// How many distinct candidates [`synthesize_candidates`] returns [30].
+    pub candidates: usize,
     /// Seed of the refinement [0].
     pub seed: u64,
 }
@@ -65,14 +91,16 @@ impl Default for SynthConfig {
         Self {
             yaw_steps: 5,
             yaw_center_deg: 90.0,
-            yaw_half_range_deg: 30.0,
+            yaw_half_range_deg: 15.0,
             xy_half_range: 0.03,
             xy_step: 0.015,
             palm_gaps: vec![0.0, 0.01, 0.02, 0.035, 0.05],
             pitches_deg: vec![0.0, 20.0, 35.0],
             quality: GraspQualityConfig::default(),
             search_cone_edges: 4,
-            refine_iterations: 150,
+            refine_iterations: 60,
+            refine_seeds: 4,
+            candidates: 30,
             seed: 0,
         }
     }
@@ -471,7 +499,8 @@ impl<'a> Ctx<'a> {
                 if cs.len() < 2 {
                     continue;
                 }
-                let balance = cs.iter().map(|c| c.normal).sum::<Vector3<f64>>().norm() / cs.len() as f64;
+                let balance =
+                    cs.iter().map(|c| c.normal).sum::<Vector3<f64>>().norm() / cs.len() as f64;
                 let n = cs.iter().filter(|c| c.link != palm_name).count() as f64;
                 let thumb = if th.1.is_some() { 1.0 } else { 0.0 };
                 combos.push((n + 2.0 * thumb - 2.0 * balance, s, t, cs));
@@ -489,8 +518,20 @@ impl<'a> Ctx<'a> {
                 Err(_) => (false, 0.0, -1.0),
             };
             let n = cs.iter().filter(|c| c.link != palm_name).count();
-            // Force closure first (ε), then how close to it (signed distance ≤ 0), then contacts.
-            let score = if force_closure { 1.0 + epsilon } else { signed.max(-1.0) } + 0.01 * n as f64;
+            // Contacts whose inward normal points up hold the object's weight by pressure
+            // rather than friction alone; the palm pressing from above closes the cage.
+            let support = cs.iter().filter(|c| c.normal.z > 0.2).count();
+            let palm_touch = cs.iter().any(|c| c.link == palm_name);
+            // Force closure first (ε), then how close to it (signed distance ≤ 0), then contacts,
+            // support, palm contact, and a centred hand.
+            let score = if force_closure {
+                1.0 + epsilon
+            } else {
+                signed.max(-1.0)
+            } + 0.01 * n as f64
+                + 0.03 * support as f64
+                + if palm_touch { 0.02 } else { 0.0 }
+                - 0.5 * (p.x * p.x + p.y * p.y).sqrt();
             if best.as_ref().is_none_or(|b| score > b.score) {
                 let row = &finger_res[s];
                 let mut qq = q.clone();
@@ -515,14 +556,15 @@ impl<'a> Ctx<'a> {
 
 /// Synthesises a reference grasp for `object` with the hand of `model`.
 /// The palm's reach is checked by inverse kinematics with the object at its nominal place in
-/// `scene` (the table height and position the tasks use).
-pub fn synthesize(
+/// `scene` (the table height and position the tasks use). Returns up to `cfg.candidates`
+/// distinct grasps, best first (by force-closure quality, then contacts).
+pub fn synthesize_candidates(
     model: &RobotModel,
     hand: &HandLayout,
     object: &ObjectSpec,
     scene: &crate::SceneConfig,
     cfg: &SynthConfig,
-) -> Result<ReferenceGrasp> {
+) -> Result<Vec<ReferenceGrasp>> {
     let field = ObjectField::new(object);
     let com = object.center_of_mass();
     let mut prims = Vec::new();
@@ -571,7 +613,7 @@ pub fn synthesize(
         prims,
         probes,
     };
-    let mut best: Option<Candidate> = None;
+    let mut pool: Vec<Candidate> = Vec::new();
     let mut evaluated = 0usize;
     let n_xy = (cfg.xy_half_range / cfg.xy_step).round() as i64;
     let yaw_lo = (cfg.yaw_center_deg - cfg.yaw_half_range_deg).to_radians();
@@ -597,36 +639,63 @@ pub fn synthesize(
                         };
                         evaluated += 1;
                         if let Some(c) = ctx.evaluate(p) {
-                            if best.as_ref().is_none_or(|b| c.score > b.score) {
-                                best = Some(c);
-                            }
+                            pool.push(c);
                         }
                     }
                 }
             }
         }
     }
-    let mut best = best.ok_or_else(|| crate::TaskError::Invalid {
-        what: format!("grasp synthesis for `{}`", object.name),
-        message: "no palm pose within reach clears the object".into(),
-    })?;
+    if pool.is_empty() {
+        return Err(crate::TaskError::Invalid {
+            what: format!("grasp synthesis for `{}`", object.name),
+            message: "no palm pose within reach clears the object".into(),
+        });
+    }
+    // Refine the best few seeds of the grid by seeded local random search.
+    pool.sort_by(|a, b| b.score.total_cmp(&a.score));
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(cfg.seed);
-    for _ in 0..cfg.refine_iterations {
-        let mut p = best.params;
-        p.x = (p.x + rng.gen_range(-0.006..0.006)).clamp(-cfg.xy_half_range, cfg.xy_half_range);
-        p.y = (p.y + rng.gen_range(-0.006..0.006)).clamp(-cfg.xy_half_range, cfg.xy_half_range);
-        p.yaw = (p.yaw + rng.gen_range(-0.15..0.15)).clamp(yaw_lo, yaw_hi);
-        p.pitch = (p.pitch + rng.gen_range(-0.1..0.1)).clamp(0.0, 0.8);
-        p.gap = (p.gap + rng.gen_range(-0.004..0.004)).max(0.0);
-        p.spread = (p.spread + rng.gen_range(-0.08..0.08)).clamp(-0.3, 0.3);
-        evaluated += 1;
-        if let Some(c) = ctx.evaluate(p) {
-            if c.score > best.score {
-                best = c;
+    let seeds: Vec<Candidate> = pool.iter().take(cfg.refine_seeds.max(1)).cloned().collect();
+    for start in seeds {
+        let mut best = start;
+        for _ in 0..cfg.refine_iterations {
+            let mut p = best.params;
+            p.x = (p.x + rng.gen_range(-0.006..0.006)).clamp(-cfg.xy_half_range, cfg.xy_half_range);
+            p.y = (p.y + rng.gen_range(-0.006..0.006)).clamp(-cfg.xy_half_range, cfg.xy_half_range);
+            p.yaw = (p.yaw + rng.gen_range(-0.15..0.15)).clamp(yaw_lo, yaw_hi);
+            p.pitch = (p.pitch + rng.gen_range(-0.1..0.1)).clamp(0.0, 0.8);
+            p.gap = (p.gap + rng.gen_range(-0.004..0.004)).max(0.0);
+            p.spread = (p.spread + rng.gen_range(-0.08..0.08)).clamp(-0.3, 0.3);
+            evaluated += 1;
+            if let Some(c) = ctx.evaluate(p) {
+                if c.score > best.score {
+                    best = c;
+                }
             }
         }
+        pool.push(best);
     }
-    Ok(finish(&mut ctx, object, best, evaluated))
+    pool.sort_by(|a, b| b.score.total_cmp(&a.score));
+    // Keep distinct candidates (palm poses at least 5 mm or 5° apart), best first.
+    let mut kept: Vec<Candidate> = Vec::new();
+    for c in pool {
+        let distinct = kept.iter().all(|k| {
+            (k.palm.translation.vector - c.palm.translation.vector).norm() > 0.005
+                || k.palm.rotation.angle_to(&c.palm.rotation) > 5f64.to_radians()
+                || k.synergy != c.synergy
+                || k.thumb != c.thumb
+        });
+        if distinct {
+            kept.push(c);
+        }
+        if kept.len() >= cfg.candidates.max(1) {
+            break;
+        }
+    }
+    Ok(kept
+        .into_iter()
+        .map(|c| finish(&mut ctx, object, c, evaluated))
+        .collect())
 }
 
 fn finish(ctx: &mut Ctx, object: &ObjectSpec, best: Candidate, evaluated: usize) -> ReferenceGrasp {

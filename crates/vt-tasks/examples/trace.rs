@@ -1,0 +1,101 @@
+//! Prints a time trace of one scripted trial: object and palm heights, contacts, arm slide.
+//! `cargo run --release -p vt-tasks --example trace -- OBJECT [SEED]`
+use vt_sim::{Body, CommandMode, ObjectId, Simulator};
+use vt_tasks::eval::{GraspPolicy, Observation, Step};
+use vt_tasks::grasp::ReferenceGrasp;
+use vt_tasks::scripted::{ScriptConfig, ScriptedGrasp};
+use vt_tasks::*;
+
+fn main() -> anyhow::Result<()> {
+    let obj = std::env::args().nth(1).unwrap_or("ball".into());
+    let seed: u64 = std::env::args().nth(2).map_or(0, |s| s.parse().unwrap());
+    let scene = GraspScene::new(&SceneConfig::default(), &obj, None)?;
+    let grasp = ReferenceGrasp::load(grasp_path(&scene.object.name))?;
+    let model = scene.spec.robot.clone();
+    let mut policy = ScriptedGrasp::new(
+        model.clone(),
+        scene.hand.clone(),
+        grasp,
+        ScriptConfig::default(),
+    )?;
+    let mut sim = vt_sim::RapierSim::new(scene.spec.clone())?;
+    sim.reset(seed)?;
+    let n = model.num_dofs();
+    let mut obs = Observation {
+        time: 0.0,
+        q: vec![0.0; n],
+        qd: vec![0.0; n],
+        object_pose: sim.object_pose(ObjectId(0)),
+        object_rest_z: sim.object_pose(ObjectId(0)).translation.z,
+        palm_pose: sim.link_pose(scene.hand.palm),
+        contacts: vec![],
+    };
+    sim.joint_positions(&mut obs.q);
+    policy.reset(&obs, seed)?;
+    let mut cmd = obs.q.clone();
+    let policy_start = obs.q.clone();
+    for k in 0..800 {
+        let Step::Continue(mode) = policy.act(&obs, &mut cmd)? else {
+            break;
+        };
+        if std::env::var("NOMOVE").is_ok() {
+            cmd.copy_from_slice(&policy_start);
+        }
+        sim.set_joint_commands(mode, &cmd)?;
+        for _ in 0..5 {
+            sim.step();
+        }
+        sim.joint_positions(&mut obs.q);
+        obs.object_pose = sim.object_pose(ObjectId(0));
+        obs.palm_pose = sim.link_pose(scene.hand.palm);
+        sim.contacts(&mut obs.contacts);
+        obs.time = sim.time();
+        if let Ok(pt) = std::env::var("PIC_T") {
+            let pt: f64 = pt.parse().unwrap();
+            if (obs.time - pt).abs() < 0.006 {
+                let poses: Vec<_> = (0..model.links.len())
+                    .map(|l| sim.link_pose(vt_sim::LinkId(l)))
+                    .collect();
+                let img = vt_tasks::picture::grasp_picture(
+                    &model,
+                    &scene.hand,
+                    &poses,
+                    &scene.object,
+                    &obs.object_pose,
+                    scene.spec.table.as_ref(),
+                    640,
+                    480,
+                )?;
+                img.write_png("/tmp/trace.png")?;
+            }
+        }
+        if k % 10 == 0 {
+            let o = obs.object_pose.translation.vector;
+            let p = obs.palm_pose.translation.vector;
+            let touching: Vec<String> = obs
+                .contacts
+                .iter()
+                .filter(|c| c.other == Body::Object(ObjectId(0)))
+                .map(|c| format!("{}:{:.1}", &model.links[c.link.0].name, c.normal_force))
+                .collect();
+            let table: Vec<String> = obs
+                .contacts
+                .iter()
+                .filter(|c| c.other == Body::Table)
+                .map(|c| format!("{}:{:.1}", &model.links[c.link.0].name, c.normal_force))
+                .collect();
+            if std::env::var("PAIRS").is_ok() {
+                println!(
+                    "   pairs {:?}",
+                    sim.debug_pairs()
+                        .iter()
+                        .map(|(a, b, i)| (a >> 64, a & 0xffff, b >> 64, b & 0xffff, *i))
+                        .collect::<Vec<_>>()
+                );
+            }
+            println!("t={:.2} obj=({:.3},{:.3},{:.3}) rise={:.3} palm=({:.3},{:.3},{:.3}) ARTy={:.3}/{:.3} obj:{:?} table:{:?}", obs.time, o.x, o.y, o.z, o.z - obs.object_rest_z, p.x, p.y, p.z, obs.q[1], cmd[1], touching, table);
+        }
+        let _ = CommandMode::Position;
+    }
+    Ok(())
+}
