@@ -71,11 +71,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             model,
             &scene.hand,
             &poses,
-            &scene.object,
-            &sim.object_pose(vt_sim::ObjectId(0)),
-            table.as_ref(),
-            640,
-            480,
+            &vt_tasks::picture::Surroundings {
+                object: (&scene.object, sim.object_pose(vt_sim::ObjectId(0))),
+                table: table.as_ref(),
+                view_size: (640, 480),
+            },
         )?
     };
     img.write_png(&args.out)?;

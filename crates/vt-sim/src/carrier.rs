@@ -102,6 +102,8 @@ struct Workspace {
     /// `M⁻¹ Jᵀ` (n×6) and `J M⁻¹ Jᵀ` (6×6) at the start of the step.
     minv_jt: nalgebra::OMatrix<f64, nalgebra::Dyn, nalgebra::U6>,
     inv_inertia: nalgebra::Matrix6<f64>,
+    /// One column of scratch (n).
+    col: Vec<f64>,
 }
 
 /// In-place Cholesky factorisation `A = L Lᵀ` of a symmetric positive-definite matrix into its
@@ -319,6 +321,7 @@ impl Carrier {
             jac: nalgebra::OMatrix::<f64, nalgebra::U6, nalgebra::Dyn>::zeros(n),
             minv_jt: nalgebra::OMatrix::<f64, nalgebra::Dyn, nalgebra::U6>::zeros(n),
             inv_inertia: nalgebra::Matrix6::zeros(),
+            col: vec![0.0; n],
         };
         let mut c = Carrier {
             stages,
@@ -674,20 +677,18 @@ impl Carrier {
     /// Base Jacobian, `M⁻¹ Jᵀ` and `J M⁻¹ Jᵀ` from the current mass-matrix factor.
     fn update_base_inertia(&mut self) {
         self.base_jacobian();
-        let n = self.stages.len();
         if !self.ws.chol_ok {
             self.ws.minv_jt.fill(0.0);
             self.ws.inv_inertia.fill(0.0);
             return;
         }
-        let mut col = [0.0f64; 16];
         for r in 0..6 {
-            for i in 0..n {
-                col[i] = self.ws.jac[(r, i)];
+            for (i, c) in self.ws.col.iter_mut().enumerate() {
+                *c = self.ws.jac[(r, i)];
             }
-            cholesky_solve(&self.ws.chol, &mut col[..n]);
-            for i in 0..n {
-                self.ws.minv_jt[(i, r)] = col[i];
+            cholesky_solve(&self.ws.chol, &mut self.ws.col);
+            for (i, c) in self.ws.col.iter().enumerate() {
+                self.ws.minv_jt[(i, r)] = *c;
             }
         }
         self.ws
@@ -708,14 +709,13 @@ impl Carrier {
         let p = Vector6::new(
             linear.x, linear.y, linear.z, angular.x, angular.y, angular.z,
         );
-        let mut dqd = [0.0f64; 16];
-        for i in 0..n {
-            dqd[i] = self.ws.jac.column(i).dot(&p);
+        for (i, d) in self.ws.col.iter_mut().enumerate() {
+            *d = self.ws.jac.column(i).dot(&p);
         }
-        cholesky_solve(&self.ws.sys, &mut dqd[..n]);
-        for i in 0..n {
-            self.qd[i] += dqd[i];
-            self.q[i] += dqd[i] * dt;
+        cholesky_solve(&self.ws.sys, &mut self.ws.col);
+        for (i, d) in self.ws.col.iter().enumerate() {
+            self.qd[i] += d;
+            self.q[i] += d * dt;
         }
         self.enforce_limits();
         self.forward_kinematics();

@@ -271,7 +271,7 @@ impl ObjectSpec {
                 }
                 let vols: Vec<f64> = parts.iter().map(|p| p.shape.volume()).collect();
                 let total: f64 = vols.iter().sum();
-                if !(total > 0.0) {
+                if total.is_nan() || total <= 0.0 {
                     return Err(bad("parts".into(), "the parts have no volume".into()));
                 }
                 for (p, v) in parts.iter_mut().zip(vols) {

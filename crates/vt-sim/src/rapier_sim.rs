@@ -923,7 +923,7 @@ impl RapierSim {
                         _ => c[3],
                     };
                     let v = mb.joint_velocity(link);
-                    (q, if v.len() > 0 { v[0] } else { 0.0 })
+                    (q, if v.is_empty() { 0.0 } else { v[0] })
                 }
                 None => (0.0, 0.0),
             },
@@ -1199,7 +1199,7 @@ impl Simulator for RapierSim {
                 _ => c[3],
             };
             let v = mb.joint_velocity(link);
-            let qd = if v.len() > 0 { v[0] } else { 0.0 };
+            let qd = if v.is_empty() { 0.0 } else { v[0] };
             let tau = match self.modes[bd.dof] {
                 CommandMode::Position => {
                     let target = self.commands[bd.dof].clamp(bd.lower, bd.upper);

@@ -18,18 +18,27 @@ const PALM: [u8; 3] = [226, 184, 152];
 const OBJECT: [u8; 3] = [210, 45, 45];
 const TABLE: [u8; 3] = [181, 146, 104];
 
-/// Draws the robot at `link_poses` (world, one per link), the object at `object_pose` and the
-/// table, framing the hand and the object; `width`×`height` per view.
+/// What to draw besides the robot.
+#[derive(Debug, Clone, Copy)]
+pub struct Surroundings<'a> {
+    /// The object and its world pose.
+    pub object: (&'a ObjectSpec, Isometry3<f32>),
+    /// The table, if any.
+    pub table: Option<&'a TableSpec>,
+    /// Size of each of the two views (pixels).
+    pub view_size: (u32, u32),
+}
+
+/// Draws the robot at `link_poses` (world, one per link) with the object and the table,
+/// framing the hand and the object.
 pub fn grasp_picture(
     model: &RobotModel,
     hand: &HandLayout,
     link_poses: &[Isometry3<f32>],
-    object: &ObjectSpec,
-    object_pose: &Isometry3<f32>,
-    table: Option<&TableSpec>,
-    width: u32,
-    height: u32,
+    around: &Surroundings,
 ) -> Result<Image> {
+    let (object, object_pose) = (around.object.0, &around.object.1);
+    let (table, (width, height)) = (around.table, around.view_size);
     let thumb_links: Vec<LinkId> = (0..model.links.len())
         .filter(|&l| {
             model.links[l].parent_joint.is_some_and(|j| {
@@ -112,10 +121,10 @@ pub fn reference_picture(
         model,
         hand,
         &poses,
-        object,
-        &object_world.cast::<f32>(),
-        table,
-        640,
-        480,
+        &Surroundings {
+            object: (object, object_world.cast::<f32>()),
+            table,
+            view_size: (640, 480),
+        },
     )
 }
