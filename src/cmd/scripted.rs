@@ -15,9 +15,13 @@ pub struct Args {
     /// Trials per object (trial k is seeded k).
     #[arg(long, default_value_t = 50)]
     pub trials: usize,
-    /// Also run the shake test (x, y, z) on successful grasps.
+    /// Also run the shake test (x, y, z) on successful grasps (`eval-scripted` always does,
+    /// unless `--no-shake`).
     #[arg(long)]
     pub shake: bool,
+    /// `eval-scripted` only: skip the shake test.
+    #[arg(long)]
+    pub no_shake: bool,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -43,6 +47,11 @@ fn objects(arg: &str) -> Vec<String> {
 /// Runs `scripted` (`with_tables = false`) or `eval-scripted` (`true`).
 pub fn run(args: Args, with_tables: bool) -> anyhow::Result<()> {
     anyhow::ensure!(args.trials > 0, "--trials must be at least 1");
+    let shake_on = if with_tables {
+        !args.no_shake
+    } else {
+        args.shake
+    };
     let objs = objects(&args.object);
     let eval = EvalConfig {
         trials: args.trials,
@@ -69,7 +78,7 @@ pub fn run(args: Args, with_tables: bool) -> anyhow::Result<()> {
         &vt_tasks::SceneConfig::default(),
         &eval,
         &ScriptConfig::default(),
-        args.shake.then_some(&shake),
+        shake_on.then_some(&shake),
         &|i, k| bars[i].set_position(k as u64),
     )?;
     for b in &bars {
@@ -84,7 +93,7 @@ pub fn run(args: Args, with_tables: bool) -> anyhow::Result<()> {
             "wall_s": r.wall_s,
             "failures": r.results.iter().filter_map(|t| t.failure.as_ref().map(|f| serde_json::json!({"seed": t.seed, "why": f}))).collect::<Vec<_>>(),
         });
-        if args.shake {
+        if shake_on {
             o["shake"] = serde_json::json!(r.shake.iter().map(|s| serde_json::json!({
                 "axis": (["x", "y", "z"])[s.axis],
                 "seed": s.seed,

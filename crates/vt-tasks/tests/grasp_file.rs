@@ -1,0 +1,75 @@
+//! The reference-grasp file format: the shipped files load and are force closure; round trip;
+//! bad files give typed, one-line errors naming the element.
+
+use std::path::Path;
+use vt_tasks::grasp::ReferenceGrasp;
+use vt_tasks::*;
+
+#[test]
+fn shipped_grasps_load_and_are_force_closure() {
+    let model = vt_sim::load_urdf(default_urdf()).unwrap();
+    for name in PAPER_OBJECTS {
+        let g = ReferenceGrasp::load(grasp_path(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(g.joints.len(), 24, "{name}");
+        assert_eq!(g.fingertips.len(), 5, "{name}");
+        for (j, _) in &g.joints {
+            assert!(model.joint_id(j).is_ok(), "{name}: joint {j}");
+        }
+        assert!(
+            g.quality.force_closure && g.quality.epsilon > 0.0,
+            "{name}: not force closure"
+        );
+        assert!(
+            g.quality.max_penetration_m <= 0.002,
+            "{name}: penetration {}",
+            g.quality.max_penetration_m
+        );
+    }
+}
+
+#[test]
+fn round_trip_is_exact() {
+    let g = ReferenceGrasp::load(grasp_path("ball")).unwrap();
+    let text = g.to_toml();
+    let back = ReferenceGrasp::parse(&text, Path::new("ball.toml")).unwrap();
+    assert_eq!(back.to_toml(), text);
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("sub/ball.toml");
+    g.save(&p).unwrap();
+    assert_eq!(ReferenceGrasp::load(&p).unwrap().to_toml(), text);
+}
+
+fn err(text: &str) -> String {
+    let e = ReferenceGrasp::parse(text, Path::new("bad.toml")).expect_err("must be rejected");
+    let s = e.to_string();
+    assert!(!s.contains('\n') && s.contains("bad.toml"), "{s}");
+    s
+}
+
+#[test]
+fn bad_files_name_the_element() {
+    let good = ReferenceGrasp::load(grasp_path("ball")).unwrap().to_toml();
+    // A joint missing.
+    let first_joint = good
+        .lines()
+        .find(|l| l.starts_with("FFJ0"))
+        .unwrap()
+        .to_string();
+    let s = err(&good.replace(&(first_joint + "\n"), ""));
+    assert!(s.contains("joints") && s.contains("24"), "{s}");
+    // NaN.
+    let s = err(&good.replacen("FFJ1 = ", "FFJ1 = nan #", 1));
+    assert!(s.contains("joints.FFJ1") && s.contains("not finite"), "{s}");
+    // Unknown finger.
+    let s = err(&good.replacen("index = [", "pinky = [", 1));
+    assert!(s.contains("fingertips"), "{s}");
+    // Malformed TOML.
+    let s = err(&good.replacen("[palm]", "[palm", 1));
+    assert!(s.contains("line"), "{s}");
+    // A contact normal that is not a unit vector.
+    let s = err(&good.replacen("normal = [", "normal = [3.0, ", 1));
+    assert!(s.contains("quality.contacts"), "{s}");
+    // A missing file.
+    let e = ReferenceGrasp::load("/nonexistent/none.toml").unwrap_err();
+    assert!(matches!(e, TaskError::Io { .. }));
+}
