@@ -57,8 +57,23 @@ fn main() {
         Command::Render(a) => cmd::render::run(a),
     };
     if let Err(e) = result {
-        // One line: the anyhow chain joined with ": ".
-        eprintln!("error: {e:#}");
+        eprintln!("error: {}", one_line(&e));
         std::process::exit(2);
     }
+}
+
+/// The error chain on one line, joined with ": ", skipping causes that the message already
+/// quotes (the crates' errors include their source's text).
+fn one_line(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let c = cause.to_string();
+        if !out.contains(&c) {
+            if !out.is_empty() {
+                out.push_str(": ");
+            }
+            out.push_str(&c);
+        }
+    }
+    out.replace('\n', " ")
 }
