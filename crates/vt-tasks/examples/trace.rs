@@ -60,11 +60,11 @@ fn main() -> anyhow::Result<()> {
                     &model,
                     &scene.hand,
                     &poses,
-                    &scene.object,
-                    &obs.object_pose,
-                    scene.spec.table.as_ref(),
-                    640,
-                    480,
+                    &vt_tasks::picture::Surroundings {
+                        object: (&scene.object, obs.object_pose),
+                        table: scene.spec.table.as_ref(),
+                        view_size: (640, 480),
+                    },
                 )?;
                 img.write_png("/tmp/trace.png")?;
             }
