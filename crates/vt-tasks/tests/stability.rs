@@ -5,9 +5,11 @@ use vt_tasks::*;
 
 #[test]
 fn ball_grasp_holds_five_seconds_without_penetration_or_drift() {
-    let mut cfg = SceneConfig::default();
-    cfg.object_xy_noise = 0.0;
-    cfg.object_yaw_noise = 0.0;
+    let cfg = SceneConfig {
+        object_xy_noise: 0.0,
+        object_yaw_noise: 0.0,
+        ..Default::default()
+    };
     let scene = GraspScene::new(&cfg, "ball", None).unwrap();
     let mut held = grasp_ball(&scene).unwrap();
     assert!(held.lifted_m > 0.08, "lifted only {} m", held.lifted_m);

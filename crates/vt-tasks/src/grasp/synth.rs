@@ -177,8 +177,11 @@ struct Ctx<'a> {
     metric: Metric,
     tscale: TorqueScale,
     /// Cached reach bounds per rounded (yaw, pitch, x, y).
-    reach_cache: std::collections::HashMap<(i64, i64, i64, i64), Option<(f64, f64)>>,
+    reach_cache: std::collections::HashMap<ReachKey, Option<(f64, f64)>>,
 }
+
+/// A palm placement rounded for caching: (yaw, pitch, x, y) in fixed-point units.
+type ReachKey = (i64, i64, i64, i64);
 
 /// Palm-down orientation with the fingers pointing at `yaw` in the object's xy plane:
 /// palm +y up, palm +z (fingers) horizontal.
@@ -281,7 +284,7 @@ impl<'a> Ctx<'a> {
         p: &Params,
         variant: usize,
         palm: &Isometry3<f64>,
-        q: &mut Vec<f64>,
+        q: &mut [f64],
     ) -> (f64, Option<GraspContact>) {
         let idx = self.finger_parts(part);
         let mut prev = 0.0;
