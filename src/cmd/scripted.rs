@@ -31,6 +31,26 @@ pub struct Args {
     /// Seed of the first trial.
     #[arg(long, default_value_t = 0)]
     pub first_seed: u64,
+    /// The executor's script (a TOML file of `ScriptConfig` fields: timing, squeeze, grip
+    /// force control); unset fields keep their defaults.
+    #[arg(long)]
+    pub script: Option<PathBuf>,
+}
+
+/// Reads a `ScriptConfig` TOML file (one-line error naming the file and the field).
+pub fn load_script(path: Option<&std::path::Path>) -> anyhow::Result<ScriptConfig> {
+    let Some(path) = path else {
+        return Ok(ScriptConfig::default());
+    };
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| anyhow::anyhow!("{}: cannot read the script: {e}", path.display()))?;
+    toml::from_str(&text).map_err(|e| {
+        anyhow::anyhow!(
+            "{}: {}",
+            path.display(),
+            e.to_string().lines().last().unwrap_or("not a script").trim()
+        )
+    })
 }
 
 fn objects(arg: &str) -> Vec<String> {
@@ -47,6 +67,7 @@ fn objects(arg: &str) -> Vec<String> {
 /// Runs `scripted` (`with_tables = false`) or `eval-scripted` (`true`).
 pub fn run(args: Args, with_tables: bool) -> anyhow::Result<()> {
     anyhow::ensure!(args.trials > 0, "--trials must be at least 1");
+    let script = load_script(args.script.as_deref())?;
     let shake_on = if with_tables {
         !args.no_shake
     } else {
@@ -77,7 +98,7 @@ pub fn run(args: Args, with_tables: bool) -> anyhow::Result<()> {
         &objs,
         &vt_tasks::SceneConfig::default(),
         &eval,
-        &ScriptConfig::default(),
+        &script,
         shake_on.then_some(&shake),
         &|i, k| bars[i].set_position(k as u64),
     )?;

@@ -88,6 +88,20 @@ impl Part {
         }
     }
 
+    /// The joints of a finger that curl it towards the palm (flexion), as opposed to the
+    /// abduction/rotation joints that place it: the joints a squeeze tightens. Finger J2..J0;
+    /// the thumb's THJ3 (towards the palm), THJ1 and THJ0 (its middle and distal joints).
+    fn flexion_names(self) -> &'static [&'static str] {
+        match self {
+            Part::Thumb => &["THJ3", "THJ1", "THJ0"],
+            Part::Index => &["FFJ2", "FFJ1", "FFJ0"],
+            Part::Middle => &["MFJ2", "MFJ1", "MFJ0"],
+            Part::Ring => &["RFJ2", "RFJ1", "RFJ0"],
+            Part::Little => &["LFJ2", "LFJ1", "LFJ0"],
+            _ => &[],
+        }
+    }
+
     /// (fingertip frame, [distal, middle, proximal] links) of a finger.
     fn finger_links(self) -> Option<(&'static str, [&'static str; 3])> {
         Some(match self {
@@ -126,6 +140,8 @@ pub struct HandLayout {
     pub palm_center: LinkId,
     /// The fingers, thumb first.
     pub fingers: Vec<Finger>,
+    /// The flexion joints of all fingers (see [`HandLayout::is_flexion`]).
+    pub flexion: Vec<JointId>,
 }
 
 impl HandLayout {
@@ -157,7 +173,14 @@ impl HandLayout {
                 links: [link(ls[0])?, link(ls[1])?, link(ls[2])?],
             });
         }
+        let mut flexion = Vec::new();
+        for p in Part::FINGERS {
+            for n in p.flexion_names() {
+                flexion.push(model.joint_id(n).map_err(|_| missing("joint", n))?);
+            }
+        }
         Ok(HandLayout {
+            flexion,
             parts,
             palm: link(Self::PALM)?,
             grasp_point: link("grasp_point")?,
@@ -182,6 +205,12 @@ impl HandLayout {
             .iter()
             .find(|f| f.part == part)
             .expect("only fingers have a finger layout")
+    }
+
+    /// Whether `joint` curls a finger towards the palm (finger J2..J0, thumb THJ3, THJ1, THJ0):
+    /// the joints a grip squeeze tightens; abduction and the thumb's rotation only place.
+    pub fn is_flexion(&self, joint: JointId) -> bool {
+        self.flexion.contains(&joint)
     }
 
     /// The joints of the hand proper (wrist excluded): the 22 finger joints.

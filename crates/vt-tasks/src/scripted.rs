@@ -10,7 +10,7 @@ use crate::hand::{HandLayout, Part};
 use crate::{Result, TaskError};
 use nalgebra::{Isometry3, Translation3};
 use serde::{Deserialize, Serialize};
-use vt_sim::{solve_ik, CommandMode, IkOptions, JointId, RobotModel};
+use vt_sim::{solve_ik, Body, CommandMode, IkOptions, JointId, RobotModel};
 
 /// The script's timing and margins (defaults in brackets).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -29,13 +29,27 @@ pub struct ScriptConfig {
     /// Settling time before lifting (s) [0.2].
     pub settle_s: f64,
     /// Extra closure beyond the reference (first-contact) joint angles (rad) [0.5], added to
-    /// every hand joint that closes (|reference| > 0.05 rad) in its direction of closure: the
+    /// every flexion joint ([`HandLayout::is_flexion`]) that closes (|reference| > 0.05 rad) in
+    /// its direction of closure (abduction and thumb rotation are held where they are): the
     /// overshoot the position servos (kp 1 N·m/rad) turn into grip torque, ~0.5 N·m per joint.
     pub squeeze_rad: f64,
     /// Lift of the palm (m) [0.115]: 10 cm plus the servos' sag under load.
     pub lift_m: f64,
     /// Time to lift (s) [1.0].
     pub lift_s: f64,
+    /// Grip force control (touch feedback) [on]: each finger stops closing once its links
+    /// press on the object with more than `grip_force_n`, and its squeeze (0..`squeeze_rad`)
+    /// is then adjusted so that it presses with `grip_force_n` (the thumb with
+    /// `thumb_force_ratio` times that): balanced forces do not push the object out of the
+    /// hand. Off: every finger closes blindly to its reference angles and squeezes fully.
+    pub grip_control: bool,
+    /// Target normal force per finger on the object (N) [3.0].
+    pub grip_force_n: f64,
+    /// The thumb's target as a multiple of a finger's [2.0]: it opposes several fingers.
+    pub thumb_force_ratio: f64,
+    /// Rate of the squeeze adjustment (fraction of the full squeeze per second at a force
+    /// error of one target) [4.0].
+    pub grip_rate: f64,
 }
 
 impl Default for ScriptConfig {
@@ -50,6 +64,10 @@ impl Default for ScriptConfig {
             squeeze_rad: 0.5,
             lift_m: 0.115,
             lift_s: 1.0,
+            grip_control: true,
+            grip_force_n: 3.0,
+            thumb_force_ratio: 2.0,
+            grip_rate: 4.0,
         }
     }
 }
@@ -68,6 +86,13 @@ pub struct ScriptedGrasp {
     at_grasp: Vec<f32>,
     /// The arm and wrist lifted by `lift_m` (IK), fingers as at the grasp.
     lifted: Vec<f32>,
+    /// Per finger (thumb first): the finger part, its joints, its sensing links.
+    fingers: Vec<(Part, Vec<JointId>, [vt_sim::LinkId; 3])>,
+    /// Grip state per finger: closing progress (0..1) and squeeze level (0..1).
+    progress: Vec<f64>,
+    squeeze: Vec<f64>,
+    /// Time of the previous `act` (s).
+    t_prev: f64,
     name: String,
 }
 
@@ -94,7 +119,16 @@ impl ScriptedGrasp {
             .chain(hand.joints(Part::Wrist))
             .copied()
             .collect();
+        let fingers = hand
+            .fingers
+            .iter()
+            .map(|f| (f.part, hand.joints(f.part).to_vec(), f.links))
+            .collect::<Vec<_>>();
         Ok(ScriptedGrasp {
+            progress: vec![0.0; fingers.len()],
+            squeeze: vec![0.0; fingers.len()],
+            fingers,
+            t_prev: 0.0,
             name: format!("scripted:{}", grasp.object),
             model,
             hand,
@@ -179,6 +213,9 @@ impl GraspPolicy for ScriptedGrasp {
         self.start = obs.q.clone();
         self.pregrasp = q_pre.iter().map(|&v| v as f32).collect();
         self.at_grasp = q_grasp.iter().map(|&v| v as f32).collect();
+        self.progress.iter_mut().for_each(|p| *p = 0.0);
+        self.squeeze.iter_mut().for_each(|p| *p = 0.0);
+        self.t_prev = obs.time;
         Ok(())
     }
 
@@ -201,20 +238,47 @@ impl GraspPolicy for ScriptedGrasp {
             );
         } else {
             cmd.copy_from_slice(&self.at_grasp);
+            let dt = (t - self.t_prev).max(0.0);
             // Close every finger to its reference (first-contact) angles at once, so that they
             // arrive together and no finger pushes the object away alone; then squeeze.
-            let s_close = smooth((t - t_down) / c.close_s);
-            let s_squeeze = smooth((t - t_close) / c.squeeze_s);
-            for &(id, v) in &self.reference {
-                if self.carrier.contains(&id) {
-                    continue;
-                }
-                let extra = if v.abs() > 0.05 {
-                    c.squeeze_rad * v.signum()
+            for (f, (part, joints, links)) in self.fingers.iter().enumerate() {
+                let target = c.grip_force_n
+                    * if *part == Part::Thumb {
+                        c.thumb_force_ratio
+                    } else {
+                        1.0
+                    };
+                let force: f64 = obs
+                    .contacts
+                    .iter()
+                    .filter(|k| links.contains(&k.link) && matches!(k.other, Body::Object(_)))
+                    .map(|k| k.normal_force as f64)
+                    .sum();
+                if c.grip_control {
+                    if force < target {
+                        self.progress[f] = (self.progress[f] + dt / c.close_s).min(1.0);
+                    }
+                    if t >= t_close {
+                        let err = ((target - force) / target).clamp(-1.0, 1.0);
+                        self.squeeze[f] = (self.squeeze[f] + c.grip_rate * err * dt).clamp(0.0, 1.0);
+                    }
                 } else {
-                    0.0
-                };
-                cmd[id.0] = (v * s_close as f64 + extra * s_squeeze as f64) as f32;
+                    self.progress[f] = ((t - t_down) / c.close_s).clamp(0.0, 1.0);
+                    self.squeeze[f] = ((t - t_close) / c.squeeze_s).clamp(0.0, 1.0);
+                }
+                let s_close = smooth(self.progress[f]) as f64;
+                let s_squeeze = smooth(self.squeeze[f]) as f64;
+                for &id in joints {
+                    let Some(&(_, v)) = self.reference.iter().find(|(j, _)| *j == id) else {
+                        continue;
+                    };
+                    let extra = if v.abs() > 0.05 && self.hand.is_flexion(id) {
+                        c.squeeze_rad * v.signum()
+                    } else {
+                        0.0
+                    };
+                    cmd[id.0] = (v * s_close + extra * s_squeeze) as f32;
+                }
             }
             if t >= t_lift {
                 let s = smooth((t - t_lift) / c.lift_s);
@@ -223,6 +287,7 @@ impl GraspPolicy for ScriptedGrasp {
                 }
             }
         }
+        self.t_prev = t;
         Ok(Step::Continue(CommandMode::Position))
     }
 }

@@ -60,7 +60,7 @@ pub struct SynthConfig {
     /// object's ±15° placement noise, ±30° is what ARTx (±25 cm) can still follow.
     pub yaw_half_range_deg: f64,
     /// Half-width of the (x, y) grid of offsets of the hand's grasp point (4 cm below the palm
-    /// centre) from the object's centre of mass (m) [0.03].
+    /// centre) from the object's centre of mass (m) [0.06: elongated objects are held off-centre].
     pub xy_half_range: f64,
     /// Grid step (m) [0.015].
     pub xy_step: f64,
@@ -92,7 +92,7 @@ impl Default for SynthConfig {
             yaw_steps: 5,
             yaw_center_deg: 90.0,
             yaw_half_range_deg: 15.0,
-            xy_half_range: 0.03,
+            xy_half_range: 0.06,
             xy_step: 0.015,
             palm_gaps: vec![0.0, 0.01, 0.02, 0.035, 0.05],
             pitches_deg: vec![0.0, 20.0, 35.0],
@@ -176,12 +176,56 @@ struct Ctx<'a> {
     /// The search metric and the torque scale.
     metric: Metric,
     tscale: TorqueScale,
+    /// The thumb posture that `set_closure` closes to for variant `THUMB_POSTURES.len()`: the
+    /// opposition posture found by inverse kinematics for the candidate at hand.
+    thumb_ik: [f64; 5],
+    /// Sampled thumb postures, and the index of one whose tip lies in each 6 mm voxel of
+    /// the palm frame (the thumb's workspace, [`voxel`]).
+    thumb_samples: Vec<[f64; 5]>,
+    thumb_workspace: std::collections::HashMap<(i32, i32, i32), usize>,
+    /// Surface points of the object with inward normals (object frame).
+    surface: Vec<(Point3<f64>, Vector3<f64>)>,
     /// Cached reach bounds per rounded (yaw, pitch, x, y).
     reach_cache: std::collections::HashMap<ReachKey, Option<(f64, f64)>>,
 }
 
 /// A palm placement rounded for caching: (yaw, pitch, x, y) in fixed-point units.
 type ReachKey = (i64, i64, i64, i64);
+
+/// The 6 mm voxel of a point (palm frame) in the thumb's workspace map.
+fn voxel(p: &Vector3<f64>) -> (i32, i32, i32) {
+    let v = |x: f64| (x / 0.006).floor() as i32;
+    (v(p.x), v(p.y), v(p.z))
+}
+
+/// Samples the thumb's postures (seeded, uniform within its joint limits) and maps each voxel
+/// its tip reaches (palm frame) to one sample (the first drawn).
+fn thumb_workspace(
+    model: &RobotModel,
+    hand: &HandLayout,
+    samples: usize,
+) -> (Vec<[f64; 5]>, std::collections::HashMap<(i32, i32, i32), usize>) {
+    let thumb = hand.joints(Part::Thumb);
+    let limits = model.dof_limits();
+    let tip = hand.finger(Part::Thumb).tip;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let mut q = vec![0.0; model.num_dofs()];
+    let mut postures = Vec::with_capacity(samples);
+    let mut map = std::collections::HashMap::new();
+    for i in 0..samples {
+        let mut posture = [0.0; 5];
+        for (v, id) in posture.iter_mut().zip(thumb) {
+            let (lo, hi) = limits[id.0];
+            *v = if lo < hi { rng.gen_range(lo..hi) } else { lo };
+            q[id.0] = *v;
+        }
+        let fk = model.forward_kinematics(&q);
+        let at = (fk[hand.palm.0].inverse() * fk[tip.0]).translation.vector;
+        map.entry(voxel(&at)).or_insert(i);
+        postures.push(posture);
+    }
+    (postures, map)
+}
 
 /// Palm-down orientation with the fingers pointing at `yaw` in the object's xy plane:
 /// palm +y up, palm +z (fingers) horizontal.
@@ -227,7 +271,8 @@ impl<'a> Ctx<'a> {
         let j = self.hand.joints(part);
         match part {
             Part::Thumb => {
-                for (id, v) in j.iter().zip(THUMB_POSTURES[variant]) {
+                let posture = THUMB_POSTURES.get(variant).unwrap_or(&self.thumb_ik);
+                for (id, v) in j.iter().zip(posture) {
                     q[id.0] = v * c;
                 }
             }
@@ -407,6 +452,53 @@ impl<'a> Ctx<'a> {
         self.top
     }
 
+    /// Thumb postures opposing the fingers' contacts `row` (closures and contacts of index,
+    /// middle, ring, little): surface points of the object whose inward normal opposes the
+    /// fingers' mean push, and that the thumb tip reaches (a lookup in the sampled thumb
+    /// workspace), ranked by opposition; each of the best few gives the posture of the sample
+    /// that reaches it, closed to first contact like the fixed postures.
+    /// Returns (posture, closure, contact, variant label) for each that touches.
+    fn opposing_thumbs(
+        &mut self,
+        p: &Params,
+        palm: &Isometry3<f64>,
+        q: &[f64],
+        row: &[(f64, Option<GraspContact>)],
+    ) -> Vec<([f64; 5], f64, Option<GraspContact>, usize)> {
+        let cs: Vec<&GraspContact> = row.iter().filter_map(|r| r.1.as_ref()).collect();
+        if cs.len() < 2 {
+            return Vec::new();
+        }
+        let push = cs.iter().map(|c| c.normal).sum::<Vector3<f64>>();
+        let Some(dir) = push.try_normalize(1e-9) else {
+            return Vec::new();
+        };
+        let inv = palm.inverse();
+        let mut targets: Vec<(f64, usize)> = Vec::new();
+        for (pt, n_in) in &self.surface {
+            let opposition = -n_in.dot(&dir);
+            if opposition < 0.5 || pt.z < self.table_z + 0.008 {
+                continue;
+            }
+            let local = inv * pt;
+            if let Some(&sample) = self.thumb_workspace.get(&voxel(&local.coords)) {
+                targets.push((opposition, sample));
+            }
+        }
+        targets.sort_by(|a, b| b.0.total_cmp(&a.0));
+        targets.dedup_by_key(|t| t.1);
+        let mut out = Vec::new();
+        for &(_, sample) in targets.iter().take(3) {
+            self.thumb_ik = self.thumb_samples[sample];
+            let mut qq = q.to_vec();
+            let (c, contact) = self.close(Part::Thumb, p, THUMB_POSTURES.len(), palm, &mut qq);
+            if contact.is_some() {
+                out.push((self.thumb_ik, c, contact, THUMB_POSTURES.len()));
+            }
+        }
+        out
+    }
+
     fn evaluate(&mut self, p: Params) -> Option<Candidate> {
         let rot = palm_rotation(p.yaw, p.pitch);
         let q = vec![0.0; self.model.num_dofs()];
@@ -485,19 +577,27 @@ impl<'a> Ctx<'a> {
             }
             finger_res.push(row);
         }
-        let mut thumb_res = Vec::new();
+        // The thumb: each fixed posture (independent of the fingers) ...
+        let mut thumb_res: Vec<([f64; 5], f64, Option<GraspContact>, usize)> = Vec::new();
         for t in 0..THUMB_POSTURES.len() {
             let mut qq = q.clone();
-            thumb_res.push(self.close(Part::Thumb, &p, t, &palm, &mut qq));
+            let (c, contact) = self.close(Part::Thumb, &p, t, &palm, &mut qq);
+            thumb_res.push((THUMB_POSTURES[t], c, contact, t));
+        }
+        // ... and, per finger synergy, the posture opposing the fingers: the thumb tip aimed
+        // by inverse kinematics at the far side of the object along the fingers' mean push.
+        let mut opposed = Vec::new();
+        for row in &finger_res {
+            opposed.push(self.opposing_thumbs(&p, &palm, &q, row));
         }
         let palm_name = self.model.links[self.hand.palm.0].name.clone();
         // Rank the combinations by a cheap proxy (contacts, and how well their normals
-        // balance), then measure ε on the two most promising only: the exact hull costs ms.
-        let mut combos: Vec<(f64, usize, usize, Vec<GraspContact>)> = Vec::new();
+        // balance), then measure ε on the few most promising only: the exact hull costs ms.
+        let mut combos: Vec<(f64, usize, [f64; 5], f64, usize, Vec<GraspContact>)> = Vec::new();
         for (s, row) in finger_res.iter().enumerate() {
-            for (t, th) in thumb_res.iter().enumerate() {
+            for th in thumb_res.iter().chain(opposed[s].iter()) {
                 let mut cs = contacts.clone();
-                cs.extend(th.1.clone());
+                cs.extend(th.2.clone());
                 cs.extend(row.iter().filter_map(|r| r.1.clone()));
                 if cs.len() < 2 {
                     continue;
@@ -505,13 +605,13 @@ impl<'a> Ctx<'a> {
                 let balance =
                     cs.iter().map(|c| c.normal).sum::<Vector3<f64>>().norm() / cs.len() as f64;
                 let n = cs.iter().filter(|c| c.link != palm_name).count() as f64;
-                let thumb = if th.1.is_some() { 1.0 } else { 0.0 };
-                combos.push((n + 2.0 * thumb - 2.0 * balance, s, t, cs));
+                let thumb = if th.2.is_some() { 1.0 } else { 0.0 };
+                combos.push((n + 2.0 * thumb - 2.0 * balance, s, th.0, th.1, th.3, cs));
             }
         }
         combos.sort_by(|a, b| b.0.total_cmp(&a.0));
         let mut best: Option<Candidate> = None;
-        for (_, s, t, cs) in combos.into_iter().take(2) {
+        for (_, s, posture, c_thumb, t, cs) in combos.into_iter().take(3) {
             let qc: Vec<crate::quality::GraspContact> = cs
                 .iter()
                 .map(|c| crate::quality::GraspContact::new(c.point, c.normal))
@@ -541,7 +641,9 @@ impl<'a> Ctx<'a> {
                 for (k, &f) in fingers.iter().enumerate() {
                     self.set_closure(f, row[k].0, &p, s, &mut qq);
                 }
-                self.set_closure(Part::Thumb, thumb_res[t].0, &p, t, &mut qq);
+                for (id, v) in self.hand.joints(Part::Thumb).iter().zip(posture) {
+                    qq[id.0] = v * c_thumb;
+                }
                 best = Some(Candidate {
                     params: p,
                     synergy: s,
@@ -570,6 +672,7 @@ pub fn synthesize_candidates(
 ) -> Result<Vec<ReferenceGrasp>> {
     let field = ObjectField::new(object);
     let com = object.center_of_mass();
+    let (thumb_samples, thumb_workspace) = thumb_workspace(model, hand, 30_000);
     let mut prims = Vec::new();
     hand_primitives(model, &vec![0.0; model.num_dofs()], hand.palm, &mut prims);
     let probes = prims.iter().map(|p| probe_points(&p.shape)).collect();
@@ -595,6 +698,16 @@ pub fn synthesize_candidates(
         carrier,
         q_start: crate::GraspScene::default_initial_q(model, hand),
         reach_cache: Default::default(),
+        thumb_ik: [0.0; 5],
+        thumb_samples,
+        thumb_workspace,
+        surface: object
+            .surface_points(0.004)
+            .into_iter()
+            // Points of a part inside another part are not on the compound's surface.
+            .filter(|pt| field.sdf(pt).abs() < 1e-3)
+            .map(|pt| (pt, -field.normal(&pt)))
+            .collect(),
         top: object
             .surface_points(0.005)
             .iter()
