@@ -59,7 +59,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             &mut sim,
             &scene.hand,
             &mut policy,
-            &EvalConfig::default(),
+            &EvalConfig {
+                object_com: vt_tasks::object_com(&scene),
+                ..Default::default()
+            },
             args.seed,
             None,
         )?;

@@ -75,6 +75,11 @@ pub struct EvalConfig {
     pub trials: usize,
     /// Seed of the first trial (default: 0).
     pub first_seed: u64,
+    /// The point of the object (object frame, m) whose height is the object's height: its
+    /// centre of mass (the runners set it from the object's spec; default: the frame origin).
+    /// An object lifted by one end and hanging from it has not been lifted by the distance its
+    /// frame origin rose.
+    pub object_com: [f32; 3],
 }
 
 impl Default for EvalConfig {
@@ -89,6 +94,7 @@ impl Default for EvalConfig {
             contact_gap_s: 0.1,
             trials: 50,
             first_seed: 0,
+            object_com: [0.0; 3],
         }
     }
 }
@@ -172,10 +178,13 @@ struct Episode<'a, S: Simulator> {
     obs: Observation,
     commands: Vec<f32>,
     mode: CommandMode,
+    /// The object's centre of mass (object frame) and its height at rest (world z).
+    com: nalgebra::Point3<f32>,
+    com_rest_z: f32,
 }
 
 impl<'a, S: Simulator> Episode<'a, S> {
-    fn new(sim: &'a mut S, hand: &'a HandLayout, seed: u64) -> Result<Self> {
+    fn new(sim: &'a mut S, hand: &'a HandLayout, seed: u64, com: [f32; 3]) -> Result<Self> {
         sim.reset(seed)?;
         let n = sim.model().num_dofs();
         let mut q = vec![0.0; n];
@@ -190,7 +199,10 @@ impl<'a, S: Simulator> Episode<'a, S> {
             contacts: Vec::with_capacity(64),
             q: q.clone(),
         };
+        let com = nalgebra::Point3::from(com);
         Ok(Episode {
+            com_rest_z: (object_pose * com).z,
+            com,
             sim,
             hand,
             obs,
@@ -217,8 +229,9 @@ impl<'a, S: Simulator> Episode<'a, S> {
         Ok(())
     }
 
+    /// Rise of the object's centre of mass above its rest height (m).
     fn rise(&self) -> f64 {
-        (self.obs.object_pose.translation.z - self.obs.object_rest_z) as f64
+        ((self.obs.object_pose * self.com).z - self.com_rest_z) as f64
     }
 
     fn touching(&self) -> bool {
@@ -249,7 +262,7 @@ pub fn run_trial<S: Simulator, P: GraspPolicy + ?Sized>(
     seed: u64,
     shake: Option<(&ShakeConfig, usize)>,
 ) -> Result<(TrialResult, Option<ShakeResult>)> {
-    let mut ep = Episode::new(sim, hand, seed)?;
+    let mut ep = Episode::new(sim, hand, seed, cfg.object_com)?;
     let dt_ctrl = ep.sim.dt() as f64 * cfg.control_steps as f64;
     let mut max_rise: f64 = 0.0;
     let fail = |why: String, max_rise: f64, held: f64| {

@@ -15,6 +15,12 @@ pub fn grasp_path(object: &str) -> std::path::PathBuf {
     asset_path(format!("grasps/{object}.toml"))
 }
 
+/// The object's centre of mass in its frame (what the harness measures the lift at).
+pub fn object_com(scene: &GraspScene) -> [f32; 3] {
+    let c = scene.object.center_of_mass();
+    [c.x as f32, c.y as f32, c.z as f32]
+}
+
 /// A full evaluation of one method over objects.
 #[derive(Debug, Clone, Serialize)]
 pub struct EvalReport {
@@ -53,7 +59,11 @@ pub fn eval_scripted(
                 script.clone(),
             )?;
             let mut sim = RapierSim::new(scene.spec.clone())?;
-            let r = evaluate_object(&mut sim, &scene.hand, &mut policy, eval_cfg, shake, |k| {
+            let eval_cfg = EvalConfig {
+                object_com: object_com(&scene),
+                ..eval_cfg.clone()
+            };
+            let r = evaluate_object(&mut sim, &scene.hand, &mut policy, &eval_cfg, shake, |k| {
                 progress(i, k)
             })?;
             Ok((scene.object.name.clone(), r))
@@ -86,7 +96,10 @@ pub fn select_by_physics(
     script: &ScriptConfig,
 ) -> Result<(ReferenceGrasp, Vec<usize>)> {
     let scene = GraspScene::new(scene_cfg, object, None)?;
-    let eval = EvalConfig::default();
+    let eval = EvalConfig {
+        object_com: object_com(&scene),
+        ..EvalConfig::default()
+    };
     let mut sim = RapierSim::new(scene.spec.clone())?;
     let mut counts = Vec::new();
     let mut best: Option<(usize, usize)> = None;

@@ -43,9 +43,11 @@ pub struct ScriptConfig {
     /// `thumb_force_ratio` times that): balanced forces do not push the object out of the
     /// hand. Off: every finger closes blindly to its reference angles and squeezes fully.
     pub grip_control: bool,
-    /// Target normal force per finger on the object (N) [3.0].
+    /// Target normal force per finger on the object (N) [10.0: 3 N lets the 0.18 kg ball slip
+    /// out within the 5 s hold in 3 of 10 trials; 6 and 10 N hold it in 10 of 10].
     pub grip_force_n: f64,
-    /// The thumb's target as a multiple of a finger's [2.0]: it opposes several fingers.
+    /// The thumb's target as a multiple of a finger's [1.0]; the thumb opposes several
+    /// fingers, but the squeeze limit caps what it can add anyway.
     pub thumb_force_ratio: f64,
     /// Rate of the squeeze adjustment (fraction of the full squeeze per second at a force
     /// error of one target) [4.0].
@@ -65,8 +67,8 @@ impl Default for ScriptConfig {
             lift_m: 0.115,
             lift_s: 1.0,
             grip_control: true,
-            grip_force_n: 3.0,
-            thumb_force_ratio: 2.0,
+            grip_force_n: 10.0,
+            thumb_force_ratio: 1.0,
             grip_rate: 4.0,
         }
     }

@@ -80,7 +80,7 @@ pub struct SynthConfig {
     pub refine_iterations: usize,
     /// How many of the grid's best candidates are refined [4].
     pub refine_seeds: usize,
-    /// How many distinct candidates [`synthesize_candidates`] returns [30].
+    /// How many distinct candidates [`synthesize_candidates`] returns [60].
     pub candidates: usize,
     /// Seed of the refinement [0].
     pub seed: u64,
@@ -100,7 +100,7 @@ impl Default for SynthConfig {
             search_cone_edges: 4,
             refine_iterations: 60,
             refine_seeds: 4,
-            candidates: 30,
+            candidates: 60,
             seed: 0,
         }
     }
@@ -185,6 +185,8 @@ struct Ctx<'a> {
     thumb_workspace: std::collections::HashMap<(i32, i32, i32), usize>,
     /// Surface points of the object with inward normals (object frame).
     surface: Vec<(Point3<f64>, Vector3<f64>)>,
+    /// The scene's placement noise (m, rad): a kept grasp must be reachable at its extremes.
+    placement_noise: (f64, f64),
     /// Cached reach bounds per rounded (yaw, pitch, x, y).
     reach_cache: std::collections::HashMap<ReachKey, Option<(f64, f64)>>,
 }
@@ -447,6 +449,47 @@ impl<'a> Ctx<'a> {
         v
     }
 
+    /// Whether the arm reaches the grasp `palm` (object frame), and 12 cm above it (the lift),
+    /// with the object at each extreme of the placement noise (x, y ± noise, yaw ± noise).
+    fn reachable_under_noise(&self, palm: &Isometry3<f64>) -> bool {
+        let (dxy, dyaw) = self.placement_noise;
+        let opts = vt_sim::IkOptions {
+            orientation_weight: 1.0,
+            ..Default::default()
+        };
+        for (sx, sy, syaw) in [
+            (1.0, 1.0, 1.0),
+            (1.0, -1.0, -1.0),
+            (-1.0, 1.0, -1.0),
+            (-1.0, -1.0, 1.0),
+            (1.0, 1.0, -1.0),
+            (-1.0, -1.0, -1.0),
+            (1.0, -1.0, 1.0),
+            (-1.0, 1.0, 1.0),
+        ] {
+            let shift = Isometry3::from_parts(
+                Translation3::new(sx * dxy, sy * dxy, 0.0),
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), syaw * dyaw),
+            );
+            let at = self.object_world * shift * palm;
+            for lift in [0.0, 0.12] {
+                let target = Translation3::new(0.0, 0.0, lift) * at;
+                let sol = vt_sim::solve_ik(
+                    self.model,
+                    self.hand.palm,
+                    &target,
+                    &self.q_start,
+                    &self.carrier,
+                    &opts,
+                );
+                if sol.position_error > 1e-3 || sol.orientation_error > 0.01 {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+
     /// Highest point of the object (object frame z, m).
     fn field_top(&self) -> f64 {
         self.top
@@ -698,6 +741,7 @@ pub fn synthesize_candidates(
         carrier,
         q_start: crate::GraspScene::default_initial_q(model, hand),
         reach_cache: Default::default(),
+        placement_noise: (scene.object_xy_noise, scene.object_yaw_noise),
         thumb_ik: [0.0; 5],
         thumb_samples,
         thumb_workspace,
@@ -792,19 +836,26 @@ pub fn synthesize_candidates(
         pool.push(best);
     }
     pool.sort_by(|a, b| b.score.total_cmp(&a.score));
-    // Keep distinct candidates (palm poses at least 5 mm or 5° apart), best first.
+    // Keep distinct candidates (palm poses at least 5 mm or 5° apart) that the arm reaches
+    // wherever the scene's noise puts the object, best first.
+    // (If none is, the best ones are kept anyway: the physics check will tell.)
     let mut kept: Vec<Candidate> = Vec::new();
-    for c in pool {
-        let distinct = kept.iter().all(|k| {
-            (k.palm.translation.vector - c.palm.translation.vector).norm() > 0.005
-                || k.palm.rotation.angle_to(&c.palm.rotation) > 5f64.to_radians()
-                || k.synergy != c.synergy
-                || k.thumb != c.thumb
-        });
-        if distinct {
-            kept.push(c);
+    for robust_only in [true, false] {
+        for c in &pool {
+            let distinct = kept.iter().all(|k| {
+                (k.palm.translation.vector - c.palm.translation.vector).norm() > 0.005
+                    || k.palm.rotation.angle_to(&c.palm.rotation) > 5f64.to_radians()
+                    || k.synergy != c.synergy
+                    || k.thumb != c.thumb
+            });
+            if distinct && (!robust_only || ctx.reachable_under_noise(&c.palm)) {
+                kept.push(c.clone());
+            }
+            if kept.len() >= cfg.candidates.max(1) {
+                break;
+            }
         }
-        if kept.len() >= cfg.candidates.max(1) {
+        if !kept.is_empty() {
             break;
         }
     }
