@@ -262,7 +262,8 @@ impl GraspPolicy for ScriptedGrasp {
                     }
                     if t >= t_close {
                         let err = ((target - force) / target).clamp(-1.0, 1.0);
-                        self.squeeze[f] = (self.squeeze[f] + c.grip_rate * err * dt).clamp(0.0, 1.0);
+                        self.squeeze[f] =
+                            (self.squeeze[f] + c.grip_rate * err * dt).clamp(0.0, 1.0);
                     }
                 } else {
                     self.progress[f] = ((t - t_down) / c.close_s).clamp(0.0, 1.0);

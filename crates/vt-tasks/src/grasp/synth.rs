@@ -182,7 +182,7 @@ struct Ctx<'a> {
     /// Sampled thumb postures, and the index of one whose tip lies in each 6 mm voxel of
     /// the palm frame (the thumb's workspace, [`voxel`]).
     thumb_samples: Vec<[f64; 5]>,
-    thumb_workspace: std::collections::HashMap<(i32, i32, i32), usize>,
+    thumb_workspace: VoxelMap,
     /// Surface points of the object with inward normals (object frame).
     surface: Vec<(Point3<f64>, Vector3<f64>)>,
     /// The scene's placement noise (m, rad): a kept grasp must be reachable at its extremes.
@@ -193,6 +193,19 @@ struct Ctx<'a> {
 
 /// A palm placement rounded for caching: (yaw, pitch, x, y) in fixed-point units.
 type ReachKey = (i64, i64, i64, i64);
+
+/// Voxel → index of a thumb posture whose tip lies in it.
+type VoxelMap = std::collections::HashMap<(i32, i32, i32), usize>;
+
+/// A thumb posture tried by the search: closed by `closure` (0..1) to first `contact`;
+/// `variant` indexes [`THUMB_POSTURES`], or is its length for a workspace posture.
+#[derive(Debug, Clone)]
+struct ThumbOption {
+    posture: [f64; 5],
+    closure: f64,
+    contact: Option<GraspContact>,
+    variant: usize,
+}
 
 /// The 6 mm voxel of a point (palm frame) in the thumb's workspace map.
 fn voxel(p: &Vector3<f64>) -> (i32, i32, i32) {
@@ -206,7 +219,7 @@ fn thumb_workspace(
     model: &RobotModel,
     hand: &HandLayout,
     samples: usize,
-) -> (Vec<[f64; 5]>, std::collections::HashMap<(i32, i32, i32), usize>) {
+) -> (Vec<[f64; 5]>, VoxelMap) {
     let thumb = hand.joints(Part::Thumb);
     let limits = model.dof_limits();
     let tip = hand.finger(Part::Thumb).tip;
@@ -500,14 +513,14 @@ impl<'a> Ctx<'a> {
     /// fingers' mean push, and that the thumb tip reaches (a lookup in the sampled thumb
     /// workspace), ranked by opposition; each of the best few gives the posture of the sample
     /// that reaches it, closed to first contact like the fixed postures.
-    /// Returns (posture, closure, contact, variant label) for each that touches.
+    /// Returns those that touch.
     fn opposing_thumbs(
         &mut self,
         p: &Params,
         palm: &Isometry3<f64>,
         q: &[f64],
         row: &[(f64, Option<GraspContact>)],
-    ) -> Vec<([f64; 5], f64, Option<GraspContact>, usize)> {
+    ) -> Vec<ThumbOption> {
         let cs: Vec<&GraspContact> = row.iter().filter_map(|r| r.1.as_ref()).collect();
         if cs.len() < 2 {
             return Vec::new();
@@ -534,9 +547,15 @@ impl<'a> Ctx<'a> {
         for &(_, sample) in targets.iter().take(3) {
             self.thumb_ik = self.thumb_samples[sample];
             let mut qq = q.to_vec();
-            let (c, contact) = self.close(Part::Thumb, p, THUMB_POSTURES.len(), palm, &mut qq);
+            let (closure, contact) =
+                self.close(Part::Thumb, p, THUMB_POSTURES.len(), palm, &mut qq);
             if contact.is_some() {
-                out.push((self.thumb_ik, c, contact, THUMB_POSTURES.len()));
+                out.push(ThumbOption {
+                    posture: self.thumb_ik,
+                    closure,
+                    contact,
+                    variant: THUMB_POSTURES.len(),
+                });
             }
         }
         out
@@ -621,14 +640,18 @@ impl<'a> Ctx<'a> {
             finger_res.push(row);
         }
         // The thumb: each fixed posture (independent of the fingers) ...
-        let mut thumb_res: Vec<([f64; 5], f64, Option<GraspContact>, usize)> = Vec::new();
-        for t in 0..THUMB_POSTURES.len() {
+        let mut thumb_res: Vec<ThumbOption> = Vec::new();
+        for (t, posture) in THUMB_POSTURES.iter().enumerate() {
             let mut qq = q.clone();
-            let (c, contact) = self.close(Part::Thumb, &p, t, &palm, &mut qq);
-            thumb_res.push((THUMB_POSTURES[t], c, contact, t));
+            let (closure, contact) = self.close(Part::Thumb, &p, t, &palm, &mut qq);
+            thumb_res.push(ThumbOption {
+                posture: *posture,
+                closure,
+                contact,
+                variant: t,
+            });
         }
-        // ... and, per finger synergy, the posture opposing the fingers: the thumb tip aimed
-        // by inverse kinematics at the far side of the object along the fingers' mean push.
+        // ... and, per finger synergy, postures opposing the fingers (workspace lookup).
         let mut opposed = Vec::new();
         for row in &finger_res {
             opposed.push(self.opposing_thumbs(&p, &palm, &q, row));
@@ -636,11 +659,11 @@ impl<'a> Ctx<'a> {
         let palm_name = self.model.links[self.hand.palm.0].name.clone();
         // Rank the combinations by a cheap proxy (contacts, and how well their normals
         // balance), then measure ε on the few most promising only: the exact hull costs ms.
-        let mut combos: Vec<(f64, usize, [f64; 5], f64, usize, Vec<GraspContact>)> = Vec::new();
+        let mut combos: Vec<(f64, usize, &ThumbOption, Vec<GraspContact>)> = Vec::new();
         for (s, row) in finger_res.iter().enumerate() {
             for th in thumb_res.iter().chain(opposed[s].iter()) {
                 let mut cs = contacts.clone();
-                cs.extend(th.2.clone());
+                cs.extend(th.contact.clone());
                 cs.extend(row.iter().filter_map(|r| r.1.clone()));
                 if cs.len() < 2 {
                     continue;
@@ -648,13 +671,13 @@ impl<'a> Ctx<'a> {
                 let balance =
                     cs.iter().map(|c| c.normal).sum::<Vector3<f64>>().norm() / cs.len() as f64;
                 let n = cs.iter().filter(|c| c.link != palm_name).count() as f64;
-                let thumb = if th.2.is_some() { 1.0 } else { 0.0 };
-                combos.push((n + 2.0 * thumb - 2.0 * balance, s, th.0, th.1, th.3, cs));
+                let thumb = if th.contact.is_some() { 1.0 } else { 0.0 };
+                combos.push((n + 2.0 * thumb - 2.0 * balance, s, th, cs));
             }
         }
         combos.sort_by(|a, b| b.0.total_cmp(&a.0));
         let mut best: Option<Candidate> = None;
-        for (_, s, posture, c_thumb, t, cs) in combos.into_iter().take(3) {
+        for (_, s, th, cs) in combos.into_iter().take(3) {
             let qc: Vec<crate::quality::GraspContact> = cs
                 .iter()
                 .map(|c| crate::quality::GraspContact::new(c.point, c.normal))
@@ -684,13 +707,13 @@ impl<'a> Ctx<'a> {
                 for (k, &f) in fingers.iter().enumerate() {
                     self.set_closure(f, row[k].0, &p, s, &mut qq);
                 }
-                for (id, v) in self.hand.joints(Part::Thumb).iter().zip(posture) {
-                    qq[id.0] = v * c_thumb;
+                for (id, v) in self.hand.joints(Part::Thumb).iter().zip(th.posture) {
+                    qq[id.0] = v * th.closure;
                 }
                 best = Some(Candidate {
                     params: p,
                     synergy: s,
-                    thumb: t,
+                    thumb: th.variant,
                     palm,
                     q: qq,
                     contacts: cs,
