@@ -48,7 +48,11 @@ pub fn load_script(path: Option<&std::path::Path>) -> anyhow::Result<ScriptConfi
         anyhow::anyhow!(
             "{}: {}",
             path.display(),
-            e.to_string().lines().last().unwrap_or("not a script").trim()
+            e.to_string()
+                .lines()
+                .last()
+                .unwrap_or("not a script")
+                .trim()
         )
     })
 }
