@@ -32,6 +32,10 @@ pub enum Sub {
         /// placements (seeds 1000…); 0 skips the check and keeps the best geometric grasp.
         #[arg(long, default_value_t = 4)]
         physics_trials: usize,
+        /// How many ranked candidates the physics check may try (the synthesis default if
+        /// unset).
+        #[arg(long)]
+        candidates: Option<usize>,
     },
 }
 
@@ -44,6 +48,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             seed,
             json,
             physics_trials,
+            candidates,
         } => {
             let objects: Vec<String> = if object == "all" {
                 vt_tasks::PAPER_OBJECTS
@@ -55,9 +60,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             };
             let model = vt_sim::load_urdf(vt_tasks::default_urdf())?;
             let hand = vt_tasks::HandLayout::new(&model)?;
+            let defaults = SynthConfig::default();
             let cfg = SynthConfig {
                 seed,
-                ..Default::default()
+                candidates: candidates.unwrap_or(defaults.candidates).max(1),
+                ..defaults
             };
             let mut summary = serde_json::Map::new();
             for name in objects {
