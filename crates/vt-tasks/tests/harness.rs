@@ -44,6 +44,12 @@ impl GraspPolicy for TestPolicy {
 /// A dummy world: the object hangs 1 cm under the grasp point; it attaches to the palm once the
 /// index finger closes, and (optionally) detaches at `drop_at` seconds.
 fn world(drop_at: Option<f64>) -> (ScriptedSim, HandLayout) {
+    world_with(drop_at, false)
+}
+
+/// As [`world`]; with `swing`, the object turns 90° about its y axis as it is caught (an object
+/// picked up by one end swinging down to hang from it): its +x axis then points down.
+fn world_with(drop_at: Option<f64>, swing: bool) -> (ScriptedSim, HandLayout) {
     let model = vt_sim::load_urdf(default_urdf()).unwrap();
     let hand = HandLayout::new(&model).unwrap();
     let mut q = vec![0.0; model.num_dofs()];
@@ -66,6 +72,14 @@ fn world(drop_at: Option<f64>) -> (ScriptedSim, HandLayout) {
             s.set_contacts(vec![]);
         }
         if q[ffj2] > 0.5 && s.attached_to(ObjectId(0)).is_none() && !*dropped.lock().unwrap() {
+            if swing {
+                let mut pose = s.object_pose(ObjectId(0));
+                pose.rotation = nalgebra::UnitQuaternion::from_axis_angle(
+                    &Vector3::y_axis(),
+                    std::f32::consts::FRAC_PI_2,
+                );
+                s.set_object_pose(ObjectId(0), pose);
+            }
             s.attach_object(ObjectId(0), Some(palm));
             let p = s.object_pose(ObjectId(0)).translation.vector;
             s.set_contacts(vec![Contact {
@@ -111,6 +125,29 @@ fn a_lift_and_hold_succeeds() {
     let (r, _) = run_trial(&mut sim, &hand, &mut p, &cfg(), 0, None).unwrap();
     assert!(r.success, "{r:?}");
     assert!(r.max_rise_m >= 0.10 && r.held_s >= 1.0, "{r:?}");
+}
+
+/// The lift is measured at the object's centre of mass: an object whose frame origin rises 12 cm
+/// while its centre of mass (10 cm along its x axis, swung to point down) rises only 2 cm has not
+/// been lifted 10 cm.
+#[test]
+fn the_lift_is_measured_at_the_centre_of_mass() {
+    let (mut sim, hand) = world_with(None, true);
+    let mut p = policy(&hand, 0.17);
+    let (r, _) = run_trial(&mut sim, &hand, &mut p, &cfg(), 0, None).unwrap();
+    assert!(r.success, "origin as the measured point: {r:?}");
+    let (mut sim, hand) = world_with(None, true);
+    let at_com = EvalConfig {
+        object_com: [0.1, 0.0, 0.0],
+        ..cfg()
+    };
+    let (r, _) = run_trial(&mut sim, &hand, &mut p, &at_com, 0, None).unwrap();
+    assert!(!r.success, "{r:?}");
+    assert!(
+        r.failure.as_deref().unwrap_or("").contains("lifted only"),
+        "{r:?}"
+    );
+    assert!(r.max_rise_m < 0.05, "{r:?}");
 }
 
 #[test]
