@@ -59,10 +59,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             &mut sim,
             &scene.hand,
             &mut policy,
-            &EvalConfig {
-                object_com: vt_tasks::object_com(&scene),
-                ..Default::default()
-            },
+            &vt_tasks::eval_config_for(&scene, &EvalConfig::default()),
             args.seed,
             None,
         )?;

@@ -80,6 +80,13 @@ pub struct EvalConfig {
     /// An object lifted by one end and hanging from it has not been lifted by the distance its
     /// frame origin rose.
     pub object_com: [f32; 3],
+    /// Points of the object's surface (object frame, m; the runners set them from the
+    /// object's spec; default: none, not checked): during the hold the lowest of them must stay
+    /// `off_table_m` above where the lowest was at rest, so that an object levered up at one
+    /// end and still leaning on the table is not counted as held.
+    pub object_points: Vec<[f32; 3]>,
+    /// See `object_points` (m) (default: 0.02).
+    pub off_table_m: f64,
 }
 
 impl Default for EvalConfig {
@@ -95,6 +102,8 @@ impl Default for EvalConfig {
             trials: 50,
             first_seed: 0,
             object_com: [0.0; 3],
+            object_points: Vec::new(),
+            off_table_m: 0.02,
         }
     }
 }
@@ -181,10 +190,13 @@ struct Episode<'a, S: Simulator> {
     /// The object's centre of mass (object frame) and its height at rest (world z).
     com: nalgebra::Point3<f32>,
     com_rest_z: f32,
+    /// The object's surface points (object frame) and the lowest one's height at rest.
+    points: Vec<nalgebra::Point3<f32>>,
+    lowest_rest_z: f32,
 }
 
 impl<'a, S: Simulator> Episode<'a, S> {
-    fn new(sim: &'a mut S, hand: &'a HandLayout, seed: u64, com: [f32; 3]) -> Result<Self> {
+    fn new(sim: &'a mut S, hand: &'a HandLayout, seed: u64, cfg: &EvalConfig) -> Result<Self> {
         sim.reset(seed)?;
         let n = sim.model().num_dofs();
         let mut q = vec![0.0; n];
@@ -199,10 +211,18 @@ impl<'a, S: Simulator> Episode<'a, S> {
             contacts: Vec::with_capacity(64),
             q: q.clone(),
         };
-        let com = nalgebra::Point3::from(com);
+        let com = nalgebra::Point3::from(cfg.object_com);
+        let points: Vec<nalgebra::Point3<f32>> = cfg
+            .object_points
+            .iter()
+            .map(|&p| nalgebra::Point3::from(p))
+            .collect();
+        let lowest_rest_z = lowest(&object_pose, &points);
         Ok(Episode {
             com_rest_z: (object_pose * com).z,
             com,
+            points,
+            lowest_rest_z,
             sim,
             hand,
             obs,
@@ -229,6 +249,15 @@ impl<'a, S: Simulator> Episode<'a, S> {
         Ok(())
     }
 
+    /// Rise of the object's lowest surface point above the lowest at rest (m; +∞ without
+    /// points).
+    fn clearance(&self) -> f64 {
+        if self.points.is_empty() {
+            return f64::INFINITY;
+        }
+        (lowest(&self.obs.object_pose, &self.points) - self.lowest_rest_z) as f64
+    }
+
     /// Rise of the object's centre of mass above its rest height (m).
     fn rise(&self) -> f64 {
         ((self.obs.object_pose * self.com).z - self.com_rest_z) as f64
@@ -253,6 +282,14 @@ impl<'a, S: Simulator> Episode<'a, S> {
     }
 }
 
+/// World height of the lowest of `points` (object frame) at `pose` (+∞ if none).
+fn lowest(pose: &Isometry3<f32>, points: &[nalgebra::Point3<f32>]) -> f32 {
+    points
+        .iter()
+        .map(|p| (pose * p).z)
+        .fold(f32::INFINITY, f32::min)
+}
+
 /// Runs one trial and, if `shake` is given and the trial succeeds, shakes the grasp afterwards.
 pub fn run_trial<S: Simulator, P: GraspPolicy + ?Sized>(
     sim: &mut S,
@@ -262,7 +299,7 @@ pub fn run_trial<S: Simulator, P: GraspPolicy + ?Sized>(
     seed: u64,
     shake: Option<(&ShakeConfig, usize)>,
 ) -> Result<(TrialResult, Option<ShakeResult>)> {
-    let mut ep = Episode::new(sim, hand, seed, cfg.object_com)?;
+    let mut ep = Episode::new(sim, hand, seed, cfg)?;
     let dt_ctrl = ep.sim.dt() as f64 * cfg.control_steps as f64;
     let mut max_rise: f64 = 0.0;
     let fail = |why: String, max_rise: f64, held: f64| {
@@ -343,6 +380,13 @@ pub fn run_trial<S: Simulator, P: GraspPolicy + ?Sized>(
         }
         if ep.rise() < cfg.hold_min_height_m {
             return fail(format!("dropped after {held:.2} s of hold"), max_rise, held);
+        }
+        if ep.clearance() < cfg.off_table_m {
+            return fail(
+                format!("still on the table (one end) after {held:.2} s of hold"),
+                max_rise,
+                held,
+            );
         }
         if ep.obs.time - last_touch > cfg.contact_gap_s {
             return fail(

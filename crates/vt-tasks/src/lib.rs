@@ -21,5 +21,8 @@ pub use bench::{bench_sim, grasp_ball, BenchSimReport, HeldBall, StabilityReport
 pub use error::{Result, TaskError};
 pub use hand::{Finger, HandLayout, Part};
 pub use io::write_atomic;
-pub use runner::{eval_scripted, grasp_path, object_com, select_by_physics, EvalReport};
+pub use runner::{
+    eval_config_for, eval_scripted, grasp_path, object_com, object_points, select_by_physics,
+    EvalReport,
+};
 pub use scene::{GraspScene, SceneConfig};

@@ -21,6 +21,27 @@ pub fn object_com(scene: &GraspScene) -> [f32; 3] {
     [c.x as f32, c.y as f32, c.z as f32]
 }
 
+/// Points of the object's surface, object frame, ~1 cm apart (what the harness checks is off
+/// the table during the hold).
+pub fn object_points(scene: &GraspScene) -> Vec<[f32; 3]> {
+    scene
+        .object
+        .surface_points(0.01)
+        .iter()
+        .map(|p| [p.x as f32, p.y as f32, p.z as f32])
+        .collect()
+}
+
+/// The evaluation protocol for the scene's object: `base` with the object's centre of mass
+/// and surface points filled in.
+pub fn eval_config_for(scene: &GraspScene, base: &EvalConfig) -> EvalConfig {
+    EvalConfig {
+        object_com: object_com(scene),
+        object_points: object_points(scene),
+        ..base.clone()
+    }
+}
+
 /// A full evaluation of one method over objects.
 #[derive(Debug, Clone, Serialize)]
 pub struct EvalReport {
@@ -59,10 +80,7 @@ pub fn eval_scripted(
                 script.clone(),
             )?;
             let mut sim = RapierSim::new(scene.spec.clone())?;
-            let eval_cfg = EvalConfig {
-                object_com: object_com(&scene),
-                ..eval_cfg.clone()
-            };
+            let eval_cfg = eval_config_for(&scene, eval_cfg);
             let r = evaluate_object(&mut sim, &scene.hand, &mut policy, &eval_cfg, shake, |k| {
                 progress(i, k)
             })?;
@@ -96,10 +114,7 @@ pub fn select_by_physics(
     script: &ScriptConfig,
 ) -> Result<(ReferenceGrasp, Vec<usize>)> {
     let scene = GraspScene::new(scene_cfg, object, None)?;
-    let eval = EvalConfig {
-        object_com: object_com(&scene),
-        ..EvalConfig::default()
-    };
+    let eval = eval_config_for(&scene, &EvalConfig::default());
     let mut sim = RapierSim::new(scene.spec.clone())?;
     let mut counts = Vec::new();
     let mut best: Option<(usize, usize)> = None;

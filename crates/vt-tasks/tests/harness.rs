@@ -150,6 +150,25 @@ fn the_lift_is_measured_at_the_centre_of_mass() {
     assert!(r.max_rise_m < 0.05, "{r:?}");
 }
 
+/// An object whose centre of mass rose 12 cm but whose far end (15 cm along its x axis, swung
+/// down) is lower than it was at rest still leans on the table: not held.
+#[test]
+fn an_object_leaning_on_the_table_is_not_held() {
+    let (mut sim, hand) = world_with(None, true);
+    let mut p = policy(&hand, 0.17);
+    let leaning = EvalConfig {
+        object_points: vec![[0.0, 0.0, 0.0], [0.15, 0.0, 0.0]],
+        ..cfg()
+    };
+    let (r, _) = run_trial(&mut sim, &hand, &mut p, &leaning, 0, None).unwrap();
+    assert!(!r.success, "{r:?}");
+    assert!(
+        r.failure.as_deref().unwrap_or("").contains("on the table"),
+        "{r:?}"
+    );
+    assert!(r.max_rise_m >= 0.10, "{r:?}");
+}
+
 #[test]
 fn a_drop_during_the_hold_fails() {
     let (mut sim, hand) = world(Some(1.6));
