@@ -22,7 +22,8 @@ pub struct ScriptConfig {
     pub approach_s: f64,
     /// Time to descend from the pre-grasp to the grasp (s) [0.6].
     pub descend_s: f64,
-    /// Time to close the fingers (s) [0.6].
+    /// Time to close the fingers (s) [1.2: at 0.6 s the flashlight and the watch are knocked
+    /// about by the arriving fingers (7/10 and 5/10 held, against 10/10 and 6/10)].
     pub close_s: f64,
     /// Time to squeeze from the reference angles to the squeezed ones (s) [0.3].
     pub squeeze_s: f64,
@@ -43,8 +44,9 @@ pub struct ScriptConfig {
     /// `thumb_force_ratio` times that): balanced forces do not push the object out of the
     /// hand. Off: every finger closes blindly to its reference angles and squeezes fully.
     pub grip_control: bool,
-    /// Target normal force per finger on the object (N) [10.0: 3 N lets the 0.18 kg ball slip
-    /// out within the 5 s hold in 3 of 10 trials; 6 and 10 N hold it in 10 of 10].
+    /// Target normal force per finger on the object (N) [20.0: 3 N lets the 0.18 kg ball slip
+    /// out within the 5 s hold in 3 of 10 trials; 6 N and more hold it; the squeeze limit caps
+    /// what a finger can reach, so this mostly says "squeeze fully unless pressing hard"].
     pub grip_force_n: f64,
     /// The thumb's target as a multiple of a finger's [1.0]; the thumb opposes several
     /// fingers, but the squeeze limit caps what it can add anyway.
@@ -60,14 +62,14 @@ impl Default for ScriptConfig {
             pregrasp_height_m: 0.05,
             approach_s: 1.0,
             descend_s: 0.6,
-            close_s: 0.6,
+            close_s: 1.2,
             squeeze_s: 0.3,
             settle_s: 0.2,
             squeeze_rad: 0.5,
             lift_m: 0.115,
             lift_s: 1.0,
             grip_control: true,
-            grip_force_n: 10.0,
+            grip_force_n: 20.0,
             thumb_force_ratio: 1.0,
             grip_rate: 4.0,
         }
