@@ -36,6 +36,10 @@ pub enum Sub {
         /// unset).
         #[arg(long)]
         candidates: Option<usize>,
+        /// The search's settings: a TOML file of `SynthConfig` fields (yaws, offsets, palm
+        /// gaps, pitches, refinement, ...); unset fields keep their defaults.
+        #[arg(long)]
+        config: Option<PathBuf>,
     },
 }
 
@@ -49,6 +53,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             json,
             physics_trials,
             candidates,
+            config,
         } => {
             let objects: Vec<String> = if object == "all" {
                 vt_tasks::PAPER_OBJECTS
@@ -60,7 +65,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             };
             let model = vt_sim::load_urdf(vt_tasks::default_urdf())?;
             let hand = vt_tasks::HandLayout::new(&model)?;
-            let defaults = SynthConfig::default();
+            let defaults: SynthConfig = match &config {
+                None => SynthConfig::default(),
+                Some(path) => super::load_toml(path, "synthesis config")?,
+            };
             let cfg = SynthConfig {
                 seed,
                 candidates: candidates.unwrap_or(defaults.candidates).max(1),

@@ -7,3 +7,23 @@ pub mod learn_check;
 pub mod model;
 pub mod render;
 pub mod scripted;
+
+/// Reads a TOML settings file into `T` (unset fields keep their defaults when `T` is
+/// `#[serde(default)]`); errors are one line naming the file and the field at fault.
+pub fn load_toml<T: serde::de::DeserializeOwned>(
+    path: &std::path::Path,
+    what: &str,
+) -> anyhow::Result<T> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| anyhow::anyhow!("{}: cannot read the {what}: {e}", path.display()))?;
+    toml::from_str(&text).map_err(|e| {
+        let msg = e.to_string();
+        let last = msg
+            .lines()
+            .last()
+            .unwrap_or("not valid TOML")
+            .trim()
+            .to_string();
+        anyhow::anyhow!("{}: {last}", path.display())
+    })
+}

@@ -42,19 +42,7 @@ pub fn load_script(path: Option<&std::path::Path>) -> anyhow::Result<ScriptConfi
     let Some(path) = path else {
         return Ok(ScriptConfig::default());
     };
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| anyhow::anyhow!("{}: cannot read the script: {e}", path.display()))?;
-    toml::from_str(&text).map_err(|e| {
-        anyhow::anyhow!(
-            "{}: {}",
-            path.display(),
-            e.to_string()
-                .lines()
-                .last()
-                .unwrap_or("not a script")
-                .trim()
-        )
-    })
+    super::load_toml(path, "script")
 }
 
 fn objects(arg: &str) -> Vec<String> {
