@@ -76,6 +76,19 @@ impl Default for ScriptConfig {
     }
 }
 
+/// One finger of the scripted grip.
+struct FingerGrip {
+    part: Part,
+    /// Its joints in the grasp file: (joint, reference angle, squeeze) (rad; the squeeze is
+    /// signed in the direction of closure, 0 for joints that only place the finger).
+    joints: Vec<(JointId, f64, f64)>,
+    /// Its sensing links (the force it presses with).
+    links: [vt_sim::LinkId; 3],
+    /// Closing progress (0..1) and squeeze level (0..1).
+    progress: f64,
+    squeeze: f64,
+}
+
 /// The scripted executor of one reference grasp.
 pub struct ScriptedGrasp {
     model: RobotModel,
@@ -83,18 +96,13 @@ pub struct ScriptedGrasp {
     grasp: ReferenceGrasp,
     cfg: ScriptConfig,
     carrier: Vec<JointId>,
-    /// Reference angle per hand joint (id, rad).
-    reference: Vec<(JointId, f64)>,
     start: Vec<f32>,
     pregrasp: Vec<f32>,
     at_grasp: Vec<f32>,
     /// The arm and wrist lifted by `lift_m` (IK), fingers as at the grasp.
     lifted: Vec<f32>,
-    /// Per finger (thumb first): the finger part, its joints, its sensing links.
-    fingers: Vec<(Part, Vec<JointId>, [vt_sim::LinkId; 3])>,
-    /// Grip state per finger: closing progress (0..1) and squeeze level (0..1).
-    progress: Vec<f64>,
-    squeeze: Vec<f64>,
+    /// Per finger (thumb first): what it closes and its grip state.
+    fingers: Vec<FingerGrip>,
     /// Time of the previous `act` (s).
     t_prev: f64,
     name: String,
@@ -126,11 +134,30 @@ impl ScriptedGrasp {
         let fingers = hand
             .fingers
             .iter()
-            .map(|f| (f.part, hand.joints(f.part).to_vec(), f.links))
+            .map(|f| {
+                let joints = hand
+                    .joints(f.part)
+                    .iter()
+                    .filter_map(|id| {
+                        let &(_, v) = reference.iter().find(|(j, _)| j == id)?;
+                        let squeeze = if v.abs() > 0.05 && hand.is_flexion(*id) {
+                            cfg.squeeze_rad * v.signum()
+                        } else {
+                            0.0
+                        };
+                        Some((*id, v, squeeze))
+                    })
+                    .collect();
+                FingerGrip {
+                    part: f.part,
+                    joints,
+                    links: f.links,
+                    progress: 0.0,
+                    squeeze: 0.0,
+                }
+            })
             .collect::<Vec<_>>();
         Ok(ScriptedGrasp {
-            progress: vec![0.0; fingers.len()],
-            squeeze: vec![0.0; fingers.len()],
             fingers,
             t_prev: 0.0,
             name: format!("scripted:{}", grasp.object),
@@ -139,7 +166,6 @@ impl ScriptedGrasp {
             grasp,
             cfg,
             carrier,
-            reference,
             start: Vec::new(),
             pregrasp: Vec::new(),
             at_grasp: Vec::new(),
@@ -217,8 +243,10 @@ impl GraspPolicy for ScriptedGrasp {
         self.start = obs.q.clone();
         self.pregrasp = q_pre.iter().map(|&v| v as f32).collect();
         self.at_grasp = q_grasp.iter().map(|&v| v as f32).collect();
-        self.progress.iter_mut().for_each(|p| *p = 0.0);
-        self.squeeze.iter_mut().for_each(|p| *p = 0.0);
+        for f in &mut self.fingers {
+            f.progress = 0.0;
+            f.squeeze = 0.0;
+        }
         self.t_prev = obs.time;
         Ok(())
     }
@@ -245,9 +273,9 @@ impl GraspPolicy for ScriptedGrasp {
             let dt = (t - self.t_prev).max(0.0);
             // Close every finger to its reference (first-contact) angles at once, so that they
             // arrive together and no finger pushes the object away alone; then squeeze.
-            for (f, (part, joints, links)) in self.fingers.iter().enumerate() {
+            for f in &mut self.fingers {
                 let target = c.grip_force_n
-                    * if *part == Part::Thumb {
+                    * if f.part == Part::Thumb {
                         c.thumb_force_ratio
                     } else {
                         1.0
@@ -255,34 +283,25 @@ impl GraspPolicy for ScriptedGrasp {
                 let force: f64 = obs
                     .contacts
                     .iter()
-                    .filter(|k| links.contains(&k.link) && matches!(k.other, Body::Object(_)))
+                    .filter(|k| f.links.contains(&k.link) && matches!(k.other, Body::Object(_)))
                     .map(|k| k.normal_force as f64)
                     .sum();
                 if c.grip_control {
                     if force < target {
-                        self.progress[f] = (self.progress[f] + dt / c.close_s).min(1.0);
+                        f.progress = (f.progress + dt / c.close_s).min(1.0);
                     }
                     if t >= t_close {
                         let err = ((target - force) / target).clamp(-1.0, 1.0);
-                        self.squeeze[f] =
-                            (self.squeeze[f] + c.grip_rate * err * dt).clamp(0.0, 1.0);
+                        f.squeeze = (f.squeeze + c.grip_rate * err * dt).clamp(0.0, 1.0);
                     }
                 } else {
-                    self.progress[f] = ((t - t_down) / c.close_s).clamp(0.0, 1.0);
-                    self.squeeze[f] = ((t - t_close) / c.squeeze_s).clamp(0.0, 1.0);
+                    f.progress = ((t - t_down) / c.close_s).clamp(0.0, 1.0);
+                    f.squeeze = ((t - t_close) / c.squeeze_s).clamp(0.0, 1.0);
                 }
-                let s_close = smooth(self.progress[f]) as f64;
-                let s_squeeze = smooth(self.squeeze[f]) as f64;
-                for &id in joints {
-                    let Some(&(_, v)) = self.reference.iter().find(|(j, _)| *j == id) else {
-                        continue;
-                    };
-                    let extra = if v.abs() > 0.05 && self.hand.is_flexion(id) {
-                        c.squeeze_rad * v.signum()
-                    } else {
-                        0.0
-                    };
-                    cmd[id.0] = (v * s_close + extra * s_squeeze) as f32;
+                let s_close = smooth(f.progress) as f64;
+                let s_squeeze = smooth(f.squeeze) as f64;
+                for &(id, v, squeeze) in &f.joints {
+                    cmd[id.0] = (v * s_close + squeeze * s_squeeze) as f32;
                 }
             }
             if t >= t_lift {

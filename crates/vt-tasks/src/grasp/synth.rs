@@ -177,7 +177,7 @@ struct Ctx<'a> {
     metric: Metric,
     tscale: TorqueScale,
     /// The thumb posture that `set_closure` closes to for variant `THUMB_POSTURES.len()`: the
-    /// opposition posture found by inverse kinematics for the candidate at hand.
+    /// opposing posture from the workspace map being tried ([`Ctx::opposing_thumbs`]).
     thumb_ik: [f64; 5],
     /// Sampled thumb postures, and the index of one whose tip lies in each 6 mm voxel of
     /// the palm frame (the thumb's workspace, [`voxel`]).
