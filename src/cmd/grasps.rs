@@ -1,4 +1,5 @@
-//! `vt-magic grasps synth`: synthesise reference grasps and write `assets/grasps/<object>.toml`.
+//! `vt-magic grasps synth`: synthesise reference grasps and write `assets/grasps/<object>.toml`;
+//! `vt-magic grasps check`: measure grasp files again from their recorded contacts.
 
 use anyhow::Context;
 use std::path::PathBuf;
@@ -41,6 +42,88 @@ pub enum Sub {
         #[arg(long)]
         config: Option<PathBuf>,
     },
+    /// Measure grasp files again from their recorded contacts: force closure, ε, the lift
+    /// capacity, and the total grip (normal) force that holding the object's weight takes.
+    Check {
+        /// Object name (assets/objects/<name>.toml), a TOML path, or `all` (the paper's 8).
+        #[arg(long)]
+        object: String,
+        /// Directory of the grasp files.
+        #[arg(long, default_value = "assets/grasps")]
+        dir: PathBuf,
+        /// Write the measured quality (force closure, ε, lift) back into each file
+        /// (atomically); the rest of the file is kept as it is.
+        #[arg(long)]
+        update: bool,
+        /// Print one JSON object, per object the measured and the recorded values.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// The paper's 8 for `all`, else the one named.
+fn object_list(object: String) -> Vec<String> {
+    if object == "all" {
+        vt_tasks::PAPER_OBJECTS
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    } else {
+        vec![object]
+    }
+}
+
+/// `grasps check`.
+fn check(object: String, dir: PathBuf, update: bool, json: bool) -> anyhow::Result<()> {
+    let metric = SynthConfig::default().quality;
+    let mut summary = serde_json::Map::new();
+    for name in object_list(object) {
+        let spec = vt_sim::ObjectSpec::load(vt_tasks::object_path(&name))?;
+        let path = dir.join(format!("{}.toml", spec.name));
+        let mut g = vt_tasks::grasp::ReferenceGrasp::load(&path)?;
+        let r = g
+            .measure(&spec, &metric)
+            .with_context(|| format!("{}: quality", path.display()))?;
+        // Total normal force holding the weight takes (N); none when it cannot.
+        let grip = (r.lift > 0.0).then(|| spec.mass() * 9.81 / r.lift);
+        tracing::info!(
+            object = %spec.name,
+            force_closure = r.force_closure,
+            epsilon = r.epsilon,
+            lift = r.lift,
+            mass_kg = spec.mass(),
+            grip_needed_n = grip,
+            recorded_epsilon = g.quality.epsilon,
+            "{}",
+            path.display()
+        );
+        summary.insert(
+            spec.name.clone(),
+            serde_json::json!({
+                "path": path,
+                "force_closure": r.force_closure,
+                "epsilon": r.epsilon,
+                "lift": r.lift,
+                "mass_kg": spec.mass(),
+                "grip_needed_n": grip,
+                "recorded": {
+                    "force_closure": g.quality.force_closure,
+                    "epsilon": g.quality.epsilon,
+                    "lift": g.quality.lift,
+                },
+            }),
+        );
+        if update {
+            g.quality.force_closure = r.force_closure;
+            g.quality.epsilon = r.epsilon;
+            g.quality.lift = r.lift;
+            g.save(&path)?;
+        }
+    }
+    if json {
+        println!("{}", serde_json::Value::Object(summary));
+    }
+    Ok(())
 }
 
 /// Runs the subcommand.
@@ -55,14 +138,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             candidates,
             config,
         } => {
-            let objects: Vec<String> = if object == "all" {
-                vt_tasks::PAPER_OBJECTS
-                    .iter()
-                    .map(|s| s.to_string())
-                    .collect()
-            } else {
-                vec![object]
-            };
+            let objects = object_list(object);
             let model = vt_sim::load_urdf(vt_tasks::default_urdf())?;
             let hand = vt_tasks::HandLayout::new(&model)?;
             let defaults: SynthConfig = match &config {
@@ -108,6 +184,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     object = %spec.name,
                     force_closure = q.force_closure,
                     epsilon = q.epsilon,
+                    lift = q.lift,
                     contacts = q.contacts.len(),
                     penetration_mm = q.max_penetration_m * 1e3,
                     seconds = t0.elapsed().as_secs_f64(),
@@ -120,6 +197,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                         "path": path,
                         "force_closure": q.force_closure,
                         "epsilon": q.epsilon,
+                        "lift": q.lift,
                         "contacts": q.contacts.len(),
                         "max_penetration_m": q.max_penetration_m,
                         "fingertip_distance_m": q.fingertip_distance_m.iter().map(|(p, d)| (p.name().to_string(), serde_json::json!(d))).collect::<serde_json::Map<_, _>>(),
@@ -132,5 +210,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             }
             Ok(())
         }
+        Sub::Check {
+            object,
+            dir,
+            update,
+            json,
+        } => check(object, dir, update, json),
     }
 }

@@ -185,6 +185,14 @@ pub struct QualityReport {
     /// `signed_distance` (for a degenerate, lower-dimensional wrench set: a direction with
     /// support ≤ 0, i.e. a wrench the grasp cannot resist at all).
     pub weakest_direction: Wrench,
+    /// Lift capacity: the largest upward force (object frame +z, through the torque reference
+    /// point, with no torque — what holding the object's weight against gravity takes) that the
+    /// grasp applies per unit total normal force; 0 when not force closure. ε is the worst case
+    /// over every direction, this is the task's direction: a grasp far from the centre of mass
+    /// must cancel gravity's torque too and carries less. The total normal force needed to hold
+    /// a weight W is `W / lift`.
+    #[serde(default)]
+    pub lift: f64,
     /// Number of primitive wrenches.
     pub num_wrenches: usize,
     /// Number of facets of the hull (0 when the wrench set is not full-dimensional).
@@ -309,6 +317,7 @@ pub fn wrench_space_quality(wrenches: &[Wrench]) -> Result<QualityReport> {
         epsilon: 0.0,
         signed_distance: s,
         weakest_direction: u,
+        lift: 0.0,
         num_wrenches: wrenches.len(),
         num_facets: 0,
     };
@@ -355,11 +364,22 @@ pub fn wrench_space_quality(wrenches: &[Wrench]) -> Result<QualityReport> {
                     continue;
                 }
                 let fc = s > tol;
+                // Where the ray from the origin along +z leaves the hull (inside it: the origin).
+                let lift = if fc {
+                    facets
+                        .iter()
+                        .filter(|f| f.normal[2] > 1e-12)
+                        .map(|f| f.offset / f.normal[2])
+                        .fold(f64::INFINITY, f64::min)
+                } else {
+                    0.0
+                };
                 return Ok(QualityReport {
                     force_closure: fc,
                     epsilon: if fc { s } else { 0.0 },
                     signed_distance: s,
                     weakest_direction: normal,
+                    lift,
                     num_wrenches: wrenches.len(),
                     num_facets: facets.len(),
                 });
@@ -772,6 +792,39 @@ mod tests {
     }
 
     #[test]
+    fn lift_capacity_of_a_pinch_is_its_friction_and_falls_off_centre() {
+        // Two antipodal contacts on the equator carry the weight by friction alone: an upward
+        // force of at most μ per unit total normal force (μ cos(π/k) with k cone edges when
+        // no edge points straight up).
+        let mu = 0.5;
+        let q = quality(mu, 0.01);
+        let rep = q.evaluate(&antipodal(), &sphere_scale()).unwrap();
+        let k = GraspQualityConfig::default().cone_edges as f64;
+        assert!(
+            rep.lift <= mu + 1e-9 && rep.lift >= mu * (std::f64::consts::PI / k).cos() - 1e-9,
+            "lift {}",
+            rep.lift
+        );
+        // The same pinch (flat faces, normals ∓x) moved off the centre of mass along y: the
+        // friction that lifts now also twists the object, and only torsion resists the twist.
+        let pinch = |d: f64| {
+            vec![
+                GraspContact::new(Point3::new(R, d, 0.0), -Vector3::x()),
+                GraspContact::new(Point3::new(-R, d, 0.0), Vector3::x()),
+            ]
+        };
+        let lifts: Vec<f64> = [0.0, 0.01, 0.03]
+            .iter()
+            .map(|&d| q.evaluate(&pinch(d), &sphere_scale()).unwrap().lift)
+            .collect();
+        assert!((lifts[0] - rep.lift).abs() < 1e-9, "{lifts:?}");
+        assert!(lifts[0] > lifts[1] && lifts[1] > lifts[2] && lifts[2] > 0.0, "{lifts:?}");
+        // Not force closure: nothing is carried.
+        let one = q.evaluate(&[on_sphere(-Vector3::z())], &sphere_scale()).unwrap();
+        assert_eq!(one.lift, 0.0);
+    }
+
+    #[test]
     fn one_contact_is_not_force_closure() {
         let q = GraspQualityConfig::default().build().unwrap();
         let rep = q
@@ -1006,6 +1059,8 @@ mod tests {
             .map(|w| std::array::from_fn(|k| w[k] + if k == 0 { 0.1 } else { 0.0 }))
             .collect();
         let rep = wrench_space_quality(&moved).unwrap();
+        // The ray along +z leaves through the facets with s₃ = +1 at t = 1 + 0.1·s₁ ≥ 0.9.
+        assert!((rep.lift - 0.9).abs() < 1e-12, "lift {}", rep.lift);
         assert!(
             (rep.epsilon - 0.9 / 6f64.sqrt()).abs() < 1e-12,
             "{}",

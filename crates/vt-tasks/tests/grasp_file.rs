@@ -28,6 +28,35 @@ fn shipped_grasps_load_and_are_force_closure() {
 }
 
 #[test]
+fn shipped_grasps_record_the_quality_of_their_contacts() {
+    // The recorded ε and lift capacity are what the recorded contacts measure (the file is
+    // honest about itself), and holding the object's weight takes a finite grip.
+    let metric = vt_tasks::grasp::SynthConfig::default().quality;
+    for name in PAPER_OBJECTS {
+        let g = ReferenceGrasp::load(grasp_path(name)).unwrap();
+        let object = vt_sim::ObjectSpec::load(object_path(name)).unwrap();
+        let r = g.measure(&object, &metric).unwrap();
+        assert_eq!(r.force_closure, g.quality.force_closure, "{name}");
+        assert!((r.epsilon - g.quality.epsilon).abs() < 1e-12, "{name}");
+        assert!((r.lift - g.quality.lift).abs() < 1e-12, "{name}");
+        assert!(r.lift > 0.0, "{name}: cannot carry its weight");
+    }
+}
+
+#[test]
+fn a_file_without_lift_loads_with_zero() {
+    let text = ReferenceGrasp::load(grasp_path("ball")).unwrap().to_toml();
+    let old: String = text
+        .lines()
+        .filter(|l| !l.starts_with("lift = "))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    assert_ne!(old, text);
+    let g = ReferenceGrasp::parse(&old, Path::new("old.toml")).unwrap();
+    assert_eq!(g.quality.lift, 0.0);
+}
+
+#[test]
 fn round_trip_is_exact() {
     let g = ReferenceGrasp::load(grasp_path("ball")).unwrap();
     let text = g.to_toml();

@@ -16,6 +16,7 @@
 //! [quality]
 //! force_closure = true
 //! epsilon = 0.12                    # Ferrari–Canny ε (dimensionless; see quality.rs)
+//! lift = 0.4                        # upward force at the centre of mass per unit normal force
 //! max_penetration_m = 0.0004
 //! fingertip_distance_m = { thumb = 0.0, index = 0.002, ... }   # fingertip to surface (m)
 //! [[quality.contacts]]              # the contacts the metric used
@@ -53,6 +54,9 @@ pub struct GraspQuality {
     pub epsilon: f64,
     /// Whether the contacts are force closure.
     pub force_closure: bool,
+    /// Lift capacity ([`crate::quality::QualityReport::lift`]): upward force at the centre of
+    /// mass per unit total normal force; holding a weight W takes a total normal force W / lift.
+    pub lift: f64,
     /// The contacts.
     pub contacts: Vec<GraspContact>,
 }
@@ -94,6 +98,9 @@ struct ContactFile {
 struct QualityFile {
     force_closure: bool,
     epsilon: f64,
+    /// Absent in files written before it was recorded: 0.
+    #[serde(default)]
+    lift: f64,
     max_penetration_m: f64,
     fingertip_distance_m: BTreeMap<String, f64>,
     #[serde(default)]
@@ -150,6 +157,7 @@ impl ReferenceGrasp {
             quality: QualityFile {
                 force_closure: self.quality.force_closure,
                 epsilon: self.quality.epsilon,
+                lift: self.quality.lift,
                 max_penetration_m: self.quality.max_penetration_m,
                 fingertip_distance_m: self
                     .quality
@@ -255,6 +263,7 @@ impl ReferenceGrasp {
                     .collect(),
                 max_penetration_m: f.quality.max_penetration_m,
                 epsilon: f.quality.epsilon,
+                lift: f.quality.lift,
                 force_closure: f.quality.force_closure,
                 contacts,
             },
@@ -275,5 +284,24 @@ impl ReferenceGrasp {
     /// Writes the grasp file atomically (temp file in the same directory, then rename).
     pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
         crate::io::write_atomic(path.as_ref(), self.to_toml().as_bytes())
+    }
+
+    /// Measures the grasp's recorded contacts again with `metric` on `object` (torques about
+    /// its centre of mass, [`crate::quality::TorqueScale::of_object`]): force closure, ε and the
+    /// lift capacity, to check a file or to fill in what an older file lacks.
+    pub fn measure(
+        &self,
+        object: &vt_sim::ObjectSpec,
+        metric: &crate::quality::GraspQualityConfig,
+    ) -> Result<crate::quality::QualityReport> {
+        let contacts: Vec<crate::quality::GraspContact> = self
+            .quality
+            .contacts
+            .iter()
+            .map(|c| crate::quality::GraspContact::new(c.point, c.normal))
+            .collect();
+        metric
+            .build()?
+            .evaluate(&contacts, &crate::quality::TorqueScale::of_object(object)?)
     }
 }

@@ -68,11 +68,17 @@ pub struct SynthConfig {
     /// contact; larger gaps let the fingers wrap low, slender objects from above.
     pub palm_gaps: Vec<f64>,
     /// Tilts of the fingers below the horizontal tried (deg) [0, 20, 35]: a tilted hand reaches
-    /// lower with its fingertips (flat objects).
+    /// lower with its fingertips (flat objects). Negative: fingers tilted up, the palm facing
+    /// forward (refinement then goes down to 6° below the lowest, at most −46°, the arm's ARRx).
     pub pitches_deg: Vec<f64>,
     /// The quality metric recorded in the file [`GraspQualityConfig::default`: μ 0.5, soft
     /// finger, 8-edge cones].
     pub quality: GraspQualityConfig,
+    /// Weight of the lift capacity ([`crate::quality::QualityReport::lift`]) next to ε in the
+    /// score of a force-closure grasp [0: ε alone]. ε weighs every wrench direction alike;
+    /// a heavy object held off its centre of mass needs the lift direction (e.g. 5 makes the
+    /// search prefer the water bottle grasps that need 28 N of grip over 62 N).
+    pub lift_weight: f64,
     /// Cone edges used while searching [4]: ~3× faster hulls; the chosen grasp is re-scored
     /// with `quality`.
     pub search_cone_edges: usize,
@@ -98,6 +104,7 @@ impl Default for SynthConfig {
             pitches_deg: vec![0.0, 20.0, 35.0],
             quality: GraspQualityConfig::default(),
             search_cone_edges: 4,
+            lift_weight: 0.0,
             refine_iterations: 60,
             refine_seeds: 4,
             candidates: 60,
@@ -682,19 +689,20 @@ impl<'a> Ctx<'a> {
                 .iter()
                 .map(|c| crate::quality::GraspContact::new(c.point, c.normal))
                 .collect();
-            let (force_closure, epsilon, signed) = match self.metric.evaluate(&qc, &self.tscale) {
-                Ok(r) => (r.force_closure, r.epsilon, r.signed_distance),
-                Err(_) => (false, 0.0, -1.0),
-            };
+            let (force_closure, epsilon, signed, lift) =
+                match self.metric.evaluate(&qc, &self.tscale) {
+                    Ok(r) => (r.force_closure, r.epsilon, r.signed_distance, r.lift),
+                    Err(_) => (false, 0.0, -1.0, 0.0),
+                };
             let n = cs.iter().filter(|c| c.link != palm_name).count();
             // Contacts whose inward normal points up hold the object's weight by pressure
             // rather than friction alone; the palm pressing from above closes the cage.
             let support = cs.iter().filter(|c| c.normal.z > 0.2).count();
             let palm_touch = cs.iter().any(|c| c.link == palm_name);
-            // Force closure first (ε), then how close to it (signed distance ≤ 0), then contacts,
+            // Force closure first (ε, plus the lift capacity if weighted), then how close to it (signed distance ≤ 0), then contacts,
             // support, palm contact, and a centred hand.
             let score = if force_closure {
-                1.0 + epsilon
+                1.0 + epsilon + self.cfg.lift_weight * lift
             } else {
                 signed.max(-1.0)
             } + 0.01 * n as f64
@@ -838,6 +846,13 @@ pub fn synthesize_candidates(
     // Refine the best few seeds of the grid by seeded local random search.
     pool.sort_by(|a, b| b.score.total_cmp(&a.score));
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(cfg.seed);
+    // Refined pitches stay ≥ 0 unless negative ones (fingers tilted up) were asked for.
+    let pitch_lo = cfg
+        .pitches_deg
+        .iter()
+        .filter(|&&p| p < 0.0)
+        .fold(0f64, |lo, &p| lo.min((p - 6.0).to_radians()))
+        .max(-0.8);
     let seeds: Vec<Candidate> = pool.iter().take(cfg.refine_seeds.max(1)).cloned().collect();
     for start in seeds {
         let mut best = start;
@@ -846,7 +861,7 @@ pub fn synthesize_candidates(
             p.x = (p.x + rng.gen_range(-0.006..0.006)).clamp(-cfg.xy_half_range, cfg.xy_half_range);
             p.y = (p.y + rng.gen_range(-0.006..0.006)).clamp(-cfg.xy_half_range, cfg.xy_half_range);
             p.yaw = (p.yaw + rng.gen_range(-0.15..0.15)).clamp(yaw_lo, yaw_hi);
-            p.pitch = (p.pitch + rng.gen_range(-0.1..0.1)).clamp(0.0, 0.8);
+            p.pitch = (p.pitch + rng.gen_range(-0.1..0.1)).clamp(pitch_lo, 0.8);
             p.gap = (p.gap + rng.gen_range(-0.004..0.004)).max(0.0);
             p.spread = (p.spread + rng.gen_range(-0.08..0.08)).clamp(-0.3, 0.3);
             evaluated += 1;
@@ -917,9 +932,9 @@ fn finish(ctx: &mut Ctx, object: &ObjectSpec, best: Candidate, evaluated: usize)
         .iter()
         .map(|c| crate::quality::GraspContact::new(c.point, c.normal))
         .collect();
-    let (force_closure, epsilon) = final_metric
+    let (force_closure, epsilon, lift) = final_metric
         .and_then(|m| m.evaluate(&qc, &ctx.tscale))
-        .map_or((false, 0.0), |r| (r.force_closure, r.epsilon));
+        .map_or((false, 0.0, 0.0), |r| (r.force_closure, r.epsilon, r.lift));
     let joints = Part::ALL[1..]
         .iter()
         .flat_map(|p| hand.joints(*p).iter())
@@ -935,6 +950,7 @@ fn finish(ctx: &mut Ctx, object: &ObjectSpec, best: Candidate, evaluated: usize)
             max_penetration_m: (-d).max(0.0),
             epsilon,
             force_closure,
+            lift,
             contacts: best.contacts,
         },
         method: format!(
