@@ -79,14 +79,19 @@ fn scripted_reports_a_success_rate_per_object() {
 
 #[test]
 fn grasps_check_measures_the_shipped_files() {
-    let v = json(&vt_magic(&["grasps", "check", "--object", "ball", "--json"]));
+    let v = json(&vt_magic(&[
+        "grasps", "check", "--object", "ball", "--json",
+    ]));
     let ball = &v["ball"];
     assert_eq!(ball["force_closure"], true);
     assert_eq!(ball["epsilon"], ball["recorded"]["epsilon"]);
     // 0.18 kg: m·g / lift, a few newtons.
     let grip = ball["grip_needed_n"].as_f64().unwrap();
     let expected = 0.18 * 9.81 / ball["lift"].as_f64().unwrap();
-    assert!((grip - expected).abs() < 1e-9 && grip > 1.0 && grip < 20.0, "{grip}");
+    assert!(
+        (grip - expected).abs() < 1e-9 && grip > 1.0 && grip < 20.0,
+        "{grip}"
+    );
 }
 
 #[test]

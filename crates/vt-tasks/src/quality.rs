@@ -818,9 +818,14 @@ mod tests {
             .map(|&d| q.evaluate(&pinch(d), &sphere_scale()).unwrap().lift)
             .collect();
         assert!((lifts[0] - rep.lift).abs() < 1e-9, "{lifts:?}");
-        assert!(lifts[0] > lifts[1] && lifts[1] > lifts[2] && lifts[2] > 0.0, "{lifts:?}");
+        assert!(
+            lifts[0] > lifts[1] && lifts[1] > lifts[2] && lifts[2] > 0.0,
+            "{lifts:?}"
+        );
         // Not force closure: nothing is carried.
-        let one = q.evaluate(&[on_sphere(-Vector3::z())], &sphere_scale()).unwrap();
+        let one = q
+            .evaluate(&[on_sphere(-Vector3::z())], &sphere_scale())
+            .unwrap();
         assert_eq!(one.lift, 0.0);
     }
 
