@@ -699,8 +699,8 @@ impl<'a> Ctx<'a> {
             // rather than friction alone; the palm pressing from above closes the cage.
             let support = cs.iter().filter(|c| c.normal.z > 0.2).count();
             let palm_touch = cs.iter().any(|c| c.link == palm_name);
-            // Force closure first (ε, plus the lift capacity if weighted), then how close to it (signed distance ≤ 0), then contacts,
-            // support, palm contact, and a centred hand.
+            // Force closure first (ε, plus the lift capacity if weighted), then how close to it
+            // (signed distance ≤ 0), then contacts, support, palm contact, and a centred hand.
             let score = if force_closure {
                 1.0 + epsilon + self.cfg.lift_weight * lift
             } else {
