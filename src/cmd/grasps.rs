@@ -17,7 +17,8 @@ pub struct Args {
 pub enum Sub {
     /// Find one static reference grasp per object by search against its geometry.
     Synth {
-        /// Object name (assets/objects/<name>.toml), a TOML path, or `all` (the paper's 8).
+        /// Object name (assets/objects/<name>.toml), a TOML path, a comma-separated list of
+        /// them, or `all` (the paper's 8).
         #[arg(long)]
         object: String,
         /// Output directory.
@@ -45,7 +46,8 @@ pub enum Sub {
     /// Measure grasp files again from their recorded contacts: force closure, ε, the lift
     /// capacity, and the total grip (normal) force that holding the object's weight takes.
     Check {
-        /// Object name (assets/objects/<name>.toml), a TOML path, or `all` (the paper's 8).
+        /// Object name (assets/objects/<name>.toml), a TOML path, a comma-separated list of
+        /// them, or `all` (the paper's 8).
         #[arg(long)]
         object: String,
         /// Directory of the grasp files.
@@ -61,23 +63,11 @@ pub enum Sub {
     },
 }
 
-/// The paper's 8 for `all`, else the one named.
-fn object_list(object: String) -> Vec<String> {
-    if object == "all" {
-        vt_tasks::PAPER_OBJECTS
-            .iter()
-            .map(|s| s.to_string())
-            .collect()
-    } else {
-        vec![object]
-    }
-}
-
 /// `grasps check`.
 fn check(object: String, dir: PathBuf, update: bool, json: bool) -> anyhow::Result<()> {
     let metric = SynthConfig::default().quality;
     let mut summary = serde_json::Map::new();
-    for name in object_list(object) {
+    for name in super::object_names(&object) {
         let spec = vt_sim::ObjectSpec::load(vt_tasks::object_path(&name))?;
         let path = dir.join(format!("{}.toml", spec.name));
         let mut g = vt_tasks::grasp::ReferenceGrasp::load(&path)?;
@@ -138,7 +128,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             candidates,
             config,
         } => {
-            let objects = object_list(object);
+            let objects = super::object_names(&object);
             let model = vt_sim::load_urdf(vt_tasks::default_urdf())?;
             let hand = vt_tasks::HandLayout::new(&model)?;
             let defaults: SynthConfig = match &config {

@@ -27,3 +27,16 @@ pub fn load_toml<T: serde::de::DeserializeOwned>(
         anyhow::anyhow!("{}: {last}", path.display())
     })
 }
+
+/// The objects an `--object` argument names: the paper's 8 for `all`, else a comma-separated
+/// list of names or TOML paths.
+pub fn object_names(arg: &str) -> Vec<String> {
+    if arg == "all" {
+        vt_tasks::PAPER_OBJECTS
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    } else {
+        arg.split(',').map(|s| s.trim().to_string()).collect()
+    }
+}

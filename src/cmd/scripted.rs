@@ -45,17 +45,6 @@ pub fn load_script(path: Option<&std::path::Path>) -> anyhow::Result<ScriptConfi
     super::load_toml(path, "script")
 }
 
-fn objects(arg: &str) -> Vec<String> {
-    if arg == "all" {
-        vt_tasks::PAPER_OBJECTS
-            .iter()
-            .map(|s| s.to_string())
-            .collect()
-    } else {
-        arg.split(',').map(|s| s.trim().to_string()).collect()
-    }
-}
-
 /// Runs `scripted` (`with_tables = false`) or `eval-scripted` (`true`).
 pub fn run(args: Args, with_tables: bool) -> anyhow::Result<()> {
     anyhow::ensure!(args.trials > 0, "--trials must be at least 1");
@@ -65,7 +54,7 @@ pub fn run(args: Args, with_tables: bool) -> anyhow::Result<()> {
     } else {
         args.shake
     };
-    let objs = objects(&args.object);
+    let objs = super::object_names(&args.object);
     let eval = EvalConfig {
         trials: args.trials,
         first_seed: args.first_seed,

@@ -410,22 +410,10 @@ impl<'a> Ctx<'a> {
         }
         let g = rot * self.grasp_point;
         let (cx, cy) = (self.com.x + x - g.x, self.com.y + y - g.y);
-        let opts = vt_sim::IkOptions {
-            orientation_weight: 1.0,
-            ..Default::default()
-        };
         let feasible = |z: f64| {
-            let target =
-                self.object_world * Isometry3::from_parts(Translation3::new(cx, cy, z), *rot);
-            let sol = vt_sim::solve_ik(
-                self.model,
-                self.hand.palm,
-                &target,
-                &self.q_start,
-                &self.carrier,
-                &opts,
-            );
-            sol.position_error < 1e-3 && sol.orientation_error < 0.01
+            self.arm_reaches(
+                &(self.object_world * Isometry3::from_parts(Translation3::new(cx, cy, z), *rot)),
+            )
         };
         // A height the arm surely reaches if any: mid-range above the object's top.
         let top = self.field_top();
@@ -462,21 +450,34 @@ impl<'a> Ctx<'a> {
         } else {
             refine(zs[last], zs[last + 1])
         };
-        let (ok_lo, ok_hi) = (true, true);
         let bounds = (lo + 0.005, hi - 0.115 - 0.005);
-        let v = (ok_lo && ok_hi && bounds.0 < bounds.1).then_some(bounds);
+        let v = (bounds.0 < bounds.1).then_some(bounds);
         self.reach_cache.insert(key, v);
         v
+    }
+
+    /// Whether inverse kinematics from the start pose puts the palm at `target` (world) within
+    /// 1 mm and 0.01 rad.
+    fn arm_reaches(&self, target: &Isometry3<f64>) -> bool {
+        let opts = vt_sim::IkOptions {
+            orientation_weight: 1.0,
+            ..Default::default()
+        };
+        let sol = vt_sim::solve_ik(
+            self.model,
+            self.hand.palm,
+            target,
+            &self.q_start,
+            &self.carrier,
+            &opts,
+        );
+        sol.position_error < 1e-3 && sol.orientation_error < 0.01
     }
 
     /// Whether the arm reaches the grasp `palm` (object frame), and 12 cm above it (the lift),
     /// with the object at each extreme of the placement noise (x, y ± noise, yaw ± noise).
     fn reachable_under_noise(&self, palm: &Isometry3<f64>) -> bool {
         let (dxy, dyaw) = self.placement_noise;
-        let opts = vt_sim::IkOptions {
-            orientation_weight: 1.0,
-            ..Default::default()
-        };
         for (sx, sy, syaw) in [
             (1.0, 1.0, 1.0),
             (1.0, -1.0, -1.0),
@@ -493,16 +494,7 @@ impl<'a> Ctx<'a> {
             );
             let at = self.object_world * shift * palm;
             for lift in [0.0, 0.12] {
-                let target = Translation3::new(0.0, 0.0, lift) * at;
-                let sol = vt_sim::solve_ik(
-                    self.model,
-                    self.hand.palm,
-                    &target,
-                    &self.q_start,
-                    &self.carrier,
-                    &opts,
-                );
-                if sol.position_error > 1e-3 || sol.orientation_error > 0.01 {
+                if !self.arm_reaches(&(Translation3::new(0.0, 0.0, lift) * at)) {
                     return false;
                 }
             }
