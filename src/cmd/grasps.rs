@@ -32,8 +32,16 @@ pub enum Sub {
         json: bool,
         /// Physics check: the scripted executor must lift each candidate on this many seeded
         /// placements (seeds 1000…); 0 skips the check and keeps the best geometric grasp.
-        #[arg(long, default_value_t = 4)]
+        /// [10: with 4 and no shake, kept grasps held the water bottle in 88 % and the light
+        /// bulb in 60 % of the 50 evaluation trials; with 10, 96 % and 100 %; with the shake
+        /// check as well, 100 % and 100 %.]
+        #[arg(long, default_value_t = 10)]
         physics_trials: usize,
+        /// Skip the shake part of the physics check (by default a candidate must also hold on
+        /// through the evaluation's shake test along x, y and z, or else the one surviving the
+        /// most shaking is kept).
+        #[arg(long)]
+        no_shake_check: bool,
         /// How many ranked candidates the physics check may try (the synthesis default if
         /// unset).
         #[arg(long)]
@@ -116,6 +124,34 @@ fn check(object: String, dir: PathBuf, update: bool, json: bool) -> anyhow::Resu
     Ok(())
 }
 
+/// The physics check's record for a grasp file's `method`.
+fn physics_note(check: &vt_tasks::PhysicsCheck, trials: usize) -> String {
+    let ok = check.successes.get(check.chosen).copied().unwrap_or(0);
+    let mut note = format!(
+        "; physics check: candidate {} lifted and held {ok}/{trials} seeded placements",
+        check.chosen
+    );
+    if !check.shake.is_empty() {
+        let per_axis: Vec<String> = check
+            .shake
+            .iter()
+            .map(|s| {
+                let axis = ["x", "y", "z"].get(s.axis).copied().unwrap_or("?");
+                if s.fell {
+                    format!("{axis} fell after {} half-periods", s.half_periods_survived)
+                } else {
+                    format!("{axis} held")
+                }
+            })
+            .collect();
+        note += &format!(", shake test: {}", per_axis.join(", "));
+    }
+    note + &format!(
+        " (successes of the candidates tried, best geometric first: {:?})",
+        check.successes
+    )
+}
+
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args.command {
@@ -125,6 +161,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             seed,
             json,
             physics_trials,
+            no_shake_check,
             candidates,
             config,
         } => {
@@ -147,26 +184,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 let scene_cfg = vt_tasks::SceneConfig::default();
                 let candidates = synthesize_candidates(&model, &hand, &spec, &scene_cfg, &cfg)
                     .with_context(|| format!("object `{name}`"))?;
-                let (mut g, counts) = if physics_trials > 0 {
+                let g = if physics_trials > 0 {
                     let seeds: Vec<u64> = (1000..1000 + physics_trials as u64).collect();
-                    vt_tasks::select_by_physics(
+                    let shake_cfg = vt_tasks::eval::ShakeConfig::default();
+                    let (mut g, check) = vt_tasks::select_by_physics(
                         &scene_cfg,
                         &name,
                         candidates,
                         &seeds,
                         &vt_tasks::scripted::ScriptConfig::default(),
-                    )?
+                        (!no_shake_check).then_some(&shake_cfg),
+                    )?;
+                    g.method += &physics_note(&check, physics_trials);
+                    g
                 } else {
                     let first = candidates.into_iter().next();
-                    (first.expect("synthesis returns at least one"), vec![])
+                    first.expect("synthesis returns at least one")
                 };
-                if physics_trials > 0 {
-                    let best = counts.iter().max().copied().unwrap_or(0);
-                    let which = counts.iter().position(|&c| c == best).unwrap_or(0);
-                    g.method += &format!(
-                        "; physics check: candidate {which} lifted and held {best}/{physics_trials} seeded placements (successes of the candidates tried, best geometric first: {counts:?})"
-                    );
-                }
                 let path = out_dir.join(format!("{}.toml", spec.name));
                 g.save(&path)?;
                 let q = &g.quality;

@@ -23,6 +23,6 @@ pub use hand::{Finger, HandLayout, Part};
 pub use io::write_atomic;
 pub use runner::{
     eval_config_for, eval_scripted, grasp_path, object_com, object_points, select_by_physics,
-    EvalReport,
+    EvalReport, PhysicsCheck,
 };
 pub use scene::{GraspScene, SceneConfig};

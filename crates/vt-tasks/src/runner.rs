@@ -100,24 +100,39 @@ pub fn eval_scripted(
     })
 }
 
+/// What [`select_by_physics`] measured.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PhysicsCheck {
+    /// Successes (of the seeds) of each candidate tried, best geometric first.
+    pub successes: Vec<usize>,
+    /// Index of the chosen candidate.
+    pub chosen: usize,
+    /// The chosen candidate's shake test along x, y, z (empty if not shaken).
+    pub shake: Vec<crate::eval::ShakeResult>,
+}
+
 /// Picks, among synthesised candidates (best geometric quality first), the first that the
 /// scripted executor lifts and holds on every one of `seeds` (placements drawn as in the
-/// evaluation, from seeds the evaluation does not use), or else the one with the most
-/// successes. Returns it with the per-candidate success counts. This is the physics sanity
-/// check of issue 3 folded into synthesis: a grasp that is force closure on paper but that
-/// the simulator cannot hold is not a reference grasp.
+/// evaluation, from seeds the evaluation does not use) and, if `shake` is given, that holds on
+/// through the shake test along x, y and z (one seed each); else the one with the most
+/// successes, then the most half-periods of shaking survived. This is the physics sanity check
+/// of issue 3 folded into synthesis: a grasp that is force closure on paper but that the
+/// simulator cannot hold is not a reference grasp. (Without the shake, the ball's best grasp
+/// lifts on every placement and drops under the vertical shake in 5 of 5 tries.)
 pub fn select_by_physics(
     scene_cfg: &SceneConfig,
     object: &str,
     candidates: Vec<ReferenceGrasp>,
     seeds: &[u64],
     script: &ScriptConfig,
-) -> Result<(ReferenceGrasp, Vec<usize>)> {
+    shake: Option<&ShakeConfig>,
+) -> Result<(ReferenceGrasp, PhysicsCheck)> {
     let scene = GraspScene::new(scene_cfg, object, None)?;
     let eval = eval_config_for(&scene, &EvalConfig::default());
     let mut sim = RapierSim::new(scene.spec.clone())?;
-    let mut counts = Vec::new();
-    let mut best: Option<(usize, usize)> = None;
+    let mut successes = Vec::new();
+    // (index, successes, half-periods survived, shakes) of the best so far.
+    let mut best: Option<(usize, usize, usize, Vec<crate::eval::ShakeResult>)> = None;
     for (i, g) in candidates.iter().enumerate() {
         let mut policy = ScriptedGrasp::new(
             scene.spec.robot.clone(),
@@ -131,17 +146,41 @@ pub fn select_by_physics(
                 crate::eval::run_trial(&mut sim, &scene.hand, &mut policy, &eval, s, None)?;
             ok += r.success as usize;
         }
-        counts.push(ok);
-        if best.is_none_or(|(_, b)| ok > b) {
-            best = Some((i, ok));
+        successes.push(ok);
+        let mut shakes = Vec::new();
+        if let (Some(sc), true) = (shake, ok == seeds.len() && ok > 0) {
+            for axis in 0..3 {
+                let seed = seeds[axis % seeds.len()];
+                let (_, s) = crate::eval::run_trial(
+                    &mut sim,
+                    &scene.hand,
+                    &mut policy,
+                    &eval,
+                    seed,
+                    Some((sc, axis)),
+                )?;
+                shakes.extend(s);
+            }
         }
-        if ok == seeds.len() {
+        let survived = shakes.iter().map(|s| s.half_periods_survived).sum();
+        if best.as_ref().is_none_or(|b| (ok, survived) > (b.1, b.2)) {
+            best = Some((i, ok, survived, shakes.clone()));
+        }
+        let fell = shakes.len() < 3 || shakes.iter().any(|s| s.fell);
+        if ok == seeds.len() && (shake.is_none() || !fell) {
             break;
         }
     }
-    let (i, _) = best.expect("at least one candidate");
+    let (chosen, _, _, shake) = best.expect("at least one candidate");
     Ok((
-        candidates.into_iter().nth(i).expect("index from enumerate"),
-        counts,
+        candidates
+            .into_iter()
+            .nth(chosen)
+            .expect("index from enumerate"),
+        PhysicsCheck {
+            successes,
+            chosen,
+            shake,
+        },
     ))
 }

@@ -82,6 +82,10 @@ struct FingerGrip {
     /// Its joints in the grasp file: (joint, reference angle, squeeze) (rad; the squeeze is
     /// signed in the direction of closure, 0 for joints that only place the finger).
     joints: Vec<(JointId, f64, f64)>,
+    /// The via angle of each joint ([`ReferenceGrasp::via`]; rad), if the finger closes
+    /// through one: open → via over the first half of the closing, via → reference over the
+    /// second.
+    via: Option<Vec<f64>>,
     /// Its sensing links (the force it presses with).
     links: [vt_sim::LinkId; 3],
     /// Closing progress (0..1) and squeeze level (0..1).
@@ -147,9 +151,23 @@ impl ScriptedGrasp {
                         };
                         Some((*id, v, squeeze))
                     })
-                    .collect();
+                    .collect::<Vec<_>>();
+                let via_of = |id: &JointId| {
+                    let name = &model.dof(*id).name;
+                    grasp.via.iter().find(|(n, _)| n == name).map(|(_, v)| *v)
+                };
+                let via = joints
+                    .iter()
+                    .any(|(id, _, _)| via_of(id).is_some())
+                    .then(|| {
+                        joints
+                            .iter()
+                            .map(|(id, v, _)| via_of(id).unwrap_or(0.5 * v))
+                            .collect()
+                    });
                 FingerGrip {
                     part: f.part,
+                    via,
                     joints,
                     links: f.links,
                     progress: 0.0,
@@ -300,8 +318,13 @@ impl GraspPolicy for ScriptedGrasp {
                 }
                 let s_close = smooth(f.progress) as f64;
                 let s_squeeze = smooth(f.squeeze) as f64;
-                for &(id, v, squeeze) in &f.joints {
-                    cmd[id.0] = (v * s_close + squeeze * s_squeeze) as f32;
+                for (k, &(id, v, squeeze)) in f.joints.iter().enumerate() {
+                    let closed = match &f.via {
+                        None => v * s_close,
+                        Some(via) if s_close < 0.5 => via[k] * 2.0 * s_close,
+                        Some(via) => via[k] + (v - via[k]) * (2.0 * s_close - 1.0),
+                    };
+                    cmd[id.0] = (closed + squeeze * s_squeeze) as f32;
                 }
             }
             if t >= t_lift {

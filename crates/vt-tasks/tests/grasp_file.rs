@@ -102,3 +102,24 @@ fn bad_files_name_the_element() {
     let e = ReferenceGrasp::load("/nonexistent/none.toml").unwrap_err();
     assert!(matches!(e, TaskError::Io { .. }));
 }
+
+#[test]
+fn a_via_posture_round_trips_and_must_name_a_set_joint() {
+    // The hammer's shipped grasp closes straight from open.
+    let straight = ReferenceGrasp::load(grasp_path("hammer")).unwrap();
+    assert!(straight.via.is_empty(), "the hammer closes straight");
+    let text = straight.to_toml();
+    assert!(!text.contains("[via]"), "no empty [via] table is written");
+    let with_via = format!("{text}\n[via]\nTHJ4 = -0.5\nTHJ3 = 0.25\n");
+    let g = ReferenceGrasp::parse(&with_via, Path::new("via.toml")).unwrap();
+    assert_eq!(
+        g.via,
+        vec![("THJ3".to_owned(), 0.25), ("THJ4".to_owned(), -0.5)]
+    );
+    let again = ReferenceGrasp::parse(&g.to_toml(), Path::new("via.toml")).unwrap();
+    assert_eq!(again.via, g.via);
+    let s = err(&format!("{text}\n[via]\nXXJ9 = 0.1\n"));
+    assert!(s.contains("via.XXJ9"), "{s}");
+    let s = err(&format!("{text}\n[via]\nTHJ4 = nan\n"));
+    assert!(s.contains("via.THJ4"), "{s}");
+}

@@ -10,6 +10,8 @@
 //! [joints]                          # rad, the wrist and the 22 finger joints, by name
 //! WRJ1 = 0.0
 //! ...
+//! [via]                             # optional: a posture the closing passes through (rad)
+//! THJ4 = -0.8
 //! [fingertips]                      # fingertip targets in the object frame (m)
 //! thumb = [0.03, 0.0, 0.02]
 //! ...
@@ -70,6 +72,12 @@ pub struct ReferenceGrasp {
     pub palm: Isometry3<f64>,
     /// The 24 hand joint angles (wrist 2 + fingers 22), by joint name (rad).
     pub joints: Vec<(String, f64)>,
+    /// A posture the closing passes through, by joint name (rad; a subset of `joints`, empty
+    /// for most grasps): a finger with joints here closes from open to its via angles, then to
+    /// its reference angles, instead of along the straight line in joint space that would run
+    /// into the object (the water bottle's thumb). Its other joints pass the midpoint of
+    /// their straight line at the via.
+    pub via: Vec<(String, f64)>,
     /// Fingertip targets in the object frame (m), thumb first.
     pub fingertips: Vec<(Part, Point3<f64>)>,
     /// Quality record.
@@ -115,6 +123,9 @@ struct GraspFile {
     method: String,
     palm: PalmFile,
     joints: BTreeMap<String, f64>,
+    /// Absent for grasps closing straight from open.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    via: BTreeMap<String, f64>,
     fingertips: BTreeMap<String, [f64; 3]>,
     quality: QualityFile,
 }
@@ -149,6 +160,7 @@ impl ReferenceGrasp {
                 rpy: [r, p, y],
             },
             joints: self.joints.iter().cloned().collect(),
+            via: self.via.iter().cloned().collect(),
             fingertips: self
                 .fingertips
                 .iter()
@@ -205,6 +217,15 @@ impl ReferenceGrasp {
         for (k, v) in &f.joints {
             finite(&format!("joints.{k}"), &[*v])?;
         }
+        for (k, v) in &f.via {
+            finite(&format!("via.{k}"), &[*v])?;
+            if !f.joints.contains_key(k) {
+                return Err(bad(
+                    &format!("via.{k}"),
+                    "a via angle for a joint that `joints` does not set".into(),
+                ));
+            }
+        }
         if f.joints.len() != 24 {
             return Err(bad(
                 "joints",
@@ -253,6 +274,7 @@ impl ReferenceGrasp {
                 UnitQuaternion::from_euler_angles(r, p, y),
             ),
             joints: f.joints.into_iter().collect(),
+            via: f.via.into_iter().collect(),
             fingertips,
             quality: GraspQuality {
                 fingertip_distance_m: f

@@ -75,9 +75,11 @@ pub struct SynthConfig {
     /// finger, 8-edge cones].
     pub quality: GraspQualityConfig,
     /// Weight of the lift capacity ([`crate::quality::QualityReport::lift`]) next to ε in the
-    /// score of a force-closure grasp [0: ε alone]. ε weighs every wrench direction alike;
-    /// a heavy object held off its centre of mass needs the lift direction (e.g. 5 makes the
-    /// search prefer the water bottle grasps that need 28 N of grip over 62 N).
+    /// score of a force-closure grasp [5; 0: ε alone]. ε weighs every wrench direction alike;
+    /// a heavy object held off its centre of mass needs the lift direction: with 0, the
+    /// water bottle's best grasps need 31 N (with thumb vias) or 62 N (without) of grip and
+    /// none of 60 candidates is held; with 5, the shipped grasp needs 15 N and holds in 50 of
+    /// 50 trials.
     pub lift_weight: f64,
     /// Cone edges used while searching [4]: ~3× faster hulls; the chosen grasp is re-scored
     /// with `quality`.
@@ -90,6 +92,14 @@ pub struct SynthConfig {
     pub candidates: usize,
     /// Seed of the refinement [0].
     pub seed: u64,
+    /// Via postures tried for the thumb [100; 0: straight paths only]. The thumb closes along a straight line in
+    /// joint space from open; over a large object that line can run into it before the tip
+    /// gets to the side opposite the fingers (the lying water bottle: the thumb lies along its
+    /// axis, over it). With `thumb_via_samples` > 0, a target the straight path misses is tried
+    /// again through each of that many seeded via postures: open → via clear of the object and
+    /// the table, then via → target to first contact. The grasp file records the via
+    /// ([`ReferenceGrasp::via`]) and the scripted executor closes through it.
+    pub thumb_via_samples: usize,
 }
 
 impl Default for SynthConfig {
@@ -104,11 +114,12 @@ impl Default for SynthConfig {
             pitches_deg: vec![0.0, 20.0, 35.0],
             quality: GraspQualityConfig::default(),
             search_cone_edges: 4,
-            lift_weight: 0.0,
+            lift_weight: 5.0,
             refine_iterations: 60,
             refine_seeds: 4,
             candidates: 60,
             seed: 0,
+            thumb_via_samples: 100,
         }
     }
 }
@@ -151,6 +162,8 @@ struct Candidate {
     /// Chosen finger synergy and thumb posture.
     synergy: usize,
     thumb: usize,
+    /// The thumb's via posture, if it closes through one.
+    thumb_via: Option<[f64; 5]>,
     /// Palm pose in the object frame.
     palm: Isometry3<f64>,
     /// Joint positions (one per model DoF; arm and wrist zero).
@@ -186,6 +199,10 @@ struct Ctx<'a> {
     /// The thumb posture that `set_closure` closes to for variant `THUMB_POSTURES.len()`: the
     /// opposing posture from the workspace map being tried ([`Ctx::opposing_thumbs`]).
     thumb_ik: [f64; 5],
+    /// Where `set_closure` starts the thumb (closure 0): open, or the via posture being tried.
+    thumb_from: [f64; 5],
+    /// Seeded via postures of the thumb ([`SynthConfig::thumb_via_samples`]).
+    thumb_vias: Vec<[f64; 5]>,
     /// Sampled thumb postures, and the index of one whose tip lies in each 6 mm voxel of
     /// the palm frame (the thumb's workspace, [`voxel`]).
     thumb_samples: Vec<[f64; 5]>,
@@ -212,6 +229,8 @@ struct ThumbOption {
     closure: f64,
     contact: Option<GraspContact>,
     variant: usize,
+    /// The via posture the thumb closes through (none: straight from open).
+    via: Option<[f64; 5]>,
 }
 
 /// The 6 mm voxel of a point (palm frame) in the thumb's workspace map.
@@ -228,25 +247,35 @@ fn thumb_workspace(
     samples: usize,
 ) -> (Vec<[f64; 5]>, VoxelMap) {
     let thumb = hand.joints(Part::Thumb);
-    let limits = model.dof_limits();
     let tip = hand.finger(Part::Thumb).tip;
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let postures = thumb_postures(model, hand, samples, 7);
     let mut q = vec![0.0; model.num_dofs()];
-    let mut postures = Vec::with_capacity(samples);
     let mut map = std::collections::HashMap::new();
-    for i in 0..samples {
-        let mut posture = [0.0; 5];
-        for (v, id) in posture.iter_mut().zip(thumb) {
-            let (lo, hi) = limits[id.0];
-            *v = if lo < hi { rng.gen_range(lo..hi) } else { lo };
+    for (i, posture) in postures.iter().enumerate() {
+        for (id, v) in thumb.iter().zip(posture) {
             q[id.0] = *v;
         }
         let fk = model.forward_kinematics(&q);
         let at = (fk[hand.palm.0].inverse() * fk[tip.0]).translation.vector;
         map.entry(voxel(&at)).or_insert(i);
-        postures.push(posture);
     }
     (postures, map)
+}
+
+/// `n` thumb postures (THJ4..THJ0), uniform within its joint limits, drawn with `seed`.
+fn thumb_postures(model: &RobotModel, hand: &HandLayout, n: usize, seed: u64) -> Vec<[f64; 5]> {
+    let limits = model.dof_limits();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|_| {
+            let mut v = [0.0; 5];
+            for (x, id) in v.iter_mut().zip(hand.joints(Part::Thumb)) {
+                let (lo, hi) = limits[id.0];
+                *x = if lo < hi { rng.gen_range(lo..hi) } else { lo };
+            }
+            v
+        })
+        .collect()
 }
 
 /// Palm-down orientation with the fingers pointing at `yaw` in the object's xy plane:
@@ -294,8 +323,8 @@ impl<'a> Ctx<'a> {
         match part {
             Part::Thumb => {
                 let posture = THUMB_POSTURES.get(variant).unwrap_or(&self.thumb_ik);
-                for (id, v) in j.iter().zip(posture) {
-                    q[id.0] = v * c;
+                for ((id, v), from) in j.iter().zip(posture).zip(self.thumb_from) {
+                    q[id.0] = from + (v - from) * c;
                 }
             }
             Part::Index | Part::Middle | Part::Ring => {
@@ -542,22 +571,82 @@ impl<'a> Ctx<'a> {
         }
         targets.sort_by(|a, b| b.0.total_cmp(&a.0));
         targets.dedup_by_key(|t| t.1);
+        let [distal, middle, _] = self.hand.finger(Part::Thumb).links;
+        let tip_names = [distal, middle].map(|l| self.model.links[l.0].name.as_str());
+        let opposes =
+            |c: &GraspContact| -c.normal.dot(&dir) >= 0.5 && tip_names.contains(&c.link.as_str());
         let mut out = Vec::new();
         for &(_, sample) in targets.iter().take(3) {
             self.thumb_ik = self.thumb_samples[sample];
-            let mut qq = q.to_vec();
-            let (closure, contact) =
-                self.close(Part::Thumb, p, THUMB_POSTURES.len(), palm, &mut qq);
-            if contact.is_some() {
-                out.push(ThumbOption {
-                    posture: self.thumb_ik,
-                    closure,
-                    contact,
-                    variant: THUMB_POSTURES.len(),
-                });
+            let straight = self.thumb_option(p, palm, q, None);
+            let Some(c) = straight.contact.as_ref() else {
+                out.extend(self.thumb_via(p, palm, q, &opposes));
+                continue;
+            };
+            if !opposes(c) {
+                if let Some(via) = self.thumb_via(p, palm, q, &opposes) {
+                    out.push(via);
+                    continue;
+                }
             }
+            out.push(straight);
         }
         out
+    }
+
+    /// Closes the thumb to the posture `thumb_ik` (from open, or through `via`).
+    fn thumb_option(
+        &mut self,
+        p: &Params,
+        palm: &Isometry3<f64>,
+        q: &[f64],
+        via: Option<[f64; 5]>,
+    ) -> ThumbOption {
+        self.thumb_from = via.unwrap_or([0.0; 5]);
+        let mut qq = q.to_vec();
+        let (closure, contact) = self.close(Part::Thumb, p, THUMB_POSTURES.len(), palm, &mut qq);
+        self.thumb_from = [0.0; 5];
+        ThumbOption {
+            posture: self.thumb_ik,
+            closure,
+            contact,
+            variant: THUMB_POSTURES.len(),
+            via,
+        }
+    }
+
+    /// The first via posture ([`SynthConfig::thumb_via_samples`]) through which the thumb
+    /// reaches the posture `thumb_ik` with a contact that `opposes`: the path open → via stays
+    /// clear (3 mm) of the object and the table, via → target closes to first contact.
+    fn thumb_via(
+        &mut self,
+        p: &Params,
+        palm: &Isometry3<f64>,
+        q: &[f64],
+        opposes: &dyn Fn(&GraspContact) -> bool,
+    ) -> Option<ThumbOption> {
+        let idx = self.finger_parts(Part::Thumb);
+        let joints = self.hand.joints(Part::Thumb);
+        let mut qq = q.to_vec();
+        for k in 0..self.thumb_vias.len() {
+            let via = self.thumb_vias[k];
+            let clear = (1..=10).all(|s| {
+                let c = s as f64 / 10.0;
+                for (id, v) in joints.iter().zip(via) {
+                    qq[id.0] = v * c;
+                }
+                let (d_obj, d_tab, _, _) = self.distances(&qq, &idx, palm);
+                d_obj > 0.003 && d_tab > 0.003
+            });
+            if !clear {
+                continue;
+            }
+            let option = self.thumb_option(p, palm, q, Some(via));
+            if option.contact.as_ref().is_some_and(opposes) {
+                return Some(option);
+            }
+        }
+        None
     }
 
     fn evaluate(&mut self, p: Params) -> Option<Candidate> {
@@ -648,6 +737,7 @@ impl<'a> Ctx<'a> {
                 closure,
                 contact,
                 variant: t,
+                via: None,
             });
         }
         // ... and, per finger synergy, postures opposing the fingers (workspace lookup).
@@ -707,13 +797,21 @@ impl<'a> Ctx<'a> {
                 for (k, &f) in fingers.iter().enumerate() {
                     self.set_closure(f, row[k].0, &p, s, &mut qq);
                 }
-                for (id, v) in self.hand.joints(Part::Thumb).iter().zip(th.posture) {
-                    qq[id.0] = v * th.closure;
+                let from = th.via.unwrap_or([0.0; 5]);
+                for ((id, v), f) in self
+                    .hand
+                    .joints(Part::Thumb)
+                    .iter()
+                    .zip(th.posture)
+                    .zip(from)
+                {
+                    qq[id.0] = f + (v - f) * th.closure;
                 }
                 best = Some(Candidate {
                     params: p,
                     synergy: s,
                     thumb: th.variant,
+                    thumb_via: th.via,
                     palm,
                     q: qq,
                     contacts: cs,
@@ -766,6 +864,8 @@ pub fn synthesize_candidates(
         reach_cache: Default::default(),
         placement_noise: (scene.object_xy_noise, scene.object_yaw_noise),
         thumb_ik: [0.0; 5],
+        thumb_from: [0.0; 5],
+        thumb_vias: thumb_postures(model, hand, cfg.thumb_via_samples, 11),
         thumb_samples,
         thumb_workspace,
         surface: object
@@ -932,7 +1032,20 @@ fn finish(ctx: &mut Ctx, object: &ObjectSpec, best: Candidate, evaluated: usize)
         .flat_map(|p| hand.joints(*p).iter())
         .map(|j| (model.dof(*j).name.clone(), best.q[j.0]))
         .collect();
+    let via: Vec<(String, f64)> = best.thumb_via.map_or_else(Vec::new, |v| {
+        hand.joints(Part::Thumb)
+            .iter()
+            .zip(v)
+            .map(|(j, x)| (model.dof(*j).name.clone(), x))
+            .collect()
+    });
+    let via_note = if via.is_empty() {
+        String::new()
+    } else {
+        " through a via posture".to_owned()
+    };
     ReferenceGrasp {
+        via,
         object: object.name.clone(),
         palm: best.palm,
         joints,
@@ -946,7 +1059,7 @@ fn finish(ctx: &mut Ctx, object: &ObjectSpec, best: Candidate, evaluated: usize)
             contacts: best.contacts,
         },
         method: format!(
-            "grid+refine: yaw {:.1}°, pitch {:.1}°, grasp-point offset ({:.3}, {:.3}) m, palm gap {:.3} m, finger synergy {}, thumb posture {}, spread {:.2} rad; {evaluated} palm poses",
+            "grid+refine: yaw {:.1}°, pitch {:.1}°, grasp-point offset ({:.3}, {:.3}) m, palm gap {:.3} m, finger synergy {}, thumb posture {}{via_note}, spread {:.2} rad; {evaluated} palm poses",
             best.params.yaw.to_degrees(),
             best.params.pitch.to_degrees(),
             best.params.x,
