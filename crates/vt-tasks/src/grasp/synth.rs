@@ -8,7 +8,10 @@
 //!    object's centre of mass; the palm is lowered until the open hand is `gap` from the object
 //!    (or the table), within the heights the arm can reach and still lift 10 cm.
 //! 2. Each finger closes along a synergy (proportional flexion of its joints; thumb: one of a
-//!    few opposition postures) until one of its links touches the object or the table.
+//!    few opposition postures, or one from a sampled map of its workspace that reaches the
+//!    surface opposite the fingers — straight from open, or through a via posture where the
+//!    straight line would run into the object) until one of its links touches the object or
+//!    the table.
 //! 3. The touching links give contacts (points, inward normals); the grasp's quality is the
 //!    Ferrari–Canny ε of their soft-finger friction cones ([`crate::quality`]).
 //! 4. The best candidate of the grid is refined by a seeded local random search.
@@ -92,13 +95,14 @@ pub struct SynthConfig {
     pub candidates: usize,
     /// Seed of the refinement [0].
     pub seed: u64,
-    /// Via postures tried for the thumb [100; 0: straight paths only]. The thumb closes along a straight line in
-    /// joint space from open; over a large object that line can run into it before the tip
-    /// gets to the side opposite the fingers (the lying water bottle: the thumb lies along its
-    /// axis, over it). With `thumb_via_samples` > 0, a target the straight path misses is tried
-    /// again through each of that many seeded via postures: open → via clear of the object and
-    /// the table, then via → target to first contact. The grasp file records the via
-    /// ([`ReferenceGrasp::via`]) and the scripted executor closes through it.
+    /// Via postures tried for the thumb [100; 0: straight paths only]. The thumb closes along
+    /// a straight line in joint space from open; over a large object that line can run into it
+    /// before the tip gets to the side opposite the fingers (the lying water bottle: the thumb
+    /// lies along its axis, over it). With `thumb_via_samples` > 0, a target the straight path
+    /// misses is tried again through each of that many seeded via postures: open → via clear
+    /// of the object and the table, then via → target to first contact. The grasp file
+    /// records the via ([`ReferenceGrasp::via`]) and the scripted executor closes through it.
+    /// (100: 6 of the 8 shipped grasps close their thumb through a via.)
     pub thumb_via_samples: usize,
 }
 
