@@ -131,3 +131,48 @@ fn bad_settings_files_are_one_line_errors() {
     let err = one_line_error(&vt_magic(&["scripted", "--object", "no_such_object"]));
     assert!(err.contains("no_such_object"), "{err}");
 }
+
+#[test]
+fn grasps_synth_writes_each_listed_object_and_names_a_bad_one() {
+    // A coarse search without the physics check: seconds.
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = write(
+        dir.path(),
+        "coarse.toml",
+        "yaw_steps = 1\npitches_deg = [0.0]\npalm_gaps = [0.0]\nxy_step = 0.03\n\
+         refine_iterations = 2\nrefine_seeds = 1\nthumb_via_samples = 0\n",
+    );
+    let out = dir.path().join("grasps");
+    let args = |objects: &'static str| {
+        vec![
+            "grasps".to_owned(),
+            "synth".into(),
+            "--object".into(),
+            objects.into(),
+            "--physics-trials".into(),
+            "0".into(),
+            "--config".into(),
+            cfg.to_str().unwrap().into(),
+            "--out-dir".into(),
+            out.to_str().unwrap().into(),
+            "--json".into(),
+        ]
+    };
+    let a = args("ball,light_bulb");
+    let v = json(&vt_magic(&a.iter().map(String::as_str).collect::<Vec<_>>()));
+    for name in ["ball", "light_bulb"] {
+        assert_eq!(v[name]["force_closure"], true, "{v}");
+        let g = vt_tasks::grasp::ReferenceGrasp::load(out.join(format!("{name}.toml"))).unwrap();
+        assert_eq!(g.object, name);
+    }
+    // A bad name fails before any search, and what was written before is kept.
+    std::fs::remove_file(out.join("light_bulb.toml")).unwrap();
+    let a = args("light_bulb,no_such_object");
+    let err = one_line_error(&vt_magic(&a.iter().map(String::as_str).collect::<Vec<_>>()));
+    assert!(err.contains("no_such_object"), "{err}");
+    assert!(
+        !out.join("light_bulb.toml").exists(),
+        "searched despite a bad name"
+    );
+    assert!(out.join("ball.toml").exists(), "what was written is kept");
+}

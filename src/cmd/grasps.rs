@@ -2,6 +2,7 @@
 //! `vt-magic grasps check`: measure grasp files again from their recorded contacts.
 
 use anyhow::Context;
+use rayon::prelude::*;
 use std::path::PathBuf;
 use vt_tasks::grasp::{synthesize_candidates, SynthConfig};
 
@@ -152,6 +153,80 @@ fn physics_note(check: &vt_tasks::PhysicsCheck, trials: usize) -> String {
     )
 }
 
+/// One `grasps synth` run's settings, shared by the objects it synthesises.
+struct SynthJob<'a> {
+    model: &'a vt_sim::RobotModel,
+    hand: &'a vt_tasks::HandLayout,
+    cfg: &'a SynthConfig,
+    out_dir: &'a std::path::Path,
+    physics_trials: usize,
+    shake_check: bool,
+}
+
+impl SynthJob<'_> {
+    /// Synthesises, checks and writes the grasp of the object `name` (as given: a name or a
+    /// TOML path) read as `spec`; returns its JSON summary.
+    fn run(
+        &self,
+        name: &str,
+        spec: &vt_sim::ObjectSpec,
+    ) -> anyhow::Result<(String, serde_json::Value)> {
+        let t0 = std::time::Instant::now();
+        let scene_cfg = vt_tasks::SceneConfig::default();
+        let candidates = synthesize_candidates(self.model, self.hand, spec, &scene_cfg, self.cfg)
+            .with_context(|| format!("object `{name}`"))?;
+        let g = if self.physics_trials > 0 {
+            let seeds: Vec<u64> = (1000..1000 + self.physics_trials as u64).collect();
+            let shake_cfg = vt_tasks::eval::ShakeConfig::default();
+            let (mut g, check) = vt_tasks::select_by_physics(
+                &scene_cfg,
+                name,
+                candidates,
+                &seeds,
+                &vt_tasks::scripted::ScriptConfig::default(),
+                self.shake_check.then_some(&shake_cfg),
+            )?;
+            g.method += &physics_note(&check, self.physics_trials);
+            g
+        } else {
+            let first = candidates.into_iter().next();
+            first.expect("synthesis returns at least one")
+        };
+        let path = self.out_dir.join(format!("{}.toml", spec.name));
+        g.save(&path)?;
+        let q = &g.quality;
+        tracing::info!(
+            object = %spec.name,
+            force_closure = q.force_closure,
+            epsilon = q.epsilon,
+            lift = q.lift,
+            contacts = q.contacts.len(),
+            penetration_mm = q.max_penetration_m * 1e3,
+            seconds = t0.elapsed().as_secs_f64(),
+            "wrote {}",
+            path.display()
+        );
+        let fingertips: serde_json::Map<String, serde_json::Value> = q
+            .fingertip_distance_m
+            .iter()
+            .map(|(p, d)| (p.name().to_string(), serde_json::json!(d)))
+            .collect();
+        Ok((
+            spec.name.clone(),
+            serde_json::json!({
+                "path": path,
+                "force_closure": q.force_closure,
+                "epsilon": q.epsilon,
+                "lift": q.lift,
+                "contacts": q.contacts.len(),
+                "max_penetration_m": q.max_penetration_m,
+                "fingertip_distance_m": fingertips,
+                "seconds": t0.elapsed().as_secs_f64(),
+            }),
+        ))
+    }
+}
+
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args.command {
@@ -177,57 +252,46 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 candidates: candidates.unwrap_or(defaults.candidates).max(1),
                 ..defaults
             };
+            // Every object is read before any work starts: a bad one fails fast.
+            let specs = objects
+                .iter()
+                .map(|name| Ok((name, vt_sim::ObjectSpec::load(vt_tasks::object_path(name))?)))
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            // Objects in parallel on rayon's pool (each search is single-threaded and
+            // independent, so the files are the same as one at a time).
+            let bar = indicatif::ProgressBar::with_draw_target(
+                Some(objects.len() as u64),
+                indicatif::ProgressDrawTarget::stderr(),
+            );
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "grasps synth [{bar:30}] {pos}/{len} objects {elapsed} {msg}",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+                .progress_chars("=> "),
+            );
+            let job = SynthJob {
+                model: &model,
+                hand: &hand,
+                cfg: &cfg,
+                out_dir: &out_dir,
+                physics_trials,
+                shake_check: !no_shake_check,
+            };
+            let results: Vec<anyhow::Result<(String, serde_json::Value)>> = specs
+                .par_iter()
+                .map(|(name, spec)| {
+                    let r = job.run(name, spec);
+                    bar.inc(1);
+                    bar.set_message(spec.name.clone());
+                    r
+                })
+                .collect();
+            bar.finish_and_clear();
             let mut summary = serde_json::Map::new();
-            for name in objects {
-                let spec = vt_sim::ObjectSpec::load(vt_tasks::object_path(&name))?;
-                let t0 = std::time::Instant::now();
-                let scene_cfg = vt_tasks::SceneConfig::default();
-                let candidates = synthesize_candidates(&model, &hand, &spec, &scene_cfg, &cfg)
-                    .with_context(|| format!("object `{name}`"))?;
-                let g = if physics_trials > 0 {
-                    let seeds: Vec<u64> = (1000..1000 + physics_trials as u64).collect();
-                    let shake_cfg = vt_tasks::eval::ShakeConfig::default();
-                    let (mut g, check) = vt_tasks::select_by_physics(
-                        &scene_cfg,
-                        &name,
-                        candidates,
-                        &seeds,
-                        &vt_tasks::scripted::ScriptConfig::default(),
-                        (!no_shake_check).then_some(&shake_cfg),
-                    )?;
-                    g.method += &physics_note(&check, physics_trials);
-                    g
-                } else {
-                    let first = candidates.into_iter().next();
-                    first.expect("synthesis returns at least one")
-                };
-                let path = out_dir.join(format!("{}.toml", spec.name));
-                g.save(&path)?;
-                let q = &g.quality;
-                tracing::info!(
-                    object = %spec.name,
-                    force_closure = q.force_closure,
-                    epsilon = q.epsilon,
-                    lift = q.lift,
-                    contacts = q.contacts.len(),
-                    penetration_mm = q.max_penetration_m * 1e3,
-                    seconds = t0.elapsed().as_secs_f64(),
-                    "wrote {}",
-                    path.display()
-                );
-                summary.insert(
-                    spec.name.clone(),
-                    serde_json::json!({
-                        "path": path,
-                        "force_closure": q.force_closure,
-                        "epsilon": q.epsilon,
-                        "lift": q.lift,
-                        "contacts": q.contacts.len(),
-                        "max_penetration_m": q.max_penetration_m,
-                        "fingertip_distance_m": q.fingertip_distance_m.iter().map(|(p, d)| (p.name().to_string(), serde_json::json!(d))).collect::<serde_json::Map<_, _>>(),
-                        "seconds": t0.elapsed().as_secs_f64(),
-                    }),
-                );
+            for r in results {
+                let (name, v) = r?;
+                summary.insert(name, v);
             }
             if json {
                 println!("{}", serde_json::Value::Object(summary));
