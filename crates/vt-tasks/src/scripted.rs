@@ -1,7 +1,8 @@
 //! The scripted grasp executor: the physics sanity check of a reference grasp (issue 3). It
 //! sees the object's true pose (perfect vision) and plays a fixed script under Position control:
 //! move to the pre-grasp (the reference palm pose raised 5 cm, fingers extended), descend, close
-//! to the reference joint angles (plus a squeeze), lift 10 cm, hold. If this cannot lift an object
+//! to the reference joint angles (through the grasp's via posture where it has one, plus a
+//! squeeze), lift 10 cm, hold. If this cannot lift an object
 //! in our simulator, no learned policy will.
 
 use crate::eval::{GraspPolicy, Observation, Step};
