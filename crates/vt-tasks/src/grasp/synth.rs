@@ -583,17 +583,15 @@ impl<'a> Ctx<'a> {
         for &(_, sample) in targets.iter().take(3) {
             self.thumb_ik = self.thumb_samples[sample];
             let straight = self.thumb_option(p, palm, q, None);
-            let Some(c) = straight.contact.as_ref() else {
-                out.extend(self.thumb_via(p, palm, q, &opposes));
-                continue;
-            };
-            if !opposes(c) {
+            if !straight.contact.as_ref().is_some_and(opposes) {
                 if let Some(via) = self.thumb_via(p, palm, q, &opposes) {
                     out.push(via);
                     continue;
                 }
             }
-            out.push(straight);
+            if straight.contact.is_some() {
+                out.push(straight);
+            }
         }
         out
     }
