@@ -35,6 +35,10 @@ enum Command {
     EvalScripted(cmd::scripted::Args),
     /// Draw a picture of a grasp (PNG).
     Render(cmd::render::Args),
+    /// Train a method (approach and grasp phases) on one object into a run directory.
+    Train(cmd::train::Args),
+    /// Evaluate a trained run: success rate, shake test, the paper's tables.
+    Eval(cmd::eval::Args),
 }
 
 fn main() {
@@ -55,6 +59,8 @@ fn main() {
         Command::Scripted(a) => cmd::scripted::run(a, false),
         Command::EvalScripted(a) => cmd::scripted::run(a, true),
         Command::Render(a) => cmd::render::run(a),
+        Command::Train(a) => cmd::train::run(a),
+        Command::Eval(a) => cmd::eval::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {}", one_line(&e));

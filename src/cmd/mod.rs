@@ -2,11 +2,13 @@
 
 pub mod bench_nets;
 pub mod bench_sim;
+pub mod eval;
 pub mod grasps;
 pub mod learn_check;
 pub mod model;
 pub mod render;
 pub mod scripted;
+pub mod train;
 
 /// Reads a TOML settings file into `T` (unset fields keep their defaults when `T` is
 /// `#[serde(default)]`); errors are one line naming the file and the field at fault.
@@ -39,4 +41,48 @@ pub fn object_names(arg: &str) -> Vec<String> {
     } else {
         arg.split(',').map(|s| s.trim().to_string()).collect()
     }
+}
+
+/// The JSON report of an evaluation (`scripted --json`, `eval-scripted --json`, `eval --json`
+/// share it): per object the success rate, trials, failures with their typed reasons, the
+/// shake results; the average; the paper's Markdown tables if asked.
+pub fn report_json(
+    report: &vt_tasks::EvalReport,
+    shake_on: bool,
+    with_tables: bool,
+) -> serde_json::Value {
+    let mut objects = serde_json::Map::new();
+    for (name, r) in &report.objects {
+        let mut o = serde_json::json!({
+            "success_rate": r.success_rate,
+            "trials": r.trials,
+            "successes": r.successes,
+            "wall_s": r.wall_s,
+            "failures": r.results.iter().filter_map(|t| t.failure.map(|f| serde_json::json!({
+                "seed": t.seed,
+                "why": f,
+                "detail": t.detail,
+            }))).collect::<Vec<_>>(),
+        });
+        if shake_on {
+            o["shake"] = serde_json::json!(r.shake.iter().map(|s| serde_json::json!({
+                "axis": (["x", "y", "z"])[s.axis],
+                "seed": s.seed,
+                "fell": s.fell,
+                "max_displacement_cm": if s.fell { None } else { Some(s.max_displacement_m * 100.0) },
+                "half_periods_survived": s.half_periods_survived,
+            })).collect::<Vec<_>>());
+        }
+        objects.insert(name.clone(), o);
+    }
+    let mut out = serde_json::json!({
+        "method": report.method,
+        "objects": objects,
+        "average_success_rate": report.average_success_rate,
+    });
+    if with_tables {
+        out["table1_markdown"] = report.table1_markdown.clone().into();
+        out["table2_markdown"] = report.table2_markdown.clone().into();
+    }
+    out
 }

@@ -86,35 +86,7 @@ pub fn run(args: Args, with_tables: bool) -> anyhow::Result<()> {
     for b in &bars {
         b.finish();
     }
-    let mut objects = serde_json::Map::new();
-    for (name, r) in &report.objects {
-        let mut o = serde_json::json!({
-            "success_rate": r.success_rate,
-            "trials": r.trials,
-            "successes": r.successes,
-            "wall_s": r.wall_s,
-            "failures": r.results.iter().filter_map(|t| t.failure.as_ref().map(|f| serde_json::json!({"seed": t.seed, "why": f}))).collect::<Vec<_>>(),
-        });
-        if shake_on {
-            o["shake"] = serde_json::json!(r.shake.iter().map(|s| serde_json::json!({
-                "axis": (["x", "y", "z"])[s.axis],
-                "seed": s.seed,
-                "fell": s.fell,
-                "max_displacement_cm": if s.fell { None } else { Some(s.max_displacement_m * 100.0) },
-                "half_periods_survived": s.half_periods_survived,
-            })).collect::<Vec<_>>());
-        }
-        objects.insert(name.clone(), o);
-    }
-    let mut out = serde_json::json!({
-        "method": report.method,
-        "objects": objects,
-        "average_success_rate": report.average_success_rate,
-    });
-    if with_tables {
-        out["table1_markdown"] = report.table1_markdown.clone().into();
-        out["table2_markdown"] = report.table2_markdown.clone().into();
-    }
+    let out = super::report_json(&report, shake_on, with_tables);
     if let Some(path) = &args.out {
         vt_tasks::write_atomic(path, serde_json::to_string_pretty(&out)?.as_bytes())?;
     }

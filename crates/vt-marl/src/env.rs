@@ -167,7 +167,9 @@ pub fn action_buffers(spec: &ParallelEnvSpec) -> Vec<Vec<f32>> {
         .collect()
 }
 
-pub(crate) fn validate_action(env: &str, space: &BoxSpace, action: &[f32]) -> Result<()> {
+/// Checks an action handed to an env: its length and that every element is finite (what
+/// every [`Env::step`] / [`ParallelEnv::step`] should refuse).
+pub fn validate_action(env: &str, space: &BoxSpace, action: &[f32]) -> Result<()> {
     if action.len() != space.dim() {
         return Err(MarlError::Shape {
             what: "action",

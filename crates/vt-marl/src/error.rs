@@ -46,6 +46,14 @@ pub enum MarlError {
         /// "before the first reset" or "after the episode ended".
         when: &'static str,
     },
+    /// An environment failed for a reason of its own (e.g. its simulator refused a reset).
+    #[error("env `{env}`: {message}")]
+    Env {
+        /// Environment name.
+        env: String,
+        /// What went wrong, in one line.
+        message: String,
+    },
     /// The API conformance checker found a violation.
     #[error("env `{env}` fails the API check: {problem}")]
     Conformance {

@@ -55,7 +55,7 @@ pub use check::{check_env, check_parallel_env, CheckReport};
 pub use checkpoint::{write_atomic, Checkpoint};
 pub use env::{
     action_buffers, obs_buffers, AgentSpec, BoxSpace, DummyEnv, DummyParallelEnv, Env, EnvSpec,
-    ParallelEnv, ParallelEnvSpec, ParallelStep, SingleAgent, Step,
+    ParallelEnv, ParallelEnvSpec, ParallelStep, SingleAgent, Step, validate_action,
 };
 pub use error::{MarlError, Result};
 pub use gaussian::{GaussianPolicy, RunningMeanStd};

@@ -1,7 +1,7 @@
 //! Prints a time trace of one scripted trial: object and palm heights, contacts, arm slide.
 //! `cargo run --release -p vt-tasks --example trace -- OBJECT [SEED]`
-use vt_sim::{Body, CommandMode, ObjectId, Simulator};
-use vt_tasks::eval::{GraspPolicy, Observation, Step};
+use vt_sim::{Body, ObjectId, Simulator};
+use vt_tasks::eval::{GraspPolicy, Step};
 use vt_tasks::grasp::ReferenceGrasp;
 use vt_tasks::scripted::{ScriptConfig, ScriptedGrasp};
 use vt_tasks::*;
@@ -19,37 +19,23 @@ fn main() -> anyhow::Result<()> {
         ScriptConfig::default(),
     )?;
     let mut sim = vt_sim::RapierSim::new(scene.spec.clone())?;
-    sim.reset(seed)?;
-    let n = model.num_dofs();
-    let mut obs = Observation {
-        time: 0.0,
-        q: vec![0.0; n],
-        qd: vec![0.0; n],
-        object_pose: sim.object_pose(ObjectId(0)),
-        object_rest_z: sim.object_pose(ObjectId(0)).translation.z,
-        palm_pose: sim.link_pose(scene.hand.palm),
-        contacts: vec![],
-    };
-    sim.joint_positions(&mut obs.q);
-    policy.reset(&obs, seed)?;
-    let mut cmd = obs.q.clone();
-    let policy_start = obs.q.clone();
+    let mut ep = HandEpisode::new(&scene.hand, model.num_dofs(), 5, ObjectProbe::default());
+    ep.reset(&mut sim, seed)?;
+    policy.reset(&ep.obs, seed)?;
+    let policy_start = ep.obs.q.clone();
     for k in 0..800 {
-        let Step::Continue(mode) = policy.act(&obs, &mut cmd)? else {
+        let Step::Continue(mode) = policy.act(&ep.obs, &mut ep.commands)? else {
             break;
         };
         if std::env::var("NOMOVE").is_ok() {
-            cmd.copy_from_slice(&policy_start);
+            ep.commands.copy_from_slice(&policy_start);
         }
-        sim.set_joint_commands(mode, &cmd)?;
-        for _ in 0..5 {
-            sim.step();
+        ep.mode = mode;
+        if let Err(f) = ep.advance(&mut sim) {
+            println!("stopped: {}", f.name());
+            break;
         }
-        sim.joint_positions(&mut obs.q);
-        obs.object_pose = sim.object_pose(ObjectId(0));
-        obs.palm_pose = sim.link_pose(scene.hand.palm);
-        sim.contacts(&mut obs.contacts);
-        obs.time = sim.time();
+        let (obs, cmd) = (&ep.obs, &ep.commands);
         if let Ok(pt) = std::env::var("PIC_T") {
             let pt: f64 = pt.parse().unwrap();
             if (obs.time - pt).abs() < 0.006 {
@@ -95,7 +81,6 @@ fn main() -> anyhow::Result<()> {
             }
             println!("t={:.2} obj=({:.3},{:.3},{:.3}) rise={:.3} palm=({:.3},{:.3},{:.3}) ARTy={:.3}/{:.3} obj:{:?} table:{:?}", obs.time, o.x, o.y, o.z, o.z - obs.object_rest_z, p.x, p.y, p.z, obs.q[1], cmd[1], touching, table);
         }
-        let _ = CommandMode::Position;
     }
     Ok(())
 }

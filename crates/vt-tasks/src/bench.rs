@@ -80,7 +80,7 @@ pub struct HeldBall {
 pub fn grasp_ball(scene: &GraspScene) -> Result<HeldBall> {
     let hand = &scene.hand;
     let mut spec = scene.spec.clone();
-    let arty = hand.joints(Part::Arm)[1];
+    let arty = hand.lift;
     // With the default table (0.17 m) this puts the grasp point at the ball's centre.
     let grasp_arty = 0.045f32;
     let mut q0 = spec.initial_joint_positions.clone().unwrap_or_default();

@@ -9,6 +9,15 @@ pub enum TaskError {
     /// An error from the simulator crate (model, objects, scene).
     #[error(transparent)]
     Sim(#[from] vt_sim::SimError),
+    /// An error from the sensors crate.
+    #[error(transparent)]
+    Sensor(#[from] vt_sensors::SensorError),
+    /// An error from the networks crate (shapes, checkpoints).
+    #[error(transparent)]
+    Net(#[from] vt_nets::NetError),
+    /// An error from the learners crate (configs, checkpoints, env API).
+    #[error(transparent)]
+    Marl(#[from] vt_marl::MarlError),
     /// The robot model lacks a joint, link or frame the hand tasks need.
     #[error("{model:?} is not the vt-magic hand: it has no {what}")]
     NotTheHand {

@@ -7,31 +7,13 @@
 //!   frame, or `Fall`; for the water bottle, the number of half-periods survived;
 //! - reports as JSON and as Markdown tables in the layout of the paper's Tables 1 and 2.
 
-use crate::hand::{HandLayout, Part};
+pub use crate::control::{Failure, Observation};
+use crate::control::{HandEpisode, HoldLimits, HoldTracker, ObjectProbe};
+use crate::hand::HandLayout;
 use crate::Result;
-use nalgebra::{Isometry3, Point3, Vector3};
+use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
-use vt_sim::{Body, CommandMode, Contact, ObjectId, Simulator};
-
-/// What a grasping policy sees at each control step (everything a visuo-tactile agent could be
-/// given; each policy uses what it needs).
-#[derive(Debug, Clone)]
-pub struct Observation {
-    /// Time since the start of the episode (s).
-    pub time: f64,
-    /// Joint positions (rad or m), one per DoF.
-    pub q: Vec<f32>,
-    /// Joint velocities.
-    pub qd: Vec<f32>,
-    /// The object's pose (world), as vision would estimate it.
-    pub object_pose: Isometry3<f32>,
-    /// The object's rest height (world z of its frame at reset, m).
-    pub object_rest_z: f32,
-    /// The palm link's pose (world).
-    pub palm_pose: Isometry3<f32>,
-    /// Contacts of the robot during the last step.
-    pub contacts: Vec<Contact>,
-}
+use vt_sim::{CommandMode, Simulator};
 
 /// What a policy asks for after writing its joint commands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -145,7 +127,9 @@ pub struct TrialResult {
     /// How long it was held after reaching the lift height (s).
     pub held_s: f64,
     /// Why it failed, if it did.
-    pub failure: Option<String>,
+    pub failure: Option<Failure>,
+    /// The failure in words (e.g. "lifted only 0.031 m", the policy's error message).
+    pub detail: Option<String>,
 }
 
 /// Outcome of one shake along one axis.
@@ -180,118 +164,35 @@ pub struct ObjectReport {
     pub shake: Vec<ShakeResult>,
 }
 
-/// Internal: the per-step bookkeeping of a running episode.
-struct Episode<'a, S: Simulator> {
-    sim: &'a mut S,
-    hand: &'a HandLayout,
-    obs: Observation,
-    commands: Vec<f32>,
-    mode: CommandMode,
-    /// The object's centre of mass (object frame) and its height at rest (world z).
-    com: nalgebra::Point3<f32>,
-    com_rest_z: f32,
-    /// The object's surface points (object frame) and the lowest one's height at rest.
-    points: Vec<nalgebra::Point3<f32>>,
-    lowest_rest_z: f32,
-}
-
-impl<'a, S: Simulator> Episode<'a, S> {
-    fn new(sim: &'a mut S, hand: &'a HandLayout, seed: u64, cfg: &EvalConfig) -> Result<Self> {
-        sim.reset(seed)?;
-        let n = sim.model().num_dofs();
-        let mut q = vec![0.0; n];
-        sim.joint_positions(&mut q);
-        let object_pose = sim.object_pose(ObjectId(0));
-        let obs = Observation {
-            time: 0.0,
-            qd: vec![0.0; n],
-            object_rest_z: object_pose.translation.z,
-            object_pose,
-            palm_pose: sim.link_pose(hand.palm),
-            contacts: Vec::with_capacity(64),
-            q: q.clone(),
-        };
-        let com = nalgebra::Point3::from(cfg.object_com);
-        let points: Vec<nalgebra::Point3<f32>> = cfg
-            .object_points
-            .iter()
-            .map(|&p| nalgebra::Point3::from(p))
-            .collect();
-        let lowest_rest_z = lowest(&object_pose, &points);
-        Ok(Episode {
-            com_rest_z: (object_pose * com).z,
-            com,
-            points,
-            lowest_rest_z,
-            sim,
-            hand,
-            obs,
-            commands: q,
-            mode: CommandMode::Position,
-        })
-    }
-
-    fn observe(&mut self) {
-        self.sim.joint_positions(&mut self.obs.q);
-        self.sim.joint_velocities(&mut self.obs.qd);
-        self.obs.object_pose = self.sim.object_pose(ObjectId(0));
-        self.obs.palm_pose = self.sim.link_pose(self.hand.palm);
-        self.sim.contacts(&mut self.obs.contacts);
-        self.obs.time = self.sim.time();
-    }
-
-    fn advance(&mut self, steps: usize) -> Result<()> {
-        self.sim.set_joint_commands(self.mode, &self.commands)?;
-        for _ in 0..steps {
-            self.sim.step();
+impl EvalConfig {
+    /// The hold limits of this protocol.
+    pub fn hold_limits(&self) -> HoldLimits {
+        HoldLimits {
+            min_rise_m: self.hold_min_height_m,
+            off_table_m: self.off_table_m,
+            contact_gap_s: self.contact_gap_s,
         }
-        self.observe();
-        Ok(())
     }
 
-    /// Rise of the object's lowest surface point above the lowest at rest (m; +∞ without
-    /// points).
-    fn clearance(&self) -> f64 {
-        if self.points.is_empty() {
-            return f64::INFINITY;
-        }
-        (lowest(&self.obs.object_pose, &self.points) - self.lowest_rest_z) as f64
-    }
-
-    /// Rise of the object's centre of mass above its rest height (m).
-    fn rise(&self) -> f64 {
-        ((self.obs.object_pose * self.com).z - self.com_rest_z) as f64
-    }
-
-    fn touching(&self) -> bool {
-        self.obs
-            .contacts
-            .iter()
-            .any(|c| c.other == Body::Object(ObjectId(0)) && c.normal_force > 0.0)
-    }
-
-    fn finite(&self) -> bool {
-        self.obs.q.iter().all(|v| v.is_finite())
-            && self
-                .obs
-                .object_pose
-                .translation
-                .vector
-                .iter()
-                .all(|v| v.is_finite())
+    /// The object probe (centre of mass and surface points) of this protocol.
+    pub fn probe(&self) -> ObjectProbe {
+        ObjectProbe::new(self.object_com, &self.object_points)
     }
 }
 
-/// World height of the lowest of `points` (object frame) at `pose` (+∞ if none).
-fn lowest(pose: &Isometry3<f32>, points: &[nalgebra::Point3<f32>]) -> f32 {
-    points
-        .iter()
-        .map(|p| (pose * p).z)
-        .fold(f32::INFINITY, f32::min)
+/// How a trial ended early: the reason and its words.
+type Fail = (Failure, String);
+
+fn fault(f: Failure) -> Fail {
+    (f, f.name().replace('_', " "))
 }
 
 /// Runs one trial and, if `shake` is given and the trial succeeds, shakes the grasp afterwards.
-pub fn run_trial<S: Simulator, P: GraspPolicy + ?Sized>(
+///
+/// Faults are data: an error of the policy, a non-finite command or state, or a refused
+/// simulator step fail *this trial* with a typed [`Failure`]; only a world that cannot be reset
+/// or a shake link the model lacks is an `Err`.
+pub fn run_trial<S: Simulator + ?Sized, P: GraspPolicy + ?Sized>(
     sim: &mut S,
     hand: &HandLayout,
     policy: &mut P,
@@ -299,45 +200,91 @@ pub fn run_trial<S: Simulator, P: GraspPolicy + ?Sized>(
     seed: u64,
     shake: Option<(&ShakeConfig, usize)>,
 ) -> Result<(TrialResult, Option<ShakeResult>)> {
-    let mut ep = Episode::new(sim, hand, seed, cfg)?;
-    let dt_ctrl = ep.sim.dt() as f64 * cfg.control_steps as f64;
-    let mut max_rise: f64 = 0.0;
-    let fail = |why: String, max_rise: f64, held: f64| {
-        Ok((
-            TrialResult {
-                seed,
-                success: false,
-                max_rise_m: max_rise,
-                held_s: held,
-                failure: Some(why),
-            },
-            None,
-        ))
+    let shake_link = match shake {
+        Some((sc, _)) => Some(sim.model().link_id(&sc.link)?),
+        None => None,
     };
-    // A policy that cannot act (e.g. cannot reach this placement) fails the trial, not the run.
-    if let Err(e) = policy.reset(&ep.obs, seed) {
-        return fail(format!("policy: {e}"), 0.0, 0.0);
+    let n = sim.model().num_dofs();
+    let mut ep = HandEpisode::new(hand, n, cfg.control_steps, cfg.probe());
+    ep.reset(sim, seed)?;
+    let mut max_rise: f64 = 0.0;
+    let mut held = 0.0;
+    let outcome = trial_body(sim, hand, &mut ep, policy, cfg, seed, &mut max_rise, &mut held);
+    let handed_over = match outcome {
+        Ok(h) => h,
+        Err((why, detail)) => {
+            return Ok((
+                TrialResult {
+                    seed,
+                    success: false,
+                    max_rise_m: max_rise,
+                    held_s: held,
+                    failure: Some(why),
+                    detail: Some(detail),
+                },
+                None,
+            ))
+        }
+    };
+    let trial = TrialResult {
+        seed,
+        success: true,
+        max_rise_m: max_rise,
+        held_s: held,
+        failure: None,
+        detail: None,
+    };
+    let (Some((shake_cfg, axis)), Some(link)) = (shake, shake_link) else {
+        return Ok((trial, None));
+    };
+    let s = shake_grasp(sim, &mut ep, policy, cfg, shake_cfg, axis, link, handed_over);
+    sim.clear_external_forces();
+    Ok((trial, Some(ShakeResult { seed, ..s })))
+}
+
+/// Policy step with faults as data: writes the commands and returns the mode to apply
+/// (`None` after a handover request).
+fn policy_step<P: GraspPolicy + ?Sized>(
+    policy: &mut P,
+    ep: &mut HandEpisode,
+) -> Result<Option<CommandMode>, Fail> {
+    match policy.act(&ep.obs, &mut ep.commands) {
+        Ok(Step::Continue(mode)) => Ok(Some(mode)),
+        Ok(Step::Handover) => Ok(None),
+        Err(e) => Err((Failure::PolicyError, format!("policy: {e}"))),
     }
+}
+
+/// Grasp, lift and hold; returns whether the policy handed over.
+#[allow(clippy::too_many_arguments)]
+fn trial_body<S: Simulator + ?Sized, P: GraspPolicy + ?Sized>(
+    sim: &mut S,
+    hand: &HandLayout,
+    ep: &mut HandEpisode,
+    policy: &mut P,
+    cfg: &EvalConfig,
+    seed: u64,
+    max_rise: &mut f64,
+    held: &mut f64,
+) -> Result<bool, Fail> {
+    let dt_ctrl = sim.dt() as f64 * cfg.control_steps as f64;
+    // A policy that cannot act (e.g. cannot reach this placement) fails the trial, not the run.
+    policy
+        .reset(&ep.obs, seed)
+        .map_err(|e| (Failure::PolicyError, format!("policy: {e}")))?;
     // 1. The policy grasps (and possibly lifts).
     let mut handed_over = false;
     let mut lifted = false;
     while ep.obs.time < cfg.policy_timeout_s {
-        let step = match policy.act(&ep.obs, &mut ep.commands) {
-            Ok(s) => s,
-            Err(e) => return fail(format!("policy: {e}"), max_rise, 0.0),
-        };
-        match step {
-            Step::Continue(mode) => ep.mode = mode,
-            Step::Handover => {
+        match policy_step(policy, ep)? {
+            Some(mode) => ep.mode = mode,
+            None => {
                 handed_over = true;
                 break;
             }
         }
-        ep.advance(cfg.control_steps)?;
-        if !ep.finite() {
-            return fail("state became NaN".into(), max_rise, 0.0);
-        }
-        max_rise = max_rise.max(ep.rise());
+        ep.advance(sim).map_err(fault)?;
+        *max_rise = max_rise.max(ep.rise());
         if ep.rise() >= cfg.lift_height_m {
             lifted = true;
             break;
@@ -345,69 +292,61 @@ pub fn run_trial<S: Simulator, P: GraspPolicy + ?Sized>(
     }
     // 2. After a handover, the harness lifts along the arm's vertical slide.
     if handed_over {
-        let arty = hand.joints(Part::Arm)[1];
-        let start = ep.commands[arty.0];
+        let lift = hand.lift.0;
+        let start = ep.commands[lift];
         let n = (cfg.harness_lift_s / dt_ctrl).ceil() as usize;
         for k in 1..=n {
-            ep.commands[arty.0] = start + (cfg.lift_height_m as f32 + 0.01) * k as f32 / n as f32;
-            ep.advance(cfg.control_steps)?;
-            max_rise = max_rise.max(ep.rise());
+            ep.commands[lift] = start + (cfg.lift_height_m as f32 + 0.01) * k as f32 / n as f32;
+            ep.advance(sim).map_err(fault)?;
+            *max_rise = max_rise.max(ep.rise());
             if ep.rise() >= cfg.lift_height_m {
                 lifted = true;
             }
         }
     }
     if !lifted {
-        return fail(format!("lifted only {:.3} m", max_rise), max_rise, 0.0);
+        return Err((
+            Failure::NotLifted,
+            format!("lifted only {:.3} m", *max_rise),
+        ));
     }
     // 3. Hold: the policy keeps acting unless it handed over (then the commands stay).
-    let hold_start = ep.obs.time;
-    let mut last_touch = ep.obs.time;
-    while ep.obs.time - hold_start < cfg.hold_s {
+    let mut hold = HoldTracker::start(cfg.hold_limits(), ep);
+    while hold.held_s(ep) < cfg.hold_s {
         if !handed_over {
-            if let Step::Continue(mode) = policy.act(&ep.obs, &mut ep.commands)? {
+            if let Some(mode) = policy_step(policy, ep)? {
                 ep.mode = mode;
             }
         }
-        ep.advance(cfg.control_steps)?;
-        max_rise = max_rise.max(ep.rise());
-        if ep.touching() {
-            last_touch = ep.obs.time;
-        }
-        let held = ep.obs.time - hold_start;
-        if !ep.finite() {
-            return fail("state became NaN".into(), max_rise, held);
-        }
-        if ep.rise() < cfg.hold_min_height_m {
-            return fail(format!("dropped after {held:.2} s of hold"), max_rise, held);
-        }
-        if ep.clearance() < cfg.off_table_m {
-            return fail(
-                format!("still on the table (one end) after {held:.2} s of hold"),
-                max_rise,
-                held,
-            );
-        }
-        if ep.obs.time - last_touch > cfg.contact_gap_s {
-            return fail(
-                format!("lost contact after {held:.2} s of hold"),
-                max_rise,
-                held,
-            );
+        let r = ep.advance(sim).map_err(fault);
+        *held = hold.held_s(ep);
+        r?;
+        *max_rise = max_rise.max(ep.rise());
+        if let Err(f) = hold.check(ep) {
+            let what = match f {
+                Failure::Dropped => "dropped",
+                Failure::OnTable => "still on the table (one end)",
+                _ => "lost contact",
+            };
+            return Err((f, format!("{what} after {:.2} s of hold", *held)));
         }
     }
-    let trial = TrialResult {
-        seed,
-        success: true,
-        max_rise_m: max_rise,
-        held_s: ep.obs.time - hold_start,
-        failure: None,
-    };
-    let Some((shake_cfg, axis)) = shake else {
-        return Ok((trial, None));
-    };
-    // 4. Shake.
-    let link = ep.sim.model().link_id(&shake_cfg.link)?;
+    *held = hold.held_s(ep);
+    Ok(handed_over)
+}
+
+/// The shake test on a held grasp (seed filled in by the caller).
+#[allow(clippy::too_many_arguments)]
+fn shake_grasp<S: Simulator + ?Sized, P: GraspPolicy + ?Sized>(
+    sim: &mut S,
+    ep: &mut HandEpisode,
+    policy: &mut P,
+    cfg: &EvalConfig,
+    shake_cfg: &ShakeConfig,
+    axis: usize,
+    link: vt_sim::LinkId,
+    handed_over: bool,
+) -> ShakeResult {
     let rel0: Point3<f32> = Point3::from(
         (ep.obs.palm_pose.inverse() * ep.obs.object_pose)
             .translation
@@ -418,7 +357,13 @@ pub fn run_trial<S: Simulator, P: GraspPolicy + ?Sized>(
     let mut half_periods = 0usize;
     let mut fell = false;
     let t0 = ep.obs.time;
-    let mut last_touch = ep.obs.time;
+    let mut hold = HoldTracker::start(
+        HoldLimits {
+            off_table_m: f64::NEG_INFINITY,
+            ..cfg.hold_limits()
+        },
+        ep,
+    );
     let mut current_half = usize::MAX;
     while ep.obs.time - t0 < shake_cfg.duration_s {
         let t = ep.obs.time - t0;
@@ -431,18 +376,26 @@ pub fn run_trial<S: Simulator, P: GraspPolicy + ?Sized>(
             let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
             let mut f = Vector3::zeros();
             f[axis] = (sign * shake_cfg.force_n) as f32;
-            ep.sim.clear_external_forces();
-            let at = Point3::from(ep.sim.link_pose(link).translation.vector);
-            ep.sim.apply_link_force(link, f, at)?;
-        }
-        if !handed_over {
-            if let Step::Continue(mode) = policy.act(&ep.obs, &mut ep.commands)? {
-                ep.mode = mode;
+            sim.clear_external_forces();
+            let at = Point3::from(sim.link_pose(link).translation.vector);
+            if sim.apply_link_force(link, f, at).is_err() {
+                fell = true;
+                break;
             }
         }
-        ep.advance(cfg.control_steps)?;
-        if ep.touching() {
-            last_touch = ep.obs.time;
+        if !handed_over {
+            match policy_step(policy, ep) {
+                Ok(Some(mode)) => ep.mode = mode,
+                Ok(None) => {}
+                Err(_) => {
+                    fell = true;
+                    break;
+                }
+            }
+        }
+        if ep.advance(sim).is_err() {
+            fell = true;
+            break;
         }
         let rel = Point3::from(
             (ep.obs.palm_pose.inverse() * ep.obs.object_pose)
@@ -450,10 +403,7 @@ pub fn run_trial<S: Simulator, P: GraspPolicy + ?Sized>(
                 .vector,
         );
         max_disp = max_disp.max((rel - rel0).norm() as f64);
-        if !ep.finite()
-            || ep.rise() < cfg.hold_min_height_m
-            || ep.obs.time - last_touch > cfg.contact_gap_s
-        {
+        if hold.check(ep).is_err() {
             fell = true;
             break;
         }
@@ -461,17 +411,13 @@ pub fn run_trial<S: Simulator, P: GraspPolicy + ?Sized>(
     if !fell {
         half_periods = (shake_cfg.duration_s / half).round() as usize;
     }
-    ep.sim.clear_external_forces();
-    Ok((
-        trial,
-        Some(ShakeResult {
-            axis,
-            seed,
-            max_displacement_m: max_disp,
-            fell,
-            half_periods_survived: half_periods,
-        }),
-    ))
+    ShakeResult {
+        axis,
+        seed: 0,
+        max_displacement_m: max_disp,
+        fell,
+        half_periods_survived: half_periods,
+    }
 }
 
 /// Runs `cfg.trials` trials (trial k seeded `first_seed + k`), then, if `shake` is given, the

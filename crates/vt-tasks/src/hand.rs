@@ -142,11 +142,20 @@ pub struct HandLayout {
     pub fingers: Vec<Finger>,
     /// The flexion joints of all fingers (see [`HandLayout::is_flexion`]).
     pub flexion: Vec<JointId>,
+    /// The arm's vertical slide, along which a grasp is lifted ([`HandLayout::LIFT_JOINT`]).
+    pub lift: JointId,
+    /// The arm's rotation joints, held fixed in the approach phase (paper: "limited to
+    /// three-dimensional translation"; [`HandLayout::ARM_ROTATION`]).
+    pub arm_rotation: [JointId; 3],
 }
 
 impl HandLayout {
     /// Name of the palm link, where [`vt_sim::ArticulationSpec::base_link`] splits the robot.
     pub const PALM: &'static str = "palm";
+    /// Name of the arm's vertical slide (Adroit's ARTy, world +z): the lift joint.
+    pub const LIFT_JOINT: &'static str = "ARTy";
+    /// Names of the arm's rotation joints.
+    pub const ARM_ROTATION: [&'static str; 3] = ["ARRx", "ARRy", "ARRz"];
 
     /// Resolves every name against `model`; a model without them is not this hand.
     pub fn new(model: &RobotModel) -> Result<Self> {
@@ -179,7 +188,16 @@ impl HandLayout {
                 flexion.push(model.joint_id(n).map_err(|_| missing("joint", n))?);
             }
         }
+        let joint = |n: &str| model.joint_id(n).map_err(|_| missing("joint", n));
+        let lift = joint(Self::LIFT_JOINT)?;
+        let arm_rotation = [
+            joint(Self::ARM_ROTATION[0])?,
+            joint(Self::ARM_ROTATION[1])?,
+            joint(Self::ARM_ROTATION[2])?,
+        ];
         Ok(HandLayout {
+            lift,
+            arm_rotation,
             flexion,
             parts,
             palm: link(Self::PALM)?,
@@ -191,20 +209,18 @@ impl HandLayout {
 
     /// The joints of a part.
     pub fn joints(&self, part: Part) -> &[JointId] {
-        &self
-            .parts
-            .iter()
-            .find(|(p, _)| *p == part)
-            .expect("every part is resolved")
-            .1
+        // `parts` holds every part, in `Part::ALL` order (built so by `new`).
+        &self.parts[part as usize].1
     }
 
-    /// A finger's layout.
-    pub fn finger(&self, part: Part) -> &Finger {
-        self.fingers
-            .iter()
-            .find(|f| f.part == part)
-            .expect("only fingers have a finger layout")
+    /// A finger's layout (`None` for the arm and the wrist, which are not fingers).
+    pub fn finger(&self, part: Part) -> Option<&Finger> {
+        self.fingers.iter().find(|f| f.part == part)
+    }
+
+    /// The thumb's layout (always resolved).
+    pub fn thumb(&self) -> &Finger {
+        &self.fingers[0]
     }
 
     /// Whether `joint` curls a finger towards the palm (finger J2..J0, thumb THJ3, THJ1, THJ0):

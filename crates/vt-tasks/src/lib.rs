@@ -4,20 +4,37 @@
 #![warn(missing_docs)]
 
 mod assets;
+mod action;
+mod approach;
 mod bench;
+mod control;
 mod error;
 pub mod eval;
 pub mod grasp;
+mod grasp_env;
 pub mod hand;
 mod io;
+pub mod learn;
+pub mod observe;
 pub mod picture;
+pub mod plot;
+mod policy;
 pub mod quality;
 mod runner;
 mod scene;
+pub mod train;
 pub mod scripted;
 
 pub use assets::{asset_path, default_urdf, object_path, PAPER_OBJECTS};
 pub use bench::{bench_sim, grasp_ball, BenchSimReport, HeldBall, StabilityReport};
+pub use action::{ActionMap, Commander};
+pub use approach::{
+    approach_commander, approach_reward, evaluate_approach, Actor, ApproachConfig, ApproachDriver,
+    ApproachEnv, ApproachReport, NetActor, PregraspCounter,
+};
+pub use policy::{LearnedPolicy, Phase};
+pub use grasp_env::{grasp_commander, GraspConfig, GraspEnv, GraspOutcome};
+pub use control::{Failure, HandEpisode, HoldLimits, HoldTracker, ObjectProbe, Observation};
 pub use error::{Result, TaskError};
 pub use hand::{Finger, HandLayout, Part};
 pub use io::write_atomic;

@@ -122,11 +122,21 @@ pub struct PhysicsCheck {
 pub fn select_by_physics(
     scene_cfg: &SceneConfig,
     object: &str,
-    candidates: Vec<ReferenceGrasp>,
+    mut candidates: Vec<ReferenceGrasp>,
     seeds: &[u64],
     script: &ScriptConfig,
     shake: Option<&ShakeConfig>,
 ) -> Result<(ReferenceGrasp, PhysicsCheck)> {
+    if candidates.is_empty() || seeds.is_empty() {
+        return Err(crate::TaskError::Invalid {
+            what: format!("physics check of `{object}`"),
+            message: format!(
+                "needs at least one candidate and one seed (got {} and {})",
+                candidates.len(),
+                seeds.len()
+            ),
+        });
+    }
     let scene = GraspScene::new(scene_cfg, object, None)?;
     let eval = eval_config_for(&scene, &EvalConfig::default());
     let mut sim = RapierSim::new(scene.spec.clone())?;
@@ -171,12 +181,10 @@ pub fn select_by_physics(
             break;
         }
     }
-    let (chosen, _, _, shake) = best.expect("at least one candidate");
+    // `candidates` is not empty, so the loop set `best` at its first iteration.
+    let (chosen, _, _, shake) = best.unwrap_or_default();
     Ok((
-        candidates
-            .into_iter()
-            .nth(chosen)
-            .expect("index from enumerate"),
+        candidates.swap_remove(chosen),
         PhysicsCheck {
             successes,
             chosen,

@@ -1,7 +1,7 @@
 //! The grasp scene: the hand model on its arm, a table and one object, as a [`SceneSpec`].
 
 use crate::assets::{default_urdf, object_path};
-use crate::hand::{HandLayout, Part};
+use crate::hand::HandLayout;
 use crate::Result;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -96,7 +96,7 @@ impl GraspScene {
     /// clear of every object.
     pub fn default_initial_q(model: &RobotModel, hand: &HandLayout) -> Vec<f64> {
         let mut q = vec![0.0; model.num_dofs()];
-        q[hand.joints(Part::Arm)[1].0] = 0.12;
+        q[hand.lift.0] = 0.12;
         q
     }
 }

@@ -53,7 +53,7 @@ fn world_with(drop_at: Option<f64>, swing: bool) -> (ScriptedSim, HandLayout) {
     let model = vt_sim::load_urdf(default_urdf()).unwrap();
     let hand = HandLayout::new(&model).unwrap();
     let mut q = vec![0.0; model.num_dofs()];
-    q[hand.joints(Part::Arm)[1].0] = 0.05;
+    q[hand.lift.0] = 0.05;
     let fk = model.forward_kinematics(&q);
     let gp = fk[hand.grasp_point.0].translation.vector - Vector3::new(0.0, 0.0, 0.01);
     let object = Isometry3::translation(gp.x as f32, gp.y as f32, gp.z as f32);
@@ -104,7 +104,7 @@ fn policy(hand: &HandLayout, lift_to: f32) -> TestPolicy {
     TestPolicy {
         lift_to,
         fail_reset: false,
-        arty: hand.joints(Part::Arm)[1].0,
+        arty: hand.lift.0,
         ffj2: hand.joints(Part::Index)[1].0,
     }
 }

@@ -251,7 +251,7 @@ fn thumb_workspace(
     samples: usize,
 ) -> (Vec<[f64; 5]>, VoxelMap) {
     let thumb = hand.joints(Part::Thumb);
-    let tip = hand.finger(Part::Thumb).tip;
+    let tip = hand.thumb().tip;
     let postures = thumb_postures(model, hand, samples, 7);
     let mut q = vec![0.0; model.num_dofs()];
     let mut map = std::collections::HashMap::new();
@@ -575,7 +575,7 @@ impl<'a> Ctx<'a> {
         }
         targets.sort_by(|a, b| b.0.total_cmp(&a.0));
         targets.dedup_by_key(|t| t.1);
-        let [distal, middle, _] = self.hand.finger(Part::Thumb).links;
+        let [distal, middle, _] = self.hand.thumb().links;
         let tip_names = [distal, middle].map(|l| self.model.links[l.0].name.as_str());
         let opposes =
             |c: &GraspContact| -c.normal.dot(&dir) >= 0.5 && tip_names.contains(&c.link.as_str());

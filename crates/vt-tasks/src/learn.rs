@@ -1,0 +1,240 @@
+//! The grasp phase's off-policy training loop: rounds of parallel rollouts, then updates.
+//!
+//! Each *round*, every env copy plays one whole episode with a snapshot of the actors taken at
+//! the round's start (one world per thread, on rayon's pool), each with exploration noise from
+//! a generator seeded by the episode's seed; then the episodes' transitions are fed to the
+//! learner in copy order ([`vt_marl::Maddpg::observe`] runs its updates at its own cadence).
+//! Why rounds: the physics of the copies runs in parallel, the result does not depend on the
+//! number of threads, and a checkpoint at a round boundary holds the whole state of the run
+//! (no half-played episode), so a resumed run continues bit for bit. The price is a policy up
+//! to one round stale while it acts (≤ copies × the step limit env steps).
+
+use crate::grasp_env::{GraspEnv, GraspOutcome};
+use crate::Result;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use vt_marl::{DiffNet, Learner, Maddpg, ParallelEnv, Transition, UpdateStats};
+use vt_sim::Simulator;
+
+/// Exploration of the rollouts (normalised action units).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Exploration {
+    /// Gaussian σ at the start [0.2].
+    pub std_start: f32,
+    /// σ after `decay_steps` env steps [0.05].
+    pub std_end: f32,
+    /// Env steps over which σ decays linearly [the whole budget when 0].
+    pub decay_steps: u64,
+    /// Step-to-step correlation ρ of the noise, an AR(1) process `x ← ρ·x + √(1−ρ²)·σ·z`
+    /// with stationary σ [0.9: ~10 control steps, 0.1 s]. Why not i.i.d. (ρ = 0): a finger's
+    /// position servo barely moves in one 10 ms step, so independent noise made the fingers
+    /// flicker — too little closure to be rewarded, enough to knock the ball away (64 % of
+    /// the first 50 episodes).
+    pub correlation: f32,
+}
+
+impl Default for Exploration {
+    fn default() -> Self {
+        Exploration {
+            std_start: 0.2,
+            std_end: 0.05,
+            decay_steps: 0,
+            correlation: 0.9,
+        }
+    }
+}
+
+impl Exploration {
+    /// σ after `steps` env steps of a `budget`-step run.
+    pub fn std(&self, steps: u64, budget: u64) -> f32 {
+        let span = if self.decay_steps == 0 {
+            budget
+        } else {
+            self.decay_steps
+        };
+        let f = (steps as f64 / span.max(1) as f64).min(1.0) as f32;
+        self.std_start + (self.std_end - self.std_start) * f
+    }
+}
+
+/// One episode's record: per-agent observations (T + 1 rows, the last the final observation),
+/// actions and rewards (T rows), global states (T + 1 rows), how it ended.
+#[derive(Debug, Clone, Default)]
+pub struct EpisodeLog {
+    obs: Vec<Vec<f32>>,
+    acts: Vec<Vec<f32>>,
+    rewards: Vec<f32>,
+    states: Vec<f32>,
+    /// Steps played.
+    pub len: usize,
+    /// The MDP ended (stable grasp, knocked away, fault).
+    pub terminated: bool,
+    /// How it ended.
+    pub outcome: Option<GraspOutcome>,
+    /// Whether the approach that started it succeeded.
+    pub approach_ok: bool,
+    /// The episode's seed.
+    pub seed: u64,
+    /// Per-agent undiscounted return.
+    pub returns: Vec<f64>,
+}
+
+/// Plays one episode of `env` with `actors` (normalised actions, clamped to [−1, 1]) plus
+/// Gaussian noise σ = `std` from a generator seeded by `seed`.
+pub fn play_episode<S: Simulator>(
+    env: &mut GraspEnv<S>,
+    actors: &mut [Box<dyn DiffNet>],
+    seed: u64,
+    std: f32,
+    correlation: f32,
+    log: &mut EpisodeLog,
+) -> Result<()> {
+    let spec = env.spec().clone();
+    let n = spec.agents.len();
+    let sd = spec.state_dim;
+    let mut obs = vt_marl::obs_buffers(&spec);
+    let mut acts = vt_marl::action_buffers(&spec);
+    let mut rew = vec![0.0f32; n];
+    let mut state = vec![0.0f32; sd];
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x6e6f697365);
+    let rho = correlation.clamp(0.0, 0.999);
+    let kick = (1.0 - rho * rho).sqrt();
+    // The noise starts from its stationary distribution.
+    let mut noise: Vec<Vec<f32>> = acts
+        .iter()
+        .map(|a| {
+            a.iter()
+                .map(|_| {
+                    let z: f32 = StandardNormal.sample(&mut rng);
+                    std * z
+                })
+                .collect()
+        })
+        .collect();
+    log.obs.resize(n, Vec::new());
+    log.acts.resize(n, Vec::new());
+    for i in 0..n {
+        log.obs[i].clear();
+        log.acts[i].clear();
+    }
+    log.rewards.clear();
+    log.states.clear();
+    log.returns = vec![0.0; n];
+    log.seed = seed;
+    env.reset(Some(seed), &mut obs)?;
+    log.approach_ok = env.approach_succeeded();
+    env.state(&mut state);
+    for i in 0..n {
+        log.obs[i].extend_from_slice(&obs[i]);
+    }
+    log.states.extend_from_slice(&state);
+    let mut t = 0;
+    loop {
+        for i in 0..n {
+            actors[i].forward(&obs[i], 1, &mut acts[i])?;
+            for (a, x) in acts[i].iter_mut().zip(noise[i].iter_mut()) {
+                let z: f32 = StandardNormal.sample(&mut rng);
+                *x = rho * *x + kick * std * z;
+                *a = (*a + *x).clamp(-1.0, 1.0);
+            }
+            log.acts[i].extend_from_slice(&acts[i]);
+        }
+        let st = env.step(&acts, &mut obs, &mut rew)?;
+        env.state(&mut state);
+        for i in 0..n {
+            log.obs[i].extend_from_slice(&obs[i]);
+            log.returns[i] += rew[i] as f64;
+        }
+        log.rewards.extend_from_slice(&rew);
+        log.states.extend_from_slice(&state);
+        t += 1;
+        if st.done() {
+            log.terminated = st.terminated;
+            break;
+        }
+    }
+    log.len = t;
+    log.outcome = Some(env.outcome());
+    Ok(())
+}
+
+/// Scratch for feeding logs to the learner without allocating per step.
+#[derive(Default)]
+pub struct Feeder {
+    obs: Vec<Vec<f32>>,
+    next_obs: Vec<Vec<f32>>,
+    acts: Vec<Vec<f32>>,
+}
+
+impl Feeder {
+    /// Feeds one episode's transitions to `learner` in order; returns the last update's stats.
+    pub fn feed(&mut self, learner: &mut Maddpg, log: &EpisodeLog) -> Result<Option<UpdateStats>> {
+        let n = log.obs.len();
+        let od: Vec<usize> = (0..n).map(|i| log.obs[i].len() / (log.len + 1)).collect();
+        let ad: Vec<usize> = (0..n).map(|i| log.acts[i].len() / log.len.max(1)).collect();
+        let sd = log.states.len() / (log.len + 1);
+        self.obs.resize(n, Vec::new());
+        self.next_obs.resize(n, Vec::new());
+        self.acts.resize(n, Vec::new());
+        let mut last = None;
+        for t in 0..log.len {
+            for i in 0..n {
+                self.obs[i].clear();
+                self.obs[i].extend_from_slice(&log.obs[i][t * od[i]..(t + 1) * od[i]]);
+                self.next_obs[i].clear();
+                self.next_obs[i].extend_from_slice(&log.obs[i][(t + 1) * od[i]..(t + 2) * od[i]]);
+                self.acts[i].clear();
+                self.acts[i].extend_from_slice(&log.acts[i][t * ad[i]..(t + 1) * ad[i]]);
+            }
+            let end = t + 1 == log.len;
+            let s = learner.observe(&Transition {
+                obs: &self.obs,
+                actions: &self.acts,
+                rewards: &log.rewards[t * n..(t + 1) * n],
+                next_obs: &self.next_obs,
+                state: &log.states[t * sd..(t + 1) * sd],
+                next_state: &log.states[(t + 1) * sd..(t + 2) * sd],
+                terminated: end && log.terminated,
+                episode_end: end,
+            })?;
+            if s.is_some() {
+                last = s;
+            }
+        }
+        Ok(last)
+    }
+}
+
+/// Plays one round: env copy `k` plays the episode seeded `seeds[k]` with a snapshot of the
+/// learner's actors, all copies in parallel; the logs come back in copy order.
+pub fn play_round<S: Simulator>(
+    envs: &mut [GraspEnv<S>],
+    learner: &Maddpg,
+    seeds: &[u64],
+    std: f32,
+    correlation: f32,
+    logs: &mut [EpisodeLog],
+) -> Result<()> {
+    let n = learner_agents(learner);
+    envs.par_iter_mut()
+        .zip(logs.par_iter_mut())
+        .zip(seeds.par_iter())
+        .try_for_each(|((env, log), &seed)| {
+            let mut actors: Vec<Box<dyn DiffNet>> =
+                (0..n).map(|i| learner.actor(i).clone_box()).collect();
+            play_episode(env, &mut actors, seed, std, correlation, log)
+        })
+}
+
+fn learner_agents(l: &Maddpg) -> usize {
+    vt_marl::MultiAgent::n_agents(l)
+}
+
+/// Env steps the learner has consumed.
+pub fn env_steps(l: &Maddpg) -> u64 {
+    Learner::env_steps(l)
+}

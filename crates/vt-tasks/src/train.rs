@@ -1,0 +1,979 @@
+//! `vt-magic train`: both phases of a method on one object into a run directory, resumable.
+//!
+//! Run directory (every file written atomically):
+//! * `config.toml` — every setting used ([`TrainConfig`]);
+//! * `approach.safetensors` — the NPG learner (latest selection point), `approach.csv` — its
+//!   iterations (env steps, wall time, held-aside success), `approach_policy.safetensors` —
+//!   the selected approach actor;
+//! * `grasp.safetensors` — the grasp learner with its replay buffer and every generator, at
+//!   the last checkpoint (a round boundary: see [`crate::learn`]);
+//! * `metrics.csv` — per log point: env steps, wall time, episodes, per-agent mean returns,
+//!   outcome counts, the periodic held-aside evaluation's success; `curve.png`;
+//! * `policy.safetensors` — the actors only (approach + the 7 grasp actors), what `eval`,
+//!   `render` and `demo` load.
+//!
+//! Seeds: training episodes of the grasp phase are seeded with [`train_seed`] (≥ 2³², never an
+//! evaluation seed); the approach's NPG episodes come from vt-marl's `episode_seed` and the
+//! envs refuse the evaluation seeds 0..49; the held-aside selection and periodic evaluation use
+//! 1000.. and 2000.. .
+
+use crate::approach::{ApproachConfig, ApproachDriver, ApproachEnv, NetActor};
+use crate::eval::{run_trial, EvalConfig};
+use crate::grasp::ReferenceGrasp;
+use crate::grasp_env::{GraspConfig, GraspEnv, GraspOutcome};
+use crate::io::write_atomic;
+use crate::learn::{play_round, EpisodeLog, Exploration, Feeder};
+use crate::runner::{eval_config_for, grasp_path};
+use crate::scene::{GraspScene, SceneConfig};
+use crate::{evaluate_approach, Actor, LearnedPolicy, Result, TaskError};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use vt_marl::{
+    Activation, Checkpoint, DiffNet, Learner, Maddpg, MaddpgConfig, MlpConfig, NetsNet, Npg,
+    NpgConfig,
+};
+use vt_nets::{FusionActorConfig, TactileGate};
+use vt_sim::RapierSim;
+
+/// The evaluation's placement seeds (DESIGN.md §5): training never uses them.
+pub const EVAL_SEEDS: std::ops::Range<u64> = 0..50;
+
+/// Seed of training episode `k` of a run seeded `seed`: ≥ 2³², so never an evaluation seed.
+pub fn train_seed(seed: u64, k: u64) -> u64 {
+    (1u64 << 32) + (vt_marl::episode_seed(seed, k) >> 32)
+}
+
+/// The learning method (paper, "Compared Methods"; DESIGN.md §4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// MADDPG, fusion actors for the fingers, MLP actors for arm and wrist (the paper's).
+    #[default]
+    VtMagic,
+}
+
+impl Method {
+    /// Every method, for `--method` parsing and sweeps.
+    pub const ALL: [Method; 1] = [Method::VtMagic];
+
+    /// The CLI name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::VtMagic => "vt-magic",
+        }
+    }
+
+    /// The method named `s` (one-line error listing the known ones).
+    pub fn parse(s: &str) -> Result<Method> {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| TaskError::Invalid {
+                what: format!("method `{s}`"),
+                message: format!(
+                    "unknown; known: {}",
+                    Method::ALL.map(|m| m.name()).join(", ")
+                ),
+            })
+    }
+}
+
+/// Approach-phase training (NPG; defaults: mjrl's NPG except where measured better).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ApproachTraining {
+    /// NPG [mjrl defaults; `num_traj` 40 (a 20-trajectory batch plateaued at 70–90 % on the
+    /// ball, 40 reached 100 %), initial log σ −0.5 (σ ≈ 0.6 of the Delta step)].
+    pub npg: NpgConfig,
+    /// Most NPG iterations [60].
+    pub iterations: usize,
+    /// Evaluate (deterministic mean) every this many iterations on the held-aside placements
+    /// and keep the best actor [5: the success of NPG's iterates swings by ±20 % between
+    /// neighbouring iterations].
+    pub select_every: usize,
+    /// Held-aside placements per selection (seeds 1000..) [20].
+    pub select_seeds: usize,
+    /// Stop once the held-aside success reaches this [1.0].
+    pub stop_at: f64,
+}
+
+impl Default for ApproachTraining {
+    fn default() -> Self {
+        ApproachTraining {
+            npg: NpgConfig {
+                num_traj: 40,
+                init_log_std: -0.5,
+                ..NpgConfig::default()
+            },
+            iterations: 60,
+            select_every: 5,
+            select_seeds: 20,
+            stop_at: 1.0,
+        }
+    }
+}
+
+/// The finger actors' network.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum FingerNet {
+    /// vt-nets' visuo-tactile fusion actor (the paper's); `visual_dim`, `tactile_dim`,
+    /// `act_dim` and the gate are set per finger from the observation layout.
+    Fusion(FusionActorConfig),
+    /// An MLP (tanh output) with these hidden widths.
+    Mlp {
+        /// Hidden widths.
+        hidden: Vec<usize>,
+    },
+}
+
+/// Grasp-phase training (MADDPG; every value with its reason).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GraspTraining {
+    /// Env-step budget of the grasp phase [150 000].
+    pub env_steps: u64,
+    /// Env copies played in parallel per round (one world per thread) [2: the machine's
+    /// cores].
+    pub envs: usize,
+    /// MADDPG [see [`GraspTraining::default`]].
+    pub maddpg: MaddpgConfig,
+    /// Exploration noise [`Exploration::default`].
+    pub exploration: Exploration,
+    /// Finger actors [the fusion actor].
+    pub fingers: FingerNet,
+    /// Hidden widths of the arm and wrist actors (ReLU, tanh output) [64, 64; openai/maddpg].
+    pub actor_hidden: Vec<usize>,
+    /// Hidden widths of the critics (ReLU) [256, 256].
+    pub critic_hidden: Vec<usize>,
+    /// Checkpoint every this many env steps (at the next round boundary) [20 000].
+    pub checkpoint_every: u64,
+    /// Evaluate (harness, no shake) on held-aside placements every this many env steps
+    /// (0 = never) [25 000].
+    pub eval_every: u64,
+    /// Held-aside placements per periodic evaluation (seeds 2000..) [5].
+    pub eval_trials: usize,
+    /// A metrics row every this many env steps [5 000].
+    pub log_every: u64,
+}
+
+impl Default for GraspTraining {
+    fn default() -> Self {
+        GraspTraining {
+            env_steps: 150_000,
+            envs: 2,
+            maddpg: MaddpgConfig {
+                gamma: 0.98,
+                tau: 0.01,
+                actor_lr: 1e-3,
+                critic_lr: 1e-3,
+                batch_size: 256,
+                buffer_capacity: 150_000,
+                learning_starts: 5_000,
+                update_every: 8,
+                gradient_steps: 1,
+                max_grad_norm: 1.0,
+                ..MaddpgConfig::default()
+            },
+            exploration: Exploration::default(),
+            fingers: FingerNet::Fusion(FusionActorConfig::default()),
+            actor_hidden: vec![64, 64],
+            critic_hidden: vec![256, 256],
+            checkpoint_every: 20_000,
+            eval_every: 25_000,
+            eval_trials: 5,
+            log_every: 5_000,
+        }
+    }
+}
+
+/// Every setting of a training run (`config.toml`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainConfig {
+    /// The method [vt-magic].
+    pub method: Method,
+    /// The object: a name under `assets/objects/` or a TOML path [ball].
+    pub object: String,
+    /// The run's seed [0].
+    pub seed: u64,
+    /// The scene [`SceneConfig::default`].
+    pub scene: SceneConfig,
+    /// The approach phase [`ApproachConfig::default`].
+    pub approach: ApproachConfig,
+    /// Its training [`ApproachTraining::default`].
+    pub approach_training: ApproachTraining,
+    /// The grasp phase [`GraspConfig::default`].
+    pub grasp: GraspConfig,
+    /// Its training [`GraspTraining::default`].
+    pub grasp_training: GraspTraining,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            method: Method::VtMagic,
+            object: "ball".into(),
+            seed: 0,
+            scene: SceneConfig::default(),
+            approach: ApproachConfig::default(),
+            approach_training: ApproachTraining::default(),
+            grasp: GraspConfig::default(),
+            grasp_training: GraspTraining::default(),
+        }
+    }
+}
+
+impl TrainConfig {
+    /// Checks every value (one-line errors naming the field).
+    pub fn validate(&self) -> Result<()> {
+        self.approach.validate()?;
+        self.grasp.validate()?;
+        let g = &self.grasp_training;
+        let bad = |f: &str, m: String| TaskError::Invalid {
+            what: format!("grasp_training.{f}"),
+            message: m,
+        };
+        if g.envs == 0 {
+            return Err(bad("envs", "0 must be > 0".into()));
+        }
+        if g.checkpoint_every == 0 || g.log_every == 0 {
+            return Err(bad(
+                "checkpoint_every/log_every",
+                "must be > 0".into(),
+            ));
+        }
+        let a = &self.approach_training;
+        if a.select_every == 0 || a.select_seeds == 0 {
+            return Err(TaskError::Invalid {
+                what: "approach_training.select_every/select_seeds".into(),
+                message: "must be > 0".into(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Reads `config.toml`-style TOML (unset fields take their defaults); errors name the
+    /// file and the field.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|source| TaskError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        let cfg: TrainConfig = toml::from_str(&text).map_err(|e| TaskError::Config {
+            path: path.to_owned(),
+            element: e
+                .span()
+                .map(|s| format!("bytes {}..{}", s.start, s.end))
+                .unwrap_or_else(|| "document".into()),
+            message: e.message().to_string(),
+        })?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// As TOML.
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).unwrap_or_else(|e| format!("# not serialisable: {e}\n"))
+    }
+}
+
+/// What the progress callback is told.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Progress {
+    /// An approach iteration finished: (iteration, of, held-aside success if evaluated).
+    Approach(usize, usize, Option<f64>),
+    /// A grasp round finished.
+    Grasp {
+        /// Env steps so far.
+        env_steps: u64,
+        /// The budget.
+        budget: u64,
+        /// Mean team return of recent episodes.
+        recent_return: f64,
+        /// Fraction of recent training episodes ending in a stable grasp.
+        recent_success: f64,
+    },
+    /// A line worth logging.
+    Note(String),
+}
+
+/// What a finished (or interrupted) training run reports.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TrainReport {
+    /// The run directory.
+    pub run: PathBuf,
+    /// Grasp-phase env steps.
+    pub env_steps: u64,
+    /// Approach-phase env steps.
+    pub approach_env_steps: u64,
+    /// Wall time of the whole run so far (s).
+    pub wall_s: f64,
+    /// Held-aside approach success of the selected approach actor.
+    pub approach_success: f64,
+    /// Success of the last periodic evaluation (held-aside seeds), if any.
+    pub final_eval_success: Option<f64>,
+    /// Whether it stopped before its budget (Ctrl-C).
+    pub interrupted: bool,
+    /// Seconds spent in rollouts (physics and acting) and in updates.
+    pub rollout_s: f64,
+    /// Seconds spent feeding the learner (its updates).
+    pub update_s: f64,
+}
+
+/// The files of a run directory.
+#[derive(Debug, Clone)]
+pub struct RunDir(pub PathBuf);
+
+impl RunDir {
+    /// `config.toml`.
+    pub fn config(&self) -> PathBuf {
+        self.0.join("config.toml")
+    }
+    /// The NPG learner.
+    pub fn approach_learner(&self) -> PathBuf {
+        self.0.join("approach.safetensors")
+    }
+    /// The approach iterations.
+    pub fn approach_csv(&self) -> PathBuf {
+        self.0.join("approach.csv")
+    }
+    /// The grasp learner (with replay).
+    pub fn grasp_learner(&self) -> PathBuf {
+        self.0.join("grasp.safetensors")
+    }
+    /// The learning curve's rows.
+    pub fn metrics(&self) -> PathBuf {
+        self.0.join("metrics.csv")
+    }
+    /// The learning curve's picture.
+    pub fn curve(&self) -> PathBuf {
+        self.0.join("curve.png")
+    }
+    /// The actors.
+    pub fn policy(&self) -> PathBuf {
+        self.0.join("policy.safetensors")
+    }
+}
+
+/// Everything built from a config for one object: the scene, its reference grasp, the
+/// evaluation protocol for it.
+pub struct Setup {
+    /// The scene.
+    pub scene: GraspScene,
+    /// The reference grasp.
+    pub grasp: ReferenceGrasp,
+    /// The evaluation protocol (centre of mass, surface points filled in).
+    pub eval: EvalConfig,
+}
+
+impl Setup {
+    /// Loads the scene and the reference grasp of `cfg.object` (a missing grasp file is a
+    /// one-line error naming it and the command that makes it).
+    pub fn new(cfg: &TrainConfig) -> Result<Self> {
+        let scene = GraspScene::new(&cfg.scene, &cfg.object, None)?;
+        let path = grasp_path(&scene.object.name);
+        if !path.exists() {
+            return Err(TaskError::Config {
+                path,
+                element: format!("reference grasp of `{}`", scene.object.name),
+                message: format!(
+                    "missing; make it with `vt-magic grasps synth --object {}`",
+                    cfg.object
+                ),
+            });
+        }
+        let grasp = ReferenceGrasp::load(&path)?;
+        let eval = eval_config_for(&scene, &EvalConfig::default());
+        Ok(Setup { scene, grasp, eval })
+    }
+
+    fn sim(&self) -> Result<RapierSim> {
+        Ok(RapierSim::new(self.scene.spec.clone())?)
+    }
+}
+
+/// The approach phase's NPG learner for `cfg` (mjrl's networks).
+fn approach_learner(cfg: &TrainConfig, spec: &vt_marl::EnvSpec) -> Result<Npg> {
+    let npg = NpgConfig {
+        seed: cfg.seed.wrapping_mul(7919).wrapping_add(1),
+        ..cfg.approach_training.npg.clone()
+    };
+    Ok(Npg::new(npg, spec)?)
+}
+
+/// Observation/action layout of the grasp phase, from a built env.
+fn grasp_networks(
+    cfg: &TrainConfig,
+    spec: &vt_marl::ParallelEnvSpec,
+) -> Result<(Vec<Box<dyn DiffNet>>, Vec<Vec<Box<dyn DiffNet>>>)> {
+    let g = &cfg.grasp_training;
+    let cin = spec.state_dim + spec.agents.iter().map(|a| a.action_space.dim()).sum::<usize>();
+    let base = cfg.seed.wrapping_mul(1_000_003);
+    let mut actors = Vec::new();
+    let mut critics = Vec::new();
+    for (i, ag) in spec.agents.iter().enumerate() {
+        actors.push(actor_network(cfg, i, ag.obs_dim, ag.action_space.dim(), base + i as u64)?);
+        let n_critics = if g.maddpg.twin_critics { 2 } else { 1 };
+        let mut cs: Vec<Box<dyn DiffNet>> = Vec::new();
+        for k in 0..n_critics {
+            cs.push(Box::new(
+                MlpConfig::new(cin, &g.critic_hidden, 1, Activation::Relu)
+                    .build(base + 100 + 10 * i as u64 + k)?,
+            ));
+        }
+        critics.push(cs);
+    }
+    Ok((actors, critics))
+}
+
+/// Agent `i`'s actor network (initialised from `seed`).
+pub fn actor_network(
+    cfg: &TrainConfig,
+    i: usize,
+    obs_dim: usize,
+    act_dim: usize,
+    seed: u64,
+) -> Result<Box<dyn DiffNet>> {
+    let g = &cfg.grasp_training;
+    let finger = i >= 2;
+    Ok(match (&g.fingers, finger) {
+        (FingerNet::Fusion(fc), true) => {
+            let gate = crate::observe::Tactile::PER_FINGER + 1;
+            let fc = FusionActorConfig {
+                visual_dim: obs_dim - gate,
+                tactile_dim: crate::observe::Tactile::PER_FINGER,
+                act_dim,
+                tactile_gate: TactileGate::InputColumn,
+                ..fc.clone()
+            };
+            NetsNet::boxed(fc.build::<f32>(seed)?)
+        }
+        (FingerNet::Mlp { hidden }, true) => mlp_actor(obs_dim, hidden, act_dim, seed)?,
+        (_, false) => mlp_actor(obs_dim, &g.actor_hidden, act_dim, seed)?,
+    })
+}
+
+fn mlp_actor(obs: usize, hidden: &[usize], act: usize, seed: u64) -> Result<Box<dyn DiffNet>> {
+    Ok(Box::new(
+        MlpConfig::new(obs, hidden, act, Activation::Relu)
+            .with_output(Activation::Tanh)
+            .with_last_layer_scale(0.01)
+            .build(seed)?,
+    ))
+}
+
+/// The actors of a run: approach mean + 7 grasp actors, as networks.
+pub struct Actors {
+    /// The approach actor (NPG mean).
+    pub approach: Box<dyn DiffNet>,
+    /// The grasp actors, [`crate::Part::ALL`] order.
+    pub grasp: Vec<Box<dyn DiffNet>>,
+}
+
+impl Actors {
+    /// Saves the actors only (what `eval` and the shipped policies need), atomically.
+    pub fn save(&self, path: &Path, cfg: &TrainConfig) -> Result<()> {
+        let mut c = Checkpoint::new("vt-magic-policy");
+        c.put_meta("method", cfg.method.name());
+        c.put_meta("object", &cfg.object);
+        c.put("approach", self.approach.params());
+        for (i, a) in self.grasp.iter().enumerate() {
+            c.put(format!("agent{i}"), a.params());
+        }
+        Ok(c.save(path)?)
+    }
+
+    /// Builds the networks `cfg` describes for `setup` and loads their parameters from
+    /// `path` (a file of another method or shape is a typed error naming the tensor).
+    pub fn load(path: &Path, cfg: &TrainConfig, setup: &Setup) -> Result<Self> {
+        let mut a = Self::build(cfg, setup)?;
+        let c = Checkpoint::load(path, "vt-magic-policy")?;
+        let n = a.approach.params().len();
+        let p = c.get("approach", n)?.to_vec();
+        a.approach.params_mut().copy_from_slice(&p);
+        for (i, net) in a.grasp.iter_mut().enumerate() {
+            let n = net.params().len();
+            let p = c.get(&format!("agent{i}"), n)?.to_vec();
+            net.params_mut().copy_from_slice(&p);
+        }
+        Ok(a)
+    }
+
+    /// Fresh networks of the shapes `cfg` gives for `setup`.
+    pub fn build(cfg: &TrainConfig, setup: &Setup) -> Result<Self> {
+        let env = ApproachEnv::new(setup.sim()?, &setup.scene.hand, &setup.grasp, cfg.approach.clone())?;
+        let npg = approach_learner(cfg, vt_marl::Env::spec(&env))?;
+        let genv = grasp_env(cfg, setup, Box::new(NetActor(npg.policy().mean.clone())))?;
+        let spec = vt_marl::ParallelEnv::spec(&genv).clone();
+        let (grasp, _) = grasp_networks(cfg, &spec)?;
+        Ok(Actors {
+            approach: npg.policy().mean.clone(),
+            grasp,
+        })
+    }
+
+    /// The learned pipeline as a harness policy.
+    pub fn policy(&self, cfg: &TrainConfig, setup: &Setup) -> Result<LearnedPolicy> {
+        LearnedPolicy::new(
+            cfg.method.name(),
+            &setup.scene.spec.robot,
+            &setup.scene.hand,
+            &setup.grasp,
+            setup.eval.probe(),
+            cfg.approach.clone(),
+            Box::new(NetActor(self.approach.clone())),
+            &cfg.grasp,
+            self.grasp
+                .iter()
+                .map(|a| Box::new(NetActor(a.clone())) as Box<dyn Actor>)
+                .collect(),
+        )
+    }
+}
+
+fn grasp_env(cfg: &TrainConfig, setup: &Setup, approach: Box<dyn Actor>) -> Result<GraspEnv<RapierSim>> {
+    Ok(GraspEnv::new(
+        setup.sim()?,
+        &setup.scene.hand,
+        &setup.grasp,
+        setup.eval.probe(),
+        cfg.approach.clone(),
+        approach,
+        cfg.grasp.clone(),
+    )?
+    .forbid_seeds(EVAL_SEEDS))
+}
+
+fn csv_append(path: &Path, header: &str, row: &str) -> Result<()> {
+    let mut text = std::fs::read_to_string(path).unwrap_or_default();
+    if text.is_empty() {
+        text.push_str(header);
+        text.push('\n');
+    }
+    text.push_str(row);
+    text.push('\n');
+    write_atomic(path, text.as_bytes())
+}
+
+/// Keeps the header and the rows whose first column (env steps) is ≤ `upto`; returns the
+/// last kept row's wall time (second column) if any.
+fn csv_truncate(path: &Path, upto: u64) -> Result<f64> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Ok(0.0);
+    };
+    let mut out = String::new();
+    let mut wall = 0.0;
+    for (k, line) in text.lines().enumerate() {
+        let mut cols = line.split(',');
+        let steps = cols.next().and_then(|c| c.parse::<u64>().ok());
+        match steps {
+            None if k == 0 => {}
+            Some(s) if s <= upto => {
+                wall = cols.next().and_then(|c| c.parse().ok()).unwrap_or(wall);
+            }
+            _ => continue,
+        }
+        out.push_str(line);
+        out.push('\n');
+    }
+    write_atomic(path, out.as_bytes())?;
+    Ok(wall)
+}
+
+/// Trains (or, with `resume`, continues) the run in `dir` with `cfg`. `stop` is checked at
+/// round boundaries (Ctrl-C): the run then checkpoints and returns with `interrupted`.
+pub fn train(
+    dir: &Path,
+    cfg: &TrainConfig,
+    resume: bool,
+    stop: &AtomicBool,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<TrainReport> {
+    cfg.validate()?;
+    let run = RunDir(dir.to_path_buf());
+    let t0 = std::time::Instant::now();
+    if resume {
+        let on_disk = TrainConfig::load(&run.config())?;
+        if on_disk != *cfg {
+            return Err(TaskError::Config {
+                path: run.config(),
+                element: "config".into(),
+                message: "differs from the settings given for --resume (resume with the run's own config)".into(),
+            });
+        }
+    } else {
+        if run.config().exists() {
+            return Err(TaskError::Config {
+                path: run.config(),
+                element: "run directory".into(),
+                message: "already holds a run; use --resume to continue it or another --out".into(),
+            });
+        }
+        write_atomic(&run.config(), cfg.to_toml().as_bytes())?;
+    }
+    let setup = Setup::new(cfg)?;
+    // 1. Approach.
+    let (approach, approach_success, approach_steps, approach_wall) =
+        train_approach(&run, cfg, &setup, resume, progress)?;
+    // 2. Grasp.
+    let (mut report, _) = train_grasp(&run, cfg, &setup, approach, resume, stop, progress)?;
+    report.approach_success = approach_success;
+    report.approach_env_steps = approach_steps;
+    report.wall_s += approach_wall;
+    let _ = t0;
+    Ok(report)
+}
+
+/// Trains the approach phase (or reloads it when finished); returns the selected actor, its
+/// held-aside success, the env steps and the wall time spent.
+fn train_approach(
+    run: &RunDir,
+    cfg: &TrainConfig,
+    setup: &Setup,
+    resume: bool,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<(Box<dyn DiffNet>, f64, u64, f64)> {
+    let a = &cfg.approach_training;
+    let t0 = std::time::Instant::now();
+    let mut envs = Vec::new();
+    for _ in 0..cfg.grasp_training.envs {
+        envs.push(
+            ApproachEnv::new(setup.sim()?, &setup.scene.hand, &setup.grasp, cfg.approach.clone())?
+                .forbid_seeds(EVAL_SEEDS),
+        );
+    }
+    let spec = vt_marl::Env::spec(&envs[0]).clone();
+    let mut npg = approach_learner(cfg, &spec)?;
+    let mut best: (f64, Box<dyn DiffNet>) = (-1.0, npg.policy().mean.clone());
+    let mut it0 = 0;
+    let mut wall0 = 0.0;
+    let header = "iteration,wall_s,env_steps,held_aside_success,selected";
+    if resume && run.approach_learner().exists() {
+        npg.load(&run.approach_learner())?;
+        // The selection history is in approach.csv: the best so far, and whether it is done.
+        let text = std::fs::read_to_string(run.approach_csv()).unwrap_or_default();
+        let mut done = false;
+        for line in text.lines().skip(1) {
+            let c: Vec<&str> = line.split(',').collect();
+            if c.len() < 5 {
+                continue;
+            }
+            it0 = c[0].parse::<usize>().unwrap_or(0) + 1;
+            wall0 = c[1].parse().unwrap_or(0.0);
+            let s: f64 = c[3].parse().unwrap_or(-1.0);
+            if s > best.0 {
+                best.0 = s;
+            }
+            done |= c[4] == "done";
+        }
+        if run.policy_approach().exists() {
+            let c = Checkpoint::load(&run.policy_approach(), "approach-actor")?;
+            let n = best.1.params().len();
+            best.1.params_mut().copy_from_slice(c.get("mean", n)?);
+        }
+        if done {
+            return Ok((best.1, best.0, Learner::env_steps(&npg), wall0));
+        }
+    }
+    let mut eval_sim = setup.sim()?;
+    for it in it0..a.iterations {
+        npg.collect(&mut envs)?;
+        npg.update()?;
+        let last = it + 1 == a.iterations;
+        if (it + 1) % a.select_every == 0 || last {
+            let mut driver = ApproachDriver::new(
+                &setup.scene.spec.robot,
+                &setup.scene.hand,
+                &setup.grasp,
+                cfg.approach.clone(),
+                Box::new(NetActor(npg.policy().mean.clone())),
+            )?;
+            let r = evaluate_approach(
+                &mut eval_sim,
+                &setup.scene.hand,
+                &mut driver,
+                1000..1000 + a.select_seeds as u64,
+            )?;
+            let better = r.success_rate > best.0;
+            if better {
+                best = (r.success_rate, npg.policy().mean.clone());
+                let mut c = Checkpoint::new("approach-actor");
+                c.put("mean", best.1.params());
+                c.save(&run.policy_approach())?;
+            }
+            let done = last || r.success_rate >= a.stop_at;
+            npg.save(&run.approach_learner(), false)?;
+            csv_append(
+                &run.approach_csv(),
+                header,
+                &format!(
+                    "{it},{:.1},{},{:.3},{}",
+                    wall0 + t0.elapsed().as_secs_f64(),
+                    Learner::env_steps(&npg),
+                    r.success_rate,
+                    if done { "done" } else if better { "best" } else { "" }
+                ),
+            )?;
+            progress(Progress::Approach(it + 1, a.iterations, Some(r.success_rate)));
+            if done {
+                break;
+            }
+        } else {
+            progress(Progress::Approach(it + 1, a.iterations, None));
+        }
+    }
+    Ok((
+        best.1,
+        best.0,
+        Learner::env_steps(&npg),
+        wall0 + t0.elapsed().as_secs_f64(),
+    ))
+}
+
+impl RunDir {
+    /// The selected approach actor.
+    pub fn policy_approach(&self) -> PathBuf {
+        self.0.join("approach_policy.safetensors")
+    }
+}
+
+/// Trains the grasp phase; returns the report and the final actors.
+fn train_grasp(
+    run: &RunDir,
+    cfg: &TrainConfig,
+    setup: &Setup,
+    approach: Box<dyn DiffNet>,
+    resume: bool,
+    stop: &AtomicBool,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<(TrainReport, Actors)> {
+    let g = &cfg.grasp_training;
+    let t0 = std::time::Instant::now();
+    let mut envs = Vec::new();
+    for _ in 0..g.envs {
+        envs.push(grasp_env(cfg, setup, Box::new(NetActor(approach.clone())))?);
+    }
+    let spec = vt_marl::ParallelEnv::spec(&envs[0]).clone();
+    let (actors, critics) = grasp_networks(cfg, &spec)?;
+    let mcfg = MaddpgConfig {
+        seed: cfg.seed.wrapping_mul(31).wrapping_add(5),
+        ..g.maddpg.clone()
+    };
+    let mut learner = Maddpg::with_networks(mcfg, &spec, actors, critics)?;
+    let mut wall0 = 0.0;
+    if resume && run.grasp_learner().exists() {
+        learner.load(&run.grasp_learner())?;
+        wall0 = csv_truncate(&run.metrics(), learner.env_steps())?;
+        progress(Progress::Note(format!(
+            "resumed the grasp phase at {} env steps",
+            learner.env_steps()
+        )));
+    } else if resume {
+        csv_truncate(&run.metrics(), 0)?;
+    }
+    let n = g.envs;
+    let mut logs = vec![EpisodeLog::default(); n];
+    let mut feeder = Feeder::default();
+    let header = metrics_header();
+    let mut window = Window::default();
+    let (mut rollout_s, mut update_s) = (0.0, 0.0);
+    let mut next_log = (learner.env_steps() / g.log_every + 1) * g.log_every;
+    let mut next_ckpt = (learner.env_steps() / g.checkpoint_every + 1) * g.checkpoint_every;
+    let mut next_eval = if g.eval_every == 0 {
+        u64::MAX
+    } else {
+        (learner.env_steps() / g.eval_every + 1) * g.eval_every
+    };
+    let mut last_eval: Option<f64> = None;
+    let mut interrupted = false;
+    let mut eval_sim = setup.sim()?;
+    while learner.env_steps() < g.env_steps {
+        if stop.load(Ordering::Relaxed) {
+            interrupted = true;
+            break;
+        }
+        let k0 = learner.episodes();
+        let seeds: Vec<u64> = (0..n as u64).map(|k| train_seed(cfg.seed, k0 + k)).collect();
+        let std = g.exploration.std(learner.env_steps(), g.env_steps);
+        let t = std::time::Instant::now();
+        play_round(&mut envs, &learner, &seeds, std, g.exploration.correlation, &mut logs)?;
+        rollout_s += t.elapsed().as_secs_f64();
+        let t = std::time::Instant::now();
+        for l in &logs {
+            feeder.feed(&mut learner, l)?;
+            window.add(l);
+        }
+        update_s += t.elapsed().as_secs_f64();
+        let steps = learner.env_steps();
+        progress(Progress::Grasp {
+            env_steps: steps,
+            budget: g.env_steps,
+            recent_return: window.team_return(),
+            recent_success: window.success(),
+        });
+        if steps >= next_eval {
+            next_eval += g.eval_every;
+            let actors = Actors {
+                approach: approach.clone(),
+                grasp: (0..7).map(|i| learner.actor(i).clone_box()).collect(),
+            };
+            let mut pol = actors.policy(cfg, setup)?;
+            let mut ok = 0;
+            for s in 0..g.eval_trials as u64 {
+                let (r, _) = run_trial(&mut eval_sim, &setup.scene.hand, &mut pol, &setup.eval, 2000 + s, None)?;
+                ok += r.success as usize;
+            }
+            last_eval = Some(ok as f64 / g.eval_trials.max(1) as f64);
+        }
+        if steps >= next_log {
+            next_log += g.log_every;
+            csv_append(&run.metrics(), &header, &window.row(steps, wall0 + t0.elapsed().as_secs_f64(), learner.episodes(), last_eval))?;
+            window = Window::default();
+            crate::plot::learning_curve(&run.metrics(), &run.curve(), &format!("{} on {}", cfg.method.name(), cfg.object))?;
+        }
+        if steps >= next_ckpt {
+            next_ckpt += g.checkpoint_every;
+            checkpoint(run, cfg, &learner, approach.as_ref())?;
+        }
+    }
+    checkpoint(run, cfg, &learner, approach.as_ref())?;
+    crate::plot::learning_curve(&run.metrics(), &run.curve(), &format!("{} on {}", cfg.method.name(), cfg.object))?;
+    let actors = Actors {
+        approach,
+        grasp: (0..7).map(|i| learner.actor(i).clone_box()).collect(),
+    };
+    Ok((
+        TrainReport {
+            run: run.0.clone(),
+            env_steps: learner.env_steps(),
+            approach_env_steps: 0,
+            wall_s: wall0 + t0.elapsed().as_secs_f64(),
+            approach_success: 0.0,
+            final_eval_success: last_eval,
+            interrupted,
+            rollout_s,
+            update_s,
+        },
+        actors,
+    ))
+}
+
+fn checkpoint(run: &RunDir, cfg: &TrainConfig, learner: &Maddpg, approach: &dyn DiffNet) -> Result<()> {
+    learner.save(&run.grasp_learner(), true)?;
+    Actors {
+        approach: approach.clone_box(),
+        grasp: (0..7).map(|i| learner.actor(i).clone_box()).collect(),
+    }
+    .save(&run.policy(), cfg)
+}
+
+fn metrics_header() -> String {
+    let mut h = String::from("env_steps,wall_s,episodes");
+    for p in crate::Part::ALL {
+        h += &format!(",return_{}", p.name());
+    }
+    h += ",success,knocked_away,time_limit,faults,approach_ok,eval_success";
+    h
+}
+
+/// Training episodes since the last metrics row.
+#[derive(Default)]
+struct Window {
+    episodes: usize,
+    returns: [f64; 7],
+    success: usize,
+    knocked: usize,
+    time_limit: usize,
+    faults: usize,
+    approach_ok: usize,
+}
+
+impl Window {
+    fn add(&mut self, l: &EpisodeLog) {
+        self.episodes += 1;
+        for (r, x) in self.returns.iter_mut().zip(&l.returns) {
+            *r += x;
+        }
+        match l.outcome {
+            Some(GraspOutcome::Success) => self.success += 1,
+            Some(GraspOutcome::KnockedAway) => self.knocked += 1,
+            Some(GraspOutcome::TimeLimit) => self.time_limit += 1,
+            Some(GraspOutcome::Fault(_)) => self.faults += 1,
+            _ => {}
+        }
+        self.approach_ok += l.approach_ok as usize;
+    }
+    fn team_return(&self) -> f64 {
+        self.returns.iter().sum::<f64>() / 7.0 / self.episodes.max(1) as f64
+    }
+    fn success(&self) -> f64 {
+        self.success as f64 / self.episodes.max(1) as f64
+    }
+    fn row(&self, steps: u64, wall: f64, episodes: u64, eval: Option<f64>) -> String {
+        let e = self.episodes.max(1) as f64;
+        let mut r = format!("{steps},{wall:.1},{episodes}");
+        for x in self.returns {
+            r += &format!(",{:.3}", x / e);
+        }
+        r += &format!(
+            ",{:.3},{},{},{},{},{}",
+            self.success(),
+            self.knocked,
+            self.time_limit,
+            self.faults,
+            self.approach_ok,
+            eval.map_or(String::new(), |v| format!("{v:.3}"))
+        );
+        r
+    }
+}
+
+/// Loads a run's config and actors and builds its harness policy.
+pub fn load_run(dir: &Path) -> Result<(TrainConfig, Setup, Actors)> {
+    let run = RunDir(dir.to_path_buf());
+    let cfg = TrainConfig::load(&run.config())?;
+    let setup = Setup::new(&cfg)?;
+    if !run.policy().exists() {
+        return Err(TaskError::Config {
+            path: run.policy(),
+            element: "policy".into(),
+            message: "missing: the run has not reached its first checkpoint".into(),
+        });
+    }
+    let actors = Actors::load(&run.policy(), &cfg, &setup)?;
+    Ok((cfg, setup, actors))
+}
+
+/// Evaluates a trained run with the harness (the scripted executor's success definition,
+/// seeds and shake test): `eval.trials` trials from `eval.first_seed` (the object's centre of
+/// mass and surface points are filled in here), then the shake test if `shake` is given.
+pub fn eval_run(
+    dir: &Path,
+    eval: &EvalConfig,
+    shake: Option<&crate::eval::ShakeConfig>,
+    progress: &mut dyn FnMut(usize),
+) -> Result<crate::EvalReport> {
+    let (cfg, setup, actors) = load_run(dir)?;
+    let mut policy = actors.policy(&cfg, &setup)?;
+    let mut sim = setup.sim()?;
+    let eval_cfg = eval_config_for(&setup.scene, eval);
+    let r = crate::eval::evaluate_object(
+        &mut sim,
+        &setup.scene.hand,
+        &mut policy,
+        &eval_cfg,
+        shake,
+        progress,
+    )?;
+    let objects = vec![(setup.scene.object.name.clone(), r)];
+    let (t1, t2) = crate::eval::markdown_tables(cfg.method.name(), &objects);
+    Ok(crate::EvalReport {
+        method: cfg.method.name().into(),
+        average_success_rate: objects[0].1.success_rate,
+        table1_markdown: t1,
+        table2_markdown: if shake.is_some() { t2 } else { String::new() },
+        objects,
+    })
+}

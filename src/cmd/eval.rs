@@ -1,0 +1,76 @@
+//! `vt-magic eval`: the success rate and shake test of a trained run's policies, with the
+//! harness, seeds and success definition of `eval-scripted`; the JSON shape of
+//! `scripted --json` plus the paper's Markdown tables.
+
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+use vt_tasks::eval::{EvalConfig, ShakeConfig};
+
+/// Arguments of `vt-magic eval`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The run directory (of `vt-magic train`).
+    #[arg(long)]
+    pub run: PathBuf,
+    /// Trials (trial k is seeded `first_seed + k`).
+    #[arg(long, default_value_t = 50)]
+    pub trials: usize,
+    /// Seed of the first trial.
+    #[arg(long, default_value_t = 0)]
+    pub first_seed: u64,
+    /// Skip the shake test.
+    #[arg(long)]
+    pub no_shake: bool,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write the JSON report to this file (atomically).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Runs the subcommand.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    anyhow::ensure!(args.trials > 0, "--trials must be at least 1");
+    let eval = EvalConfig {
+        trials: args.trials,
+        first_seed: args.first_seed,
+        ..Default::default()
+    };
+    let shake = ShakeConfig::default();
+    let bar = ProgressBar::with_draw_target(
+        Some(args.trials as u64),
+        indicatif::ProgressDrawTarget::stderr(),
+    );
+    bar.set_style(
+        ProgressStyle::with_template("eval [{bar:30}] {pos}/{len} trials {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let report = vt_tasks::train::eval_run(
+        &args.run,
+        &eval,
+        (!args.no_shake).then_some(&shake),
+        &mut |k| bar.set_position(k as u64),
+    )?;
+    bar.finish_and_clear();
+    let out = super::report_json(&report, !args.no_shake, true);
+    if let Some(path) = &args.out {
+        vt_tasks::write_atomic(path, serde_json::to_string_pretty(&out)?.as_bytes())?;
+    }
+    if args.json {
+        println!("{out}");
+    } else {
+        for (name, r) in &report.objects {
+            println!(
+                "{name}: {:.0}% ({}/{}) in {:.0} s",
+                r.success_rate * 100.0,
+                r.successes,
+                r.trials,
+                r.wall_s
+            );
+        }
+        println!("\n{}\n{}", report.table1_markdown, report.table2_markdown);
+    }
+    Ok(())
+}

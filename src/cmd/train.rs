@@ -1,0 +1,149 @@
+//! `vt-magic train`: trains both phases of a method on one object into a run directory
+//! (config.toml, metrics.csv, curve.png, checkpoints, policy.safetensors), resumable with
+//! `--resume`; Ctrl-C checkpoints and exits cleanly.
+
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use vt_tasks::train::{train, Method, Progress, TrainConfig};
+
+/// Arguments of `vt-magic train`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The method (`vt-magic`).
+    #[arg(long, default_value = "vt-magic")]
+    pub method: String,
+    /// Object name (assets/objects/<name>.toml) or a TOML path.
+    #[arg(long, default_value = "ball")]
+    pub object: String,
+    /// The run's seed (network initialisation, exploration, training placements).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// The run directory.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// A TOML file of `TrainConfig` fields (unset fields keep their defaults; see the run
+    /// directory's config.toml for every field).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Grasp-phase env-step budget (overrides the config's `grasp_training.env_steps`).
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Continue the run in `--out` from its last checkpoint (with its own config.toml).
+    #[arg(long)]
+    pub resume: bool,
+    /// Print one JSON object at the end.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs the subcommand.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let cfg = if args.resume {
+        anyhow::ensure!(
+            args.config.is_none(),
+            "--resume continues with the run's own config.toml; drop --config"
+        );
+        let mut c = TrainConfig::load(&args.out.join("config.toml"))?;
+        if let Some(s) = args.steps {
+            // A longer budget for a resumed run is the one change allowed.
+            c.grasp_training.env_steps = s;
+            vt_tasks::write_atomic(&args.out.join("config.toml"), c.to_toml().as_bytes())?;
+        }
+        c
+    } else {
+        let mut c = match &args.config {
+            Some(p) => TrainConfig::load(p)?,
+            None => TrainConfig::default(),
+        };
+        c.method = Method::parse(&args.method)?;
+        c.object = args.object.clone();
+        c.seed = args.seed;
+        if let Some(s) = args.steps {
+            c.grasp_training.env_steps = s;
+        }
+        c
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        ctrlc::set_handler(move || {
+            if stop.swap(true, Ordering::SeqCst) {
+                // A second Ctrl-C: give up at once (the last checkpoint stays).
+                std::process::exit(130);
+            }
+            eprintln!("\nCtrl-C: checkpointing at the end of this round (again to quit now)");
+        })?;
+    }
+    let bar = ProgressBar::with_draw_target(
+        Some(cfg.grasp_training.env_steps),
+        indicatif::ProgressDrawTarget::stderr(),
+    );
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{prefix:>9} [{bar:30}] {pos}/{len} {msg} {elapsed} (eta {eta})",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    bar.set_prefix("approach");
+    let t0 = std::time::Instant::now();
+    let mut first_grasp: Option<(std::time::Instant, u64)> = None;
+    let report = train(&args.out, &cfg, args.resume, &stop, &mut |p| match p {
+        Progress::Approach(it, of, s) => {
+            bar.set_length(of as u64);
+            bar.set_position(it as u64);
+            if let Some(s) = s {
+                bar.set_message(format!("held-aside success {:.0}%", s * 100.0));
+            }
+        }
+        Progress::Grasp {
+            env_steps,
+            budget,
+            recent_return,
+            recent_success,
+        } => {
+            let (t, s0) = *first_grasp.get_or_insert((std::time::Instant::now(), env_steps));
+            bar.set_prefix("grasp");
+            bar.set_length(budget);
+            bar.set_position(env_steps);
+            let rate = (env_steps - s0) as f64 / t.elapsed().as_secs_f64().max(1e-9);
+            bar.set_message(format!(
+                "{rate:.0} steps/s, return {recent_return:.1}, stable grasps {:.0}%",
+                recent_success * 100.0
+            ));
+        }
+        Progress::Note(n) => bar.println(n),
+    })?;
+    bar.finish();
+    let out = serde_json::json!({
+        "run": report.run,
+        "method": cfg.method.name(),
+        "object": cfg.object,
+        "seed": cfg.seed,
+        "env_steps": report.env_steps,
+        "approach_env_steps": report.approach_env_steps,
+        "wall_s": report.wall_s,
+        "session_wall_s": t0.elapsed().as_secs_f64(),
+        "rollout_s": report.rollout_s,
+        "update_s": report.update_s,
+        "approach_success": report.approach_success,
+        "final_eval_success": report.final_eval_success,
+        "interrupted": report.interrupted,
+    });
+    if args.json {
+        println!("{out}");
+    } else {
+        eprintln!(
+            "{} {} steps in {:.0} s -> {} (approach held-aside success {:.0}%){}",
+            if report.interrupted { "interrupted at" } else { "trained" },
+            report.env_steps,
+            report.wall_s,
+            report.run.display(),
+            report.approach_success * 100.0,
+            if report.interrupted { "; continue with --resume" } else { "" }
+        );
+    }
+    Ok(())
+}
