@@ -18,6 +18,9 @@ pub struct LinearNet<E: Float = f32> {
     in_dim: usize,
     out_dim: usize,
     params: Params<E>,
+    /// Input of the last `forward_train` and its row count.
+    train_x: Vec<E>,
+    train_rows: Option<usize>,
 }
 
 impl<E: Float> LinearNet<E> {
@@ -38,6 +41,8 @@ impl<E: Float> LinearNet<E> {
             in_dim,
             out_dim,
             params: pb.finish(),
+            train_x: Vec::new(),
+            train_rows: None,
         })
     }
 }
@@ -89,6 +94,51 @@ impl<E: Float> Network<E> for LinearNet<E> {
     fn box_clone(&self) -> Box<dyn Network<E>> {
         Box::new(self.clone())
     }
+    fn forward_train(&mut self, x: &[E], batch: usize, out: &mut [E]) -> Result<()> {
+        self.forward_into(x, batch, out)?;
+        self.train_x.clear();
+        self.train_x.extend_from_slice(x);
+        self.train_rows = Some(batch);
+        Ok(())
+    }
+    fn backward(&mut self, dy: &[E], grad: Option<&mut [E]>, dx: Option<&mut [E]>) -> Result<()> {
+        let Some(b) = self.train_rows else {
+            return Err(crate::error::NetError::NoForward {
+                network: "linear",
+                reason: "no forward_train yet".into(),
+            });
+        };
+        crate::network::check_backward("linear", 1, b, self.out_dim, dy.len())?;
+        let (n, o) = (self.in_dim, self.out_dim);
+        let p = self.params.as_slice();
+        if let Some(d) = &dx {
+            check_len("LinearNet::backward dx", d.len(), b, n)?;
+        }
+        match grad {
+            Some(g) => {
+                check_len("LinearNet::backward grad", g.len(), 1, n * o + o)?;
+                let (dw, db) = g.split_at_mut(n * o);
+                linear_bwd(&self.train_x, b, n, o, &p[..n * o], dy, dw, db, dx);
+            }
+            None => {
+                if let Some(d) = dx {
+                    let (mut dw, mut db) = (vec![E::zero(); n * o], vec![E::zero(); o]);
+                    linear_bwd(
+                        &self.train_x,
+                        b,
+                        n,
+                        o,
+                        &p[..n * o],
+                        dy,
+                        &mut dw,
+                        &mut db,
+                        Some(d),
+                    );
+                }
+            }
+        }
+        Ok(())
+    }
     fn jvp(
         &self,
         x: &[E],
@@ -125,7 +175,9 @@ fn close(a: f64, b: f64, rtol: f64, scale: f64) -> bool {
 /// row-by-row `act` agree; (2) the taped gradient of `L = Σ c ⊙ f(x)` (random `c`) matches
 /// central finite differences on up to `per_tensor` entries of EVERY parameter tensor and on
 /// the input; (3) [`Network::jvp`], when supported, matches finite differences of `f` along a
-/// random direction; (4) wrong input/output sizes are typed errors; (5) `set`/safetensors round
+/// random direction; (2b) `forward_train` + `backward` agree with the tape (gradients
+/// accumulated into the caller's buffer, with and without a θ gradient; no forward → error);
+/// (4) wrong input/output sizes are typed errors; (5) `set`/safetensors round
 /// trips are bit-exact; (6) soft updates with τ = 0 and τ = 1; (7) `box_clone` is independent.
 ///
 /// Use f64 networks: f32 finite differences only catch gross errors. `inputs`, if given,
@@ -239,6 +291,51 @@ pub fn check_network<E: Float>(
                 gx[k]
             ));
         }
+    }
+    // (2b) the tape-free training path: forward_train + backward give the same output and
+    // the same gradients as the tape (accumulating into the caller's buffer), with and
+    // without a parameter gradient.
+    let mut fresh = net.box_clone();
+    if fresh.backward(&c, None, None).is_ok() {
+        return Err("backward without a forward_train was accepted".into());
+    }
+    let mut y2 = vec![E::zero(); batch * o];
+    net.forward_train(&x, batch, &mut y2).map_err(e)?;
+    let mut g2 = vec![E::zero(); g.len()];
+    let mut gx2 = vec![E::zero(); x.len()];
+    net.backward(&c, Some(&mut g2), Some(&mut gx2)).map_err(e)?;
+    net.backward(&c, Some(&mut g2), Some(&mut gx2)).map_err(e)?;
+    let same = if E::BYTES == 8 { 1e-9 } else { 1e-4 };
+    let mut gx3 = vec![E::zero(); x.len()];
+    net.backward(&c, None, Some(&mut gx3)).map_err(e)?;
+    for k in 0..y.len() {
+        if !close(y2[k].f64(), y[k].f64(), 1e-6, 1e-9) {
+            return Err(format!(
+                "forward_train [{k}] = {} but forward_into = {}",
+                y2[k], y[k]
+            ));
+        }
+    }
+    for k in 0..g.len() {
+        if !close(g2[k].f64(), 2.0 * g[k].f64(), same, gscale) {
+            return Err(format!(
+                "two backward passes accumulated {} at [{k}], the tape's gradient is {}",
+                g2[k], g[k]
+            ));
+        }
+    }
+    for k in 0..x.len() {
+        if !close(gx2[k].f64(), gx[k].f64(), same, gscale)
+            || !close(gx3[k].f64(), gx[k].f64(), same, gscale)
+        {
+            return Err(format!(
+                "backward input gradient [{k}] = {} / {} (no θ gradient) but the tape's = {}",
+                gx2[k], gx3[k], gx[k]
+            ));
+        }
+    }
+    if net.backward(&c[..c.len() - 1], None, None).is_ok() {
+        return Err("backward accepted a dy of the wrong size".into());
     }
     // (3) jvp
     let dir: Vec<E> = (0..theta0.len())

@@ -169,6 +169,12 @@ impl<E: Float> Network<E> for Critic<E> {
     fn box_clone(&self) -> Box<dyn Network<E>> {
         Box::new(self.clone())
     }
+    fn forward_train(&mut self, x: &[E], batch: usize, out: &mut [E]) -> Result<()> {
+        self.mlp.forward_train(x, batch, out)
+    }
+    fn backward(&mut self, dy: &[E], grad: Option<&mut [E]>, dx: Option<&mut [E]>) -> Result<()> {
+        self.mlp.backward(dy, grad, dx)
+    }
     fn jvp(
         &self,
         x: &[E],

@@ -49,6 +49,14 @@ pub enum NetError {
         /// The network kind.
         network: &'static str,
     },
+    /// `backward` was called without a matching `forward_train` (none yet, or another batch).
+    #[error("{network}: backward without a matching forward_train ({reason})")]
+    NoForward {
+        /// The network kind.
+        network: &'static str,
+        /// What is missing or different.
+        reason: String,
+    },
     /// An error from the dfdx CPU device (allocation failure).
     #[error("dfdx device error: {0:?}")]
     Device(dfdx::tensor::CpuError),

@@ -8,6 +8,7 @@ use crate::kernels::{
 };
 use crate::mlp::{MlpArch, MlpCache, MlpConfig, Pool};
 use crate::network::{check_len, Network};
+
 use crate::params::{Init, Params, ParamsBuilder};
 use crate::tape::{Recorder, TapedBatch};
 use dfdx::prelude::HasShape;
@@ -207,6 +208,7 @@ impl FusionActorConfig {
             cfg: self.clone(),
             pool: Arc::default(),
             scratch: Arc::default(),
+            train: None,
         })
     }
 }
@@ -859,7 +861,7 @@ impl FusionArch {
     fn backward<E: Float>(
         &self,
         p: &[E],
-        c: &FusionCache<E>,
+        c: &mut FusionCache<E>,
         dy: &[E],
         dp: &mut [E],
         dx: &mut [E],
@@ -869,7 +871,8 @@ impl FusionArch {
         let rows = c.rows;
         let zw = (nv + nt) * d;
         let mut dz = sc.get_dirty(rows * zw);
-        self.head.backward(p, &c.head, dy, dp, Some(&mut dz));
+        self.head
+            .backward(p, &mut c.head, dy, Some(dp), Some(&mut dz));
         let mask = c.mask.as_deref();
         let mut dfv = sc.get_dirty(rows * nv * d);
         let mut dft = sc.get_dirty(rows * nt * d);
@@ -999,6 +1002,20 @@ pub struct FusionActor<E: Float = f32> {
     cfg: FusionActorConfig,
     pool: Arc<Pool<FusionCache<E>>>,
     scratch: Arc<Pool<Scratch<E>>>,
+    /// The last `forward_train`'s activations and the backward scratch (boxed: the caches are
+    /// large and most clones — target networks — never train).
+    train: Option<Box<TrainState<E>>>,
+}
+
+/// What [`FusionActor::forward_train`] keeps for [`FusionActor::backward`].
+#[derive(Debug, Default)]
+struct TrainState<E> {
+    cache: FusionCache<E>,
+    scratch: Scratch<E>,
+    /// Used when the caller wants no parameter gradient or no input gradient.
+    dp: Vec<E>,
+    dx: Vec<E>,
+    ran: bool,
 }
 
 impl<E: Float> Clone for FusionActor<E> {
@@ -1009,6 +1026,7 @@ impl<E: Float> Clone for FusionActor<E> {
             cfg: self.cfg.clone(),
             pool: Arc::default(),
             scratch: Arc::default(),
+            train: None,
         }
     }
 }
@@ -1058,7 +1076,8 @@ impl<E: Float> Network<E> for FusionActor<E> {
             Some(self.params.key()),
             move |dy, dxs, dp| {
                 let mut sc = spool.take();
-                arch.backward(&p, &cache, dy, dp, &mut dxs[0], &mut sc);
+                let mut cache = cache;
+                arch.backward(&p, &mut cache, dy, dp, &mut dxs[0], &mut sc);
                 spool.give(sc);
                 pool.give(cache);
             },
@@ -1080,6 +1099,68 @@ impl<E: Float> Network<E> for FusionActor<E> {
     }
     fn box_clone(&self) -> Box<dyn Network<E>> {
         Box::new(self.clone())
+    }
+    fn forward_train(&mut self, x: &[E], batch: usize, out: &mut [E]) -> Result<()> {
+        check_len(
+            "FusionActor::forward_train input",
+            x.len(),
+            batch,
+            self.in_dim(),
+        )?;
+        check_len(
+            "FusionActor::forward_train output",
+            out.len(),
+            batch,
+            self.out_dim(),
+        )?;
+        let st = self.train.get_or_insert_with(Box::default);
+        self.arch
+            .forward(self.params.as_slice(), x, batch, &mut st.cache);
+        out.copy_from_slice(st.cache.head.acts.last().expect("head output"));
+        st.ran = true;
+        Ok(())
+    }
+    fn backward(&mut self, dy: &[E], grad: Option<&mut [E]>, dx: Option<&mut [E]>) -> Result<()> {
+        let (n, i) = (self.num_params(), self.in_dim());
+        let Some(st) = self.train.as_deref_mut().filter(|s| s.ran) else {
+            return Err(crate::error::NetError::NoForward {
+                network: "fusion_actor",
+                reason: "no forward_train yet".into(),
+            });
+        };
+        let rows = st.cache.rows;
+        crate::network::check_backward("fusion_actor", 1, rows, self.arch.out_dim(), dy.len())?;
+        if let Some(g) = &grad {
+            check_len("FusionActor::backward grad", g.len(), 1, n)?;
+        }
+        if let Some(d) = &dx {
+            check_len("FusionActor::backward dx", d.len(), rows, i)?;
+        }
+        let TrainState {
+            cache,
+            scratch,
+            dp,
+            dx: dx_own,
+            ..
+        } = st;
+        let dp: &mut [E] = match grad {
+            Some(g) => g,
+            None => {
+                dp.clear();
+                dp.resize(n, E::zero());
+                dp
+            }
+        };
+        let dx: &mut [E] = match dx {
+            Some(d) => d,
+            None => {
+                dx_own.resize(rows * i, E::zero());
+                dx_own
+            }
+        };
+        self.arch
+            .backward(self.params.as_slice(), cache, dy, dp, dx, scratch);
+        Ok(())
     }
 }
 

@@ -3,8 +3,8 @@
 use crate::error::{config_err, shape_err, Result};
 use crate::float::Float;
 use crate::kernels::Activation;
-use crate::mlp::{mlp_taped, MlpArch, MlpCache, MlpConfig, Pool};
-use crate::network::{check_len, Network};
+use crate::mlp::{mlp_backward, mlp_forward_train, mlp_taped, MlpArch, MlpCache, MlpConfig, Pool};
+use crate::network::{check_backward, check_len, Network};
 use crate::params::{Init, Params, ParamsBuilder};
 use crate::tape::{Recorder, Taped, TapedBatch};
 use dfdx::prelude::HasShape;
@@ -100,6 +100,8 @@ impl GaussianPolicyConfig {
             min: E::of(self.log_std_min),
             max: E::of(self.log_std_max),
             pool: Pool::default(),
+            train: MlpCache::default(),
+            dmean: Vec::new(),
         })
     }
 }
@@ -120,6 +122,10 @@ pub struct GaussianPolicy<E: Float = f32> {
     min: E,
     max: E,
     pool: Pool<MlpCache<E>>,
+    /// Activations of the last `forward_train` / `log_prob_train`.
+    train: MlpCache<E>,
+    /// Scratch: dL/dμ of the last `log_prob_backward`.
+    dmean: Vec<E>,
 }
 
 impl<E: Float> Clone for GaussianPolicy<E> {
@@ -131,6 +137,8 @@ impl<E: Float> Clone for GaussianPolicy<E> {
             min: self.min,
             max: self.max,
             pool: Pool::default(),
+            train: MlpCache::default(),
+            dmean: Vec::new(),
         }
     }
 }
@@ -164,6 +172,169 @@ impl<E: Float> GaussianPolicy<E> {
             self.max,
         )
         .0
+    }
+
+    /// Writes the clamped log σ into `out` (`act_dim` entries; no allocation).
+    pub fn log_std_into(&self, out: &mut [E]) -> Result<()> {
+        check_len(
+            "GaussianPolicy::log_std_into out",
+            out.len(),
+            1,
+            self.act_dim(),
+        )?;
+        let raw = &self.params.as_slice()[self.ls_off..self.ls_off + self.act_dim()];
+        for (o, v) in out.iter_mut().zip(raw) {
+            *o = v.max(self.min).min(self.max);
+        }
+        Ok(())
+    }
+
+    /// Projects the stored log σ into `[log_std_min, log_std_max]` (mjrl clamps after every
+    /// update, so an entry that reached a bound keeps a gradient and can come back; without
+    /// the projection an entry beyond a bound would get zero gradient for ever).
+    pub fn clamp_log_std(&mut self) {
+        let (off, a, lo, hi) = (self.ls_off, self.act_dim(), self.min, self.max);
+        let raw = &self.params.as_slice()[off..off + a];
+        if raw.iter().all(|v| *v >= lo && *v <= hi) {
+            return; // no copy-on-write of θ when nothing changes
+        }
+        for v in &mut self.params.as_mut_slice()[off..off + a] {
+            *v = v.max(lo).min(hi);
+        }
+    }
+
+    /// log π(a|s) per row given the means (`mean`, `actions`: `batch × act_dim`), using the
+    /// clamped log σ: what a rollout records next to the action it sampled from `mean`.
+    pub fn log_prob_of_mean(
+        &self,
+        mean: &[E],
+        actions: &[E],
+        batch: usize,
+        out: &mut [E],
+    ) -> Result<()> {
+        let a = self.act_dim();
+        check_len(
+            "GaussianPolicy::log_prob_of_mean mean",
+            mean.len(),
+            batch,
+            a,
+        )?;
+        check_len(
+            "GaussianPolicy::log_prob_of_mean actions",
+            actions.len(),
+            batch,
+            a,
+        )?;
+        check_len("GaussianPolicy::log_prob_of_mean out", out.len(), batch, 1)?;
+        log_prob_rows(mean, actions, &self.log_std(), batch, out);
+        Ok(())
+    }
+
+    /// Training forward of log π(a|s) (the policy-gradient path of PPO and NPG): writes
+    /// `logp (B)` and keeps the means for [`GaussianPolicy::log_prob_backward`].
+    pub fn log_prob_train(
+        &mut self,
+        obs: &[E],
+        actions: &[E],
+        batch: usize,
+        logp: &mut [E],
+    ) -> Result<()> {
+        let a = self.act_dim();
+        check_len(
+            "GaussianPolicy::log_prob_train obs",
+            obs.len(),
+            batch,
+            self.arch.in_dim(),
+        )?;
+        check_len(
+            "GaussianPolicy::log_prob_train actions",
+            actions.len(),
+            batch,
+            a,
+        )?;
+        check_len("GaussianPolicy::log_prob_train logp", logp.len(), batch, 1)?;
+        self.arch
+            .forward(self.params.as_slice(), obs, batch, &mut self.train);
+        let ls = self.log_std();
+        log_prob_rows(
+            self.train.acts.last().expect("mean"),
+            actions,
+            &ls,
+            batch,
+            logp,
+        );
+        Ok(())
+    }
+
+    /// Backward of [`GaussianPolicy::log_prob_train`]: `grad += ∂(Σ_b dlogp_b · log π(a_b|s_b))/∂θ`
+    /// (mean network and the unclamped log σ entries), with ∂log π/∂μ = (a − μ)/σ² and
+    /// ∂log π/∂log σ = ((a − μ)/σ)² − 1. `actions` are the ones given to the forward pass.
+    pub fn log_prob_backward(&mut self, actions: &[E], dlogp: &[E], grad: &mut [E]) -> Result<()> {
+        let a = self.act_dim();
+        let b = self.train.rows;
+        check_backward("gaussian_policy", self.train.acts.len(), b, 1, dlogp.len())?;
+        check_len(
+            "GaussianPolicy::log_prob_backward actions",
+            actions.len(),
+            b,
+            a,
+        )?;
+        check_len(
+            "GaussianPolicy::log_prob_backward grad",
+            grad.len(),
+            1,
+            self.num_params(),
+        )?;
+        let (ls, ind) =
+            Self::log_std_ind(self.params.as_slice(), self.ls_off, a, self.min, self.max);
+        let inv_var: Vec<E> = ls.iter().map(|l| (-(*l + *l)).exp()).collect();
+        let mut dmean = std::mem::take(&mut self.dmean);
+        dmean.resize(b * a, E::zero());
+        {
+            let mean = self.train.acts.last().expect("mean");
+            for r in 0..b {
+                for j in 0..a {
+                    let z = actions[r * a + j] - mean[r * a + j];
+                    dmean[r * a + j] = dlogp[r] * z * inv_var[j];
+                    if ind[j] {
+                        grad[self.ls_off + j] += dlogp[r] * (z * z * inv_var[j] - E::one());
+                    }
+                }
+            }
+        }
+        self.arch.backward(
+            self.params.as_slice(),
+            &mut self.train,
+            &dmean,
+            Some(grad),
+            None,
+        );
+        self.dmean = dmean;
+        Ok(())
+    }
+
+    /// Adds `d · ∂H/∂θ` to `grad`, H the entropy (∂H/∂log σ_j = 1 for unclamped entries): the
+    /// gradient of an entropy term `d · H` in a loss.
+    pub fn entropy_grad(&self, d: E, grad: &mut [E]) -> Result<()> {
+        check_len(
+            "GaussianPolicy::entropy_grad grad",
+            grad.len(),
+            1,
+            self.num_params(),
+        )?;
+        let (_, ind) = Self::log_std_ind(
+            self.params.as_slice(),
+            self.ls_off,
+            self.act_dim(),
+            self.min,
+            self.max,
+        );
+        for (j, i) in ind.iter().enumerate() {
+            if *i {
+                grad[self.ls_off + j] += d;
+            }
+        }
+        Ok(())
     }
 
     /// Samples `action = μ(obs) + σ ⊙ ε`, ε ~ N(0, I) from `rng` (`obs.len() == obs_dim`,
@@ -241,7 +412,8 @@ impl<E: Float> GaussianPolicy<E> {
                     }
                 }
             }
-            arch.backward(&p, &cache, &dmean, dp, Some(&mut dxs[0]));
+            let mut cache = cache;
+            arch.backward(&p, &mut cache, &dmean, Some(dp), Some(&mut dxs[0]));
         })
     }
 
@@ -335,7 +507,7 @@ impl<E: Float> GaussianPolicy<E> {
         let mut cache = MlpCache::default();
         self.arch.forward(p, obs, batch, &mut cache);
         out.fill(E::zero());
-        self.arch.backward(p, &cache, &t, out, None);
+        self.arch.backward(p, &mut cache, &t, Some(out), None);
         for j in 0..a {
             out[self.ls_off + j] = if ind[j] {
                 E::of(2.0) * v[self.ls_off + j]
@@ -406,6 +578,21 @@ impl<E: Float> Network<E> for GaussianPolicy<E> {
     }
     fn box_clone(&self) -> Box<dyn Network<E>> {
         Box::new(self.clone())
+    }
+    /// The mean μ(s), kept for [`Network::backward`].
+    fn forward_train(&mut self, x: &[E], batch: usize, out: &mut [E]) -> Result<()> {
+        mlp_forward_train(&self.arch, &self.params, &mut self.train, x, batch, out)
+    }
+    fn backward(&mut self, dy: &[E], grad: Option<&mut [E]>, dx: Option<&mut [E]>) -> Result<()> {
+        mlp_backward(
+            &self.arch,
+            &self.params,
+            &mut self.train,
+            "gaussian_policy",
+            dy,
+            grad,
+            dx,
+        )
     }
     fn jvp(
         &self,

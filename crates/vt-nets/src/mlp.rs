@@ -3,7 +3,7 @@
 use crate::error::{config_err, Result};
 use crate::float::Float;
 use crate::kernels::{gemm, linear_bwd, linear_fwd, Activation};
-use crate::network::{check_len, Network};
+use crate::network::{check_backward, check_len, Network};
 use crate::params::{Init, Params, ParamsBuilder};
 use crate::tape::{Recorder, TapedBatch};
 use dfdx::prelude::HasShape;
@@ -80,6 +80,9 @@ pub(crate) struct MlpArch {
 pub(crate) struct MlpCache<E> {
     pub acts: Vec<Vec<E>>,
     pub rows: usize,
+    /// Backward scratch (gradient w.r.t. the current layer's output, and its input).
+    d: Vec<E>,
+    dprev: Vec<E>,
 }
 
 impl MlpArch {
@@ -167,54 +170,56 @@ impl MlpArch {
         }
     }
 
-    /// Backward from `dy` (rows × out): accumulates into `dp` (the whole flat gradient), and
-    /// writes `dx` (rows × in) if given.
+    /// Backward from `dy` (rows × out): accumulates into `dp` (the whole flat gradient) if
+    /// given, and writes `dx` (rows × in) if given. Scratch lives in the cache (no allocation
+    /// after warm-up).
     pub(crate) fn backward<E: Float>(
         &self,
         p: &[E],
-        cache: &MlpCache<E>,
+        cache: &mut MlpCache<E>,
         dy: &[E],
-        dp: &mut [E],
+        mut dp: Option<&mut [E]>,
         dx: Option<&mut [E]>,
     ) {
         let nl = self.offs.len();
         let rows = cache.rows;
-        let mut d = dy.to_vec();
-        let mut dprev: Vec<E> = Vec::new();
+        let mut d = std::mem::take(&mut cache.d);
+        let mut dprev = std::mem::take(&mut cache.dprev);
+        d.clear();
+        d.extend_from_slice(dy);
         let mut dx = dx;
         for l in (0..nl).rev() {
             let (i, o, (wo, bo)) = self.layer(l);
             let act = if l + 1 == nl { self.out_act } else { self.act };
             act.backward(&cache.acts[l + 1], &mut d);
-            let (dw, db) = split2(dp, wo, i * o, bo, o);
-            if l > 0 {
+            let w = &p[wo..wo + i * o];
+            let x = &cache.acts[l];
+            let want_dx = l > 0 || dx.is_some();
+            if want_dx {
                 dprev.resize(rows * i, E::zero());
-                linear_bwd(
-                    &cache.acts[l],
-                    rows,
-                    i,
-                    o,
-                    &p[wo..wo + i * o],
-                    &d,
-                    dw,
-                    db,
-                    Some(&mut dprev),
-                );
+            }
+            let dxl: Option<&mut [E]> = match (l > 0, want_dx) {
+                (true, _) => Some(&mut dprev[..]),
+                (false, true) => dx.take(),
+                (false, false) => None,
+            };
+            match dp.as_deref_mut() {
+                Some(dp) => {
+                    let (dw, db) = split2(dp, wo, i * o, bo, o);
+                    linear_bwd(x, rows, i, o, w, &d, dw, db, dxl);
+                }
+                None => {
+                    if let Some(dxl) = dxl {
+                        gemm(rows, o, i, &d, (o, 1), w, (1, o), E::zero(), dxl, i);
+                    }
+                }
+            }
+            if l > 0 {
                 std::mem::swap(&mut d, &mut dprev);
-            } else {
-                linear_bwd(
-                    &cache.acts[0],
-                    rows,
-                    i,
-                    o,
-                    &p[wo..wo + i * o],
-                    &d,
-                    dw,
-                    db,
-                    dx.take(),
-                );
             }
         }
+        cache.d = d;
+        cache.dprev = dprev;
     }
 
     /// Forward-mode tangent: `t = (∂f/∂θ)·v` for the rows of `x`; writes the output too.
@@ -306,6 +311,8 @@ pub struct Mlp<E: Float = f32> {
     params: Params<E>,
     pub(crate) kind: &'static str,
     pool: Pool<MlpCache<E>>,
+    /// Activations of the last `forward_train`.
+    train: MlpCache<E>,
 }
 
 impl<E: Float> Clone for Mlp<E> {
@@ -315,6 +322,7 @@ impl<E: Float> Clone for Mlp<E> {
             params: self.params.clone(),
             kind: self.kind,
             pool: Pool::default(),
+            train: MlpCache::default(),
         }
     }
 }
@@ -326,6 +334,7 @@ impl<E: Float> Mlp<E> {
             params,
             kind,
             pool: Pool::default(),
+            train: MlpCache::default(),
         }
     }
     pub(crate) fn arch_arc(&self) -> Arc<MlpArch> {
@@ -368,6 +377,20 @@ impl<E: Float> Network<E> for Mlp<E> {
     fn box_clone(&self) -> Box<dyn Network<E>> {
         Box::new(self.clone())
     }
+    fn forward_train(&mut self, x: &[E], batch: usize, out: &mut [E]) -> Result<()> {
+        mlp_forward_train(&self.arch, &self.params, &mut self.train, x, batch, out)
+    }
+    fn backward(&mut self, dy: &[E], grad: Option<&mut [E]>, dx: Option<&mut [E]>) -> Result<()> {
+        mlp_backward(
+            &self.arch,
+            &self.params,
+            &mut self.train,
+            self.kind,
+            dy,
+            grad,
+            dx,
+        )
+    }
     fn jvp(
         &self,
         x: &[E],
@@ -384,6 +407,43 @@ impl<E: Float> Network<E> for Mlp<E> {
             .jvp(self.params.as_slice(), dir, x, batch, out, tangent);
         Ok(())
     }
+}
+
+/// [`Network::forward_train`] of an MLP architecture (shared by the MLP-based networks).
+pub(crate) fn mlp_forward_train<E: Float>(
+    arch: &MlpArch,
+    params: &Params<E>,
+    cache: &mut MlpCache<E>,
+    x: &[E],
+    batch: usize,
+    out: &mut [E],
+) -> Result<()> {
+    check_len("forward_train input", x.len(), batch, arch.in_dim())?;
+    check_len("forward_train output", out.len(), batch, arch.out_dim())?;
+    arch.forward(params.as_slice(), x, batch, cache);
+    out.copy_from_slice(cache.acts.last().expect("mlp output"));
+    Ok(())
+}
+
+/// [`Network::backward`] of an MLP architecture after [`mlp_forward_train`].
+pub(crate) fn mlp_backward<E: Float>(
+    arch: &MlpArch,
+    params: &Params<E>,
+    cache: &mut MlpCache<E>,
+    kind: &'static str,
+    dy: &[E],
+    grad: Option<&mut [E]>,
+    dx: Option<&mut [E]>,
+) -> Result<()> {
+    check_backward(kind, cache.acts.len(), cache.rows, arch.out_dim(), dy.len())?;
+    if let Some(g) = &grad {
+        check_len("backward grad", g.len(), 1, params.len())?;
+    }
+    if let Some(d) = &dx {
+        check_len("backward dx", d.len(), cache.rows, arch.in_dim())?;
+    }
+    arch.backward(params.as_slice(), cache, dy, grad, dx);
+    Ok(())
 }
 
 /// Taped forward of an MLP architecture whose parameters are `params` (offset 0 layout).
@@ -408,7 +468,8 @@ pub(crate) fn mlp_taped<E: Float>(
         (b, arch.out_dim()),
         Some(params.key()),
         move |dy, dxs, dp| {
-            arch.backward(&p, &cache, dy, dp, Some(&mut dxs[0]));
+            let mut cache = cache;
+            arch.backward(&p, &mut cache, dy, Some(dp), Some(&mut dxs[0]));
         },
     )
 }

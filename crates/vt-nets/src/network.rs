@@ -16,6 +16,8 @@ use std::path::Path;
 /// * [`Network::forward_taped`] records on dfdx's tape: feed it a taped batch, and a critic can be
 ///   applied to its output so `loss.backward()` reaches this network; read this network's
 ///   gradient with `net.params().grads(&mut grads)` (flat, laid out like θ).
+/// * [`Network::forward_train`] + [`Network::backward`] are the tape-free training path the
+///   learners use: flat `dy` in, flat `dθ` (accumulated into the caller's buffer) and `dx` out.
 /// * [`Network::forward_into`] is tape-free inference on row-major slices (target networks,
 ///   batched evaluation); [`Network::act`] is the single-observation path for acting
 ///   (no tensor, no allocation after warm-up).
@@ -42,6 +44,19 @@ pub trait Network<E: Float = f32>: Send + Sync + std::fmt::Debug {
     fn forward_into(&self, x: &[E], batch: usize, out: &mut [E]) -> Result<()>;
     /// Clones into a box (fresh gradient key: see [`Params`]).
     fn box_clone(&self) -> Box<dyn Network<E>>;
+
+    /// Training forward on a row-major batch: like [`Network::forward_into`], and keeps the
+    /// activations [`Network::backward`] needs inside the network (replacing what the previous
+    /// call kept). With `backward` this is the learners' training path: one forward and one
+    /// backward per step, no tape, no allocation after warm-up.
+    fn forward_train(&mut self, x: &[E], batch: usize, out: &mut [E]) -> Result<()>;
+    /// Vector–Jacobian product of the last [`Network::forward_train`], at the current θ (call
+    /// it before changing θ): `grad += (∂y/∂θ)ᵀ·dy` if `grad` is given (laid out like θ,
+    /// accumulated, so several backward passes can add up), and `dx = (∂y/∂x)ᵀ·dy`
+    /// (overwritten) if `dx` is given. `dy` is `(batch, out_dim)` of that forward pass.
+    /// Passing no `grad` skips the parameter-gradient products (e.g. a critic that only
+    /// back-propagates to an actor's action). [`NetError::NoForward`] before any forward.
+    fn backward(&mut self, dy: &[E], grad: Option<&mut [E]>, dx: Option<&mut [E]>) -> Result<()>;
 
     /// Forward-mode Jacobian-vector product with respect to the parameters: for a direction
     /// `dir` in θ-space (`dir.len() == num_params`), writes `out = f(x)` and
@@ -119,6 +134,32 @@ impl<E: Float> Clone for Box<dyn Network<E>> {
 pub(crate) fn check_len(what: &str, got: usize, rows: usize, cols: usize) -> Result<()> {
     if got != rows * cols {
         return Err(crate::error::shape_err(what, &[rows, cols], &[got]));
+    }
+    Ok(())
+}
+
+/// Checks that a backward pass has a matching training forward: `cached` is non-zero once a
+/// forward ran, `rows` its batch, and `dy_len` must be `rows · out_dim`.
+pub(crate) fn check_backward(
+    network: &'static str,
+    cached: usize,
+    rows: usize,
+    out_dim: usize,
+    dy_len: usize,
+) -> Result<()> {
+    if cached == 0 {
+        return Err(NetError::NoForward {
+            network,
+            reason: "no forward_train yet".into(),
+        });
+    }
+    if dy_len != rows * out_dim {
+        return Err(NetError::NoForward {
+            network,
+            reason: format!(
+                "dy has {dy_len} values, the last forward_train had {rows} rows × {out_dim}"
+            ),
+        });
     }
     Ok(())
 }

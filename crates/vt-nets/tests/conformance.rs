@@ -115,6 +115,17 @@ impl Network<f64> for TapeDropper {
     fn box_clone(&self) -> Box<dyn Network<f64>> {
         Box::new(self.clone())
     }
+    fn forward_train(&mut self, x: &[f64], batch: usize, out: &mut [f64]) -> Result<()> {
+        self.0.forward_train(x, batch, out)
+    }
+    fn backward(
+        &mut self,
+        dy: &[f64],
+        grad: Option<&mut [f64]>,
+        dx: Option<&mut [f64]>,
+    ) -> Result<()> {
+        self.0.backward(dy, grad, dx)
+    }
 }
 
 #[test]
@@ -122,6 +133,60 @@ fn conformance_check_rejects_a_network_that_drops_its_tape() {
     let mut n = TapeDropper(LinearNet::new(4, 2, 1).unwrap());
     let err = check_network(&mut n, 3, 4, 1, None).unwrap_err();
     assert!(err.contains("gradient"), "{err}");
+}
+
+/// A network whose tape-free backward drops the input gradient (what a critic must pass on
+/// to an actor): the conformance check must reject it.
+#[derive(Debug, Clone)]
+struct DxDropper(LinearNet<f64>);
+
+impl Network<f64> for DxDropper {
+    fn kind(&self) -> &'static str {
+        "linear"
+    }
+    fn in_dim(&self) -> usize {
+        self.0.in_dim()
+    }
+    fn out_dim(&self) -> usize {
+        self.0.out_dim()
+    }
+    fn params(&self) -> &Params<f64> {
+        self.0.params()
+    }
+    fn params_mut(&mut self) -> &mut Params<f64> {
+        self.0.params_mut()
+    }
+    fn forward_taped(&self, x: TapedBatch<f64>) -> Result<TapedBatch<f64>> {
+        self.0.forward_taped(x)
+    }
+    fn forward_into(&self, x: &[f64], batch: usize, out: &mut [f64]) -> Result<()> {
+        self.0.forward_into(x, batch, out)
+    }
+    fn box_clone(&self) -> Box<dyn Network<f64>> {
+        Box::new(self.clone())
+    }
+    fn forward_train(&mut self, x: &[f64], batch: usize, out: &mut [f64]) -> Result<()> {
+        self.0.forward_train(x, batch, out)
+    }
+    fn backward(
+        &mut self,
+        dy: &[f64],
+        grad: Option<&mut [f64]>,
+        dx: Option<&mut [f64]>,
+    ) -> Result<()> {
+        self.0.backward(dy, grad, None)?;
+        if let Some(d) = dx {
+            d.fill(0.0);
+        }
+        Ok(())
+    }
+}
+
+#[test]
+fn conformance_check_rejects_a_backward_that_drops_the_input_gradient() {
+    let mut n = DxDropper(LinearNet::new(4, 2, 1).unwrap());
+    let err = check_network(&mut n, 3, 4, 1, None).unwrap_err();
+    assert!(err.contains("input gradient"), "{err}");
 }
 
 #[test]
