@@ -98,6 +98,28 @@ impl<E: Float> Adam<E> {
     pub fn config(&self) -> &AdamConfig {
         &self.cfg
     }
+    /// The optimiser state (first moments, second moments, steps), for checkpoints.
+    pub fn state(&self) -> (&[E], &[E], u64) {
+        (&self.m, &self.v, self.t)
+    }
+    /// Restores a state from [`Adam::state`] (typed error if the lengths differ; nothing is
+    /// changed then).
+    pub fn restore(&mut self, m: &[E], v: &[E], t: u64) -> Result<()> {
+        if m.len() != self.m.len() || v.len() != self.v.len() {
+            return Err(NetError::LayoutMismatch {
+                reason: format!(
+                    "Adam for {} params restored from {} first and {} second moments",
+                    self.m.len(),
+                    m.len(),
+                    v.len()
+                ),
+            });
+        }
+        self.m.copy_from_slice(m);
+        self.v.copy_from_slice(v);
+        self.t = t;
+        Ok(())
+    }
 
     /// One Adam step on `params` with the flat gradient `grad` (laid out like θ). Returns the
     /// gradient's global L2 norm before clipping.
@@ -150,4 +172,33 @@ impl<E: Float> Adam<E> {
         self.scratch = g;
         r
     }
+}
+
+/// Global L2 norm of several gradient vectors (summed in f64).
+pub fn grad_norm<E: Float>(grads: &[&[E]]) -> f64 {
+    grads
+        .iter()
+        .flat_map(|g| g.iter())
+        .map(|v| v.f64() * v.f64())
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// Scales several gradient vectors jointly so that their global L2 norm is at most `max_norm`
+/// (factor `max_norm / (norm + 1e-6)` when that is < 1); returns the norm before clipping.
+/// PyTorch equivalent: `torch.nn.utils.clip_grad_norm_(params, max_norm)` over all of them
+/// (CleanRL's PPO clips the policy and the value network together). For one network,
+/// [`AdamConfig::max_grad_norm`] does the same inside the step.
+pub fn clip_grad_norm<E: Float>(grads: &mut [&mut [E]], max_norm: f64) -> f64 {
+    let norm = grad_norm(&grads.iter().map(|g| &**g).collect::<Vec<_>>());
+    let c = max_norm / (norm + 1e-6);
+    if c < 1.0 {
+        let c = E::of(c);
+        for g in grads.iter_mut() {
+            for v in g.iter_mut() {
+                *v *= c;
+            }
+        }
+    }
+    norm
 }

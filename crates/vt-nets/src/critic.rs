@@ -61,6 +61,7 @@ impl CriticConfig {
             activation: self.activation,
             output_activation: Activation::Identity,
             output_init_bound: self.output_init_bound,
+            init: crate::mlp::WeightInit::Torch,
         }
     }
     /// Validates and builds (seeded).

@@ -108,6 +108,7 @@ impl FusionActorConfig {
             activation: self.activation,
             output_activation: Activation::Tanh,
             output_init_bound: Some(self.output_init_bound),
+            init: crate::mlp::WeightInit::Torch,
         }
     }
 
@@ -1176,6 +1177,7 @@ pub fn matched_mlp_config(fusion: &FusionActorConfig) -> MlpConfig {
         activation: fusion.activation,
         output_activation: Activation::Tanh,
         output_init_bound: Some(fusion.output_init_bound),
+        init: crate::mlp::WeightInit::Torch,
     };
     let mut best_err = f64::INFINITY;
     for h in 1..4096 {

@@ -3,7 +3,9 @@
 use crate::error::{config_err, shape_err, Result};
 use crate::float::Float;
 use crate::kernels::Activation;
-use crate::mlp::{mlp_backward, mlp_forward_train, mlp_taped, MlpArch, MlpCache, MlpConfig, Pool};
+use crate::mlp::{
+    mlp_backward, mlp_forward_train, mlp_taped, MlpArch, MlpCache, MlpConfig, Pool, WeightInit,
+};
 use crate::network::{check_backward, check_len, Network};
 use crate::params::{Init, Params, ParamsBuilder};
 use crate::tape::{Recorder, Taped, TapedBatch};
@@ -39,6 +41,9 @@ pub struct GaussianPolicyConfig {
     /// Final mean-layer init bound U(±b) (default: 0.01, as mjrl scales its last layer by 1e-2:
     /// initial means ≈ 0).
     pub output_init_bound: f64,
+    /// Weight initialisation of the mean network (default: `torch`, mjrl; with `orthogonal`,
+    /// CleanRL's PPO, `output_init_bound` is not used).
+    pub init: WeightInit,
 }
 
 impl Default for GaussianPolicyConfig {
@@ -53,6 +58,7 @@ impl Default for GaussianPolicyConfig {
             log_std_min: -3.0,
             log_std_max: 1.0,
             output_init_bound: 0.01,
+            init: WeightInit::Torch,
         }
     }
 }
@@ -88,6 +94,7 @@ impl GaussianPolicyConfig {
             activation: self.activation,
             output_activation: self.mean_activation,
             output_init_bound: Some(self.output_init_bound),
+            init: self.init,
         };
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut pb = ParamsBuilder::<E, _>::new(&mut rng);

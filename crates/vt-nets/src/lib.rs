@@ -68,7 +68,7 @@ mod tape;
 /// The dfdx version the networks are built on (use it to name tensors, tapes and ops).
 pub use dfdx;
 
-pub use adam::{Adam, AdamConfig};
+pub use adam::{clip_grad_norm, grad_norm, Adam, AdamConfig};
 pub use conformance::{check_network, LinearNet};
 pub use critic::{Critic, CriticConfig};
 pub use error::{NetError, Result};
@@ -76,7 +76,7 @@ pub use float::Float;
 pub use fusion::{matched_mlp_config, FusionActor, FusionActorConfig, TactileGate};
 pub use gaussian::{GaussianPolicy, GaussianPolicyConfig};
 pub use kernels::Activation;
-pub use mlp::{ActorConfig, Mlp, MlpConfig, ValueConfig};
+pub use mlp::{ActorConfig, Mlp, MlpConfig, ValueConfig, WeightInit};
 pub use network::Network;
 pub use params::{ParamSpec, Params};
 pub use tape::{

@@ -4,7 +4,7 @@ use crate::error::{config_err, Result};
 use crate::float::Float;
 use crate::kernels::{gemm, linear_bwd, linear_fwd, Activation};
 use crate::network::{check_backward, check_len, Network};
-use crate::params::{Init, Params, ParamsBuilder};
+use crate::params::{orthogonal, Init, Params, ParamsBuilder};
 use crate::tape::{Recorder, TapedBatch};
 use dfdx::prelude::HasShape;
 use rand::SeedableRng;
@@ -28,8 +28,31 @@ pub struct MlpConfig {
     /// Output activation (default: `identity`).
     pub output_activation: Activation,
     /// If set, the last layer's weights and biases are drawn from U(−b, b) instead of PyTorch's
-    /// default U(±1/√fan_in) (default: none; DDPG uses 3e-3 for actors, Lillicrap et al. 2016).
+    /// default U(±1/√fan_in) (default: none; DDPG uses 3e-3 for actors, Lillicrap et al. 2016;
+    /// mjrl's policy scales PyTorch's default by 0.01, i.e. b = 0.01/√fan_in). Only with
+    /// [`WeightInit::Torch`].
     pub output_init_bound: Option<f64>,
+    /// How the weights are drawn (default: `torch`, PyTorch's `nn.Linear` default).
+    pub init: WeightInit,
+}
+
+/// Weight initialisation of the MLP-based networks.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum WeightInit {
+    /// PyTorch's `nn.Linear` default: weights and biases U(±1/√fan_in) (or U(±b) on the last
+    /// layer with `output_init_bound`).
+    #[default]
+    Torch,
+    /// Orthogonal weights times `gain` on the hidden layers and `output_gain` on the last one,
+    /// zero biases: CleanRL's `layer_init` (PPO: gain √2, output 0.01 for the policy mean and
+    /// 1.0 for the value). PyTorch: `nn.init.orthogonal_(w, gain)`, `nn.init.constant_(b, 0)`.
+    Orthogonal {
+        /// Gain of the hidden layers.
+        gain: f64,
+        /// Gain of the last layer.
+        output_gain: f64,
+    },
 }
 
 impl Default for MlpConfig {
@@ -41,6 +64,7 @@ impl Default for MlpConfig {
             activation: Activation::Relu,
             output_activation: Activation::Identity,
             output_init_bound: None,
+            init: WeightInit::Torch,
         }
     }
 }
@@ -108,6 +132,14 @@ impl MlpArch {
                 ));
             }
         }
+        if let WeightInit::Orthogonal { gain, output_gain } = cfg.init {
+            if !(gain.is_finite() && output_gain.is_finite()) {
+                return Err(config_err(
+                    &format!("{prefix}init"),
+                    format!("orthogonal gains {gain}, {output_gain} must be finite"),
+                ));
+            }
+        }
         let mut dims = vec![cfg.in_dim];
         dims.extend(&cfg.hidden);
         dims.push(cfg.out_dim);
@@ -115,6 +147,16 @@ impl MlpArch {
         let mut offs = Vec::with_capacity(nl);
         for l in 0..nl {
             let (i, o) = (dims[l], dims[l + 1]);
+            if let WeightInit::Orthogonal { gain, output_gain } = cfg.init {
+                let g = if l + 1 == nl { output_gain } else { gain };
+                // PyTorch's weight is (out, in); ours is its transpose.
+                let wt = orthogonal(o, i, g, pb.rng());
+                let w: Vec<f64> = (0..i * o).map(|k| wt[(k % o) * i + k / o]).collect();
+                let w = pb.add_values(format!("{prefix}layers.{l}.weight"), &[i, o], &w);
+                let b = pb.add(format!("{prefix}layers.{l}.bias"), &[o], Init::Const(0.0));
+                offs.push((w, b));
+                continue;
+            }
             let bound = match cfg.output_init_bound {
                 Some(b) if l + 1 == nl => b,
                 _ => 1.0 / (i as f64).sqrt(),
@@ -515,6 +557,7 @@ impl ActorConfig {
             activation: self.activation,
             output_activation: Activation::Tanh,
             output_init_bound: Some(self.output_init_bound),
+            init: WeightInit::Torch,
         }
     }
     /// Validates and builds (seeded).
@@ -537,6 +580,9 @@ pub struct ValueConfig {
     pub hidden: Vec<usize>,
     /// Hidden activation (default: `relu`, mjrl's `MLPBaseline`).
     pub activation: Activation,
+    /// Weight initialisation (default: `torch`, mjrl's `MLPBaseline`; CleanRL's PPO critic is
+    /// orthogonal with gain √2 and output gain 1).
+    pub init: WeightInit,
 }
 
 impl Default for ValueConfig {
@@ -545,6 +591,7 @@ impl Default for ValueConfig {
             obs_dim: 38,
             hidden: vec![128, 128],
             activation: Activation::Relu,
+            init: WeightInit::Torch,
         }
     }
 }
@@ -559,6 +606,7 @@ impl ValueConfig {
             activation: self.activation,
             output_activation: Activation::Identity,
             output_init_bound: None,
+            init: self.init,
         }
     }
     /// Validates and builds (seeded).

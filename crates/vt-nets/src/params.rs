@@ -376,7 +376,72 @@ impl<'r, E: Float, R: Rng> ParamsBuilder<'r, E, R> {
         });
         offset
     }
+    /// Appends a tensor with the given values (row-major); returns its offset.
+    pub(crate) fn add_values(
+        &mut self,
+        name: impl Into<String>,
+        shape: &[usize],
+        values: &[f64],
+    ) -> usize {
+        let offset = self.values.len();
+        debug_assert_eq!(shape.iter().product::<usize>(), values.len());
+        self.values.extend(values.iter().map(|v| E::of(*v)));
+        self.specs.push(ParamSpec {
+            name: name.into(),
+            shape: shape.to_vec(),
+            offset,
+        });
+        offset
+    }
+    /// The generator the initial values are drawn from.
+    pub(crate) fn rng(&mut self) -> &mut R {
+        self.rng
+    }
     pub(crate) fn finish(self) -> Params<E> {
         Params::from_parts(self.specs, self.values)
     }
+}
+
+/// A random `rows × cols` matrix (row-major) with orthonormal rows or columns (whichever are
+/// fewer) times `gain`: PyTorch's `nn.init.orthogonal_` (QR of a standard-normal matrix, signs
+/// fixed so that R's diagonal is positive; here by modified Gram–Schmidt on the tall
+/// orientation, which gives the same Q).
+pub(crate) fn orthogonal<R: Rng>(rows: usize, cols: usize, gain: f64, rng: &mut R) -> Vec<f64> {
+    use rand_distr::StandardNormal;
+    let (r, c, transpose) = if rows >= cols {
+        (rows, cols, false)
+    } else {
+        (cols, rows, true)
+    };
+    let mut a: Vec<f64> = (0..r * c)
+        .map(|_| rng.sample::<f64, _>(StandardNormal))
+        .collect();
+    for j in 0..c {
+        for k in 0..j {
+            let dot: f64 = (0..r).map(|i| a[i * c + j] * a[i * c + k]).sum();
+            for i in 0..r {
+                a[i * c + j] -= dot * a[i * c + k];
+            }
+        }
+        let norm = (0..r)
+            .map(|i| a[i * c + j].powi(2))
+            .sum::<f64>()
+            .sqrt()
+            .max(1e-12);
+        for i in 0..r {
+            a[i * c + j] /= norm;
+        }
+    }
+    let mut w = vec![0.0; rows * cols];
+    for i in 0..rows {
+        for j in 0..cols {
+            w[i * cols + j] = gain
+                * if transpose {
+                    a[j * c + i]
+                } else {
+                    a[i * c + j]
+                };
+        }
+    }
+    w
 }

@@ -21,6 +21,7 @@ fn mlp_conforms_for_each_activation() {
             activation: act,
             output_activation: Activation::Tanh,
             output_init_bound: None,
+            init: WeightInit::Torch,
         };
         let mut n = cfg.build::<f64>(k as u64).unwrap();
         check_network(&mut n, 5, 10, 3, None).unwrap();

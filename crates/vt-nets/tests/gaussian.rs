@@ -219,3 +219,49 @@ fn fisher_vector_product_equals_the_explicit_fisher() {
         );
     }
 }
+
+#[test]
+fn tape_free_log_prob_path_matches_the_tape() {
+    // The learners' path (log_prob_train → log_prob_backward + entropy_grad) against the
+    // taped log-probability and entropy; log σ entry 1 pushed beyond its upper clamp gets no
+    // gradient on either path, and clamp_log_std brings it back inside.
+    let mut g = policy();
+    let (obs, act) = data();
+    let w = [0.3, -1.0, 0.5, 0.8, -0.2];
+    let dev = Cpu::default();
+    let ob = batch_from_slice(&dev, &obs, 5, 3).unwrap();
+    for beyond in [false, true] {
+        if beyond {
+            let off = g.log_std_offset();
+            let mut th = g.params().as_slice().to_vec();
+            th[off + 1] = 1.7;
+            g.params_mut().set(&th).unwrap();
+        }
+        let lp = g.log_prob_taped(taped(&ob), &act).unwrap();
+        let wt = dev.tensor_from_vec(w.to_vec(), (5,));
+        let loss = (lp * wt).sum() + g.entropy_taped().unwrap() * 0.25;
+        let mut grads = loss.backward();
+        let want = g.params().grads(&mut grads).unwrap().to_vec();
+        let mut logp = vec![0.0; 5];
+        g.log_prob_train(&obs, &act, 5, &mut logp).unwrap();
+        let mut lp2 = vec![0.0; 5];
+        g.log_prob_into(&obs, &act, 5, &mut lp2).unwrap();
+        assert_eq!(logp, lp2);
+        let mut grad = vec![0.0; g.num_params()];
+        g.log_prob_backward(&act, &w, &mut grad).unwrap();
+        g.entropy_grad(0.25, &mut grad).unwrap();
+        for (k, (a, b)) in grad.iter().zip(&want).enumerate() {
+            assert!((a - b).abs() < 1e-12, "[{k}] {a} vs {b}");
+        }
+        if beyond {
+            assert_eq!(grad[g.log_std_offset() + 1], 0.0);
+        }
+    }
+    g.clamp_log_std();
+    let off = g.log_std_offset();
+    assert_eq!(g.params().as_slice()[off + 1], 1.0);
+    let mut ls = [0.0; 2];
+    g.log_std_into(&mut ls).unwrap();
+    assert_eq!(ls.to_vec(), g.log_std());
+    assert!(g.log_prob_backward(&act[..4], &w, &mut [0.0; 3]).is_err());
+}

@@ -251,3 +251,71 @@ fn configs_round_trip_through_toml_with_documented_defaults() {
     let _: AdamConfig = toml::from_str("lr = 3e-4\nmax_grad_norm = 0.5").unwrap();
     let _: GaussianPolicyConfig = toml::from_str("obs_dim = 10\nact_dim = 3").unwrap();
 }
+
+#[test]
+fn orthogonal_init_is_orthogonal_with_zero_biases() {
+    // CleanRL's `layer_init`: orthogonal weights times the gain, zero biases. PyTorch's weight is
+    // (out, in) = the transpose of ours; here (in 6, out 4): the 4 columns are orthogonal with
+    // norm = gain (the 6-vector rows of PyTorch's (4, 6) matrix).
+    let cfg = MlpConfig {
+        in_dim: 6,
+        out_dim: 1,
+        hidden: vec![4],
+        init: WeightInit::Orthogonal {
+            gain: 2.0,
+            output_gain: 0.5,
+        },
+        ..Default::default()
+    };
+    let net = cfg.build::<f64>(5).unwrap();
+    let p = net.params().as_slice();
+    let w = |r: usize, c: usize| p[r * 4 + c];
+    for i in 0..4 {
+        for j in 0..4 {
+            let d: f64 = (0..6).map(|k| w(k, i) * w(k, j)).sum();
+            let want = if i == j { 4.0 } else { 0.0 };
+            assert!((d - want).abs() < 1e-9, "{i},{j}: {d}");
+        }
+    }
+    assert!(p[24..28].iter().all(|b| *b == 0.0));
+    // The last layer (4 → 1): one unit vector times 0.5.
+    let last: f64 = p[28..32].iter().map(|v| v * v).sum();
+    assert!((last - 0.25).abs() < 1e-12, "{last}");
+    assert_eq!(p[32], 0.0);
+    // Seeded.
+    assert_eq!(cfg.build::<f64>(5).unwrap().params().as_slice(), p);
+    assert!(MlpConfig {
+        init: WeightInit::Orthogonal {
+            gain: f64::NAN,
+            output_gain: 1.0
+        },
+        ..cfg
+    }
+    .build::<f64>(1)
+    .is_err());
+}
+
+#[test]
+fn joint_gradient_clipping_is_pytorchs() {
+    let mut a = vec![3.0f32, 0.0];
+    let mut b = vec![4.0f32];
+    let n = clip_grad_norm(&mut [&mut a, &mut b], 1.0);
+    assert!((n - 5.0).abs() < 1e-12);
+    let c = (1.0 / (5.0 + 1e-6)) as f32;
+    assert_eq!(a, vec![3.0 * c, 0.0]);
+    assert_eq!(b, vec![4.0 * c]);
+    // Below the limit nothing changes.
+    let n = clip_grad_norm(&mut [&mut a, &mut b], 10.0);
+    assert!((n - 1.0).abs() < 1e-5);
+    assert_eq!(b, vec![4.0 * c]);
+    // Adam's state round-trips through state/restore.
+    let mut adam = AdamConfig::default().build::<f32>(3).unwrap();
+    let mut p = LinearNet::<f32>::new(2, 1, 0).unwrap();
+    adam.step(p.params_mut(), &[0.1, -0.2, 0.3]).unwrap();
+    let (m, v, t) = adam.state();
+    let (m, v) = (m.to_vec(), v.to_vec());
+    let mut other = AdamConfig::default().build::<f32>(3).unwrap();
+    other.restore(&m, &v, t).unwrap();
+    assert_eq!(other.state(), (&m[..], &v[..], 1));
+    assert!(other.restore(&m[..2], &v, t).is_err());
+}
