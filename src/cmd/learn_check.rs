@@ -22,9 +22,6 @@ pub struct Args {
     /// Print a learning-curve point to stderr every this many env steps (0 = none).
     #[arg(long, default_value_t = 0)]
     pub eval_every: u64,
-    /// Networks of the off-policy learners: native (vt-marl's MLP) | vt-nets.
-    #[arg(long, default_value = "native")]
-    pub nets: String,
     /// Print one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
@@ -40,15 +37,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     })?;
     let task = vt_marl::Task::parse(&args.env)
         .with_context(|| format!("--env `{}`: expected pendulum|spread", args.env))?;
-    let backend = vt_marl::NetBackend::parse(&args.nets)
-        .with_context(|| format!("--nets `{}`: expected native|vt-nets", args.nets))?;
-    let report = vt_marl::learn_check_with(
+    let report = vt_marl::learn_check(
         algo,
         task,
         args.seed,
         args.steps,
         args.eval_every,
-        backend,
         &mut |p, st| {
             let extra = st
                 .map(|s| {

@@ -55,6 +55,28 @@ impl Checkpoint {
             format!("{seed}:{}:{}", rng.get_stream(), rng.get_word_pos()),
         );
     }
+    /// Stores an Adam optimiser's state as `{name}.m`, `{name}.v` (tensors) and `{name}.t`.
+    pub fn put_adam(&mut self, name: &str, adam: &vt_nets::Adam) {
+        let (m, v, t) = adam.state();
+        self.put(format!("{name}.m"), m);
+        self.put(format!("{name}.v"), v);
+        self.put_meta(&format!("{name}.t"), t);
+    }
+    /// Restores an optimiser written by [`Checkpoint::put_adam`] (lengths checked).
+    pub fn get_adam(&self, name: &str, adam: &mut vt_nets::Adam) -> Result<()> {
+        let n = adam.state().0.len();
+        let m = self.get(&format!("{name}.m"), n)?;
+        let v = self.get(&format!("{name}.v"), n)?;
+        let t = self.meta_parse(&format!("{name}.t"))?;
+        adam.restore(m, v, t)?;
+        Ok(())
+    }
+    /// Writes a tensor into a network's θ (length checked).
+    pub fn get_params(&self, name: &str, net: &mut dyn vt_nets::Network) -> Result<()> {
+        let n = net.num_params();
+        net.params_mut().set(self.get(name, n)?)?;
+        Ok(())
+    }
     /// True if both hold the same tensors (bitwise) and metadata (the file path is ignored).
     pub fn same_content(&self, other: &Checkpoint) -> bool {
         self.meta == other.meta

@@ -54,14 +54,6 @@ pub enum MarlError {
         /// What is wrong.
         problem: String,
     },
-    /// A network does not support an operation (e.g. a Jacobian-vector product).
-    #[error("network `{net}` does not support {op}")]
-    Unsupported {
-        /// Network kind.
-        net: String,
-        /// Operation name.
-        op: &'static str,
-    },
     /// An algorithm was asked to run on a task it does not handle.
     #[error("algorithm `{algo}` cannot run on `{task}`: {reason}")]
     UnsupportedTask {

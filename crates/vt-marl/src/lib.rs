@@ -8,15 +8,22 @@
 //!    `obs_dim` and action box), `state_dim` for the centralised critics, `reset(seed, obs)`,
 //!    `step(actions, obs, rewards) -> ParallelStep { terminated, truncated }` and `state(out)`.
 //!    Test it with [`check_parallel_env`].
-//! 2. Build the learner: [`Maddpg::new`] (MLP actors/critics from [`MaddpgConfig`]) or
-//!    [`Maddpg::with_networks`] with any `Box<dyn DiffNet>` per agent — e.g. vt-nets' fusion actor
-//!    through [`NetsNet::boxed`]. MATD3: `twin_critics`, `target_noise`, `policy_delay`.
+//! 2. Build the learner: [`Maddpg::new`] (vt-nets MLP actors/critics from [`MaddpgConfig`]) or
+//!    [`Maddpg::with_networks`] with any `Box<dyn vt_nets::Network>` per agent — e.g. vt-nets'
+//!    fusion actor for a finger, an MLP actor for the arm. MATD3: `twin_critics`, `target_noise`,
+//!    `policy_delay`.
 //! 3. Train with [`train_off_policy`] (episode seeds from [`episode_seed`], so a run resumed from a
 //!    checkpoint saved at an episode boundary continues bit for bit), evaluate with
 //!    [`evaluate_parallel`], checkpoint with [`Learner::save`] / [`Learner::load`].
 //!
 //! Single-agent tasks (the approach phase, SAPG/SAPPO baselines) implement [`Env`] and use
-//! [`Npg`] / [`Ppo`] with a [`VecEnv`] (`collect` then `update`), evaluated with [`evaluate`].
+//! [`Npg`] / [`Ppo`] (vt-nets' `GaussianPolicy`) with a [`VecEnv`] (`collect` then `update`),
+//! evaluated with [`evaluate`].
+//!
+//! # Networks
+//! There is one network stack: vt-nets. Learners hold `vt_nets::Network`s, step them with
+//! `vt_nets::Adam`, and train through the tape-free `forward_train` / `backward` path (one
+//! forward and one backward per step); checkpoints store θ and the Adam moments bitwise.
 //!
 //! # Conventions
 //! `terminated` = the MDP ended (no bootstrap), `truncated` = time limit (bootstrap from the value
@@ -33,11 +40,9 @@ mod check;
 mod checkpoint;
 mod env;
 mod error;
-mod gaussian;
 mod maddpg;
-mod nets_adapter;
-mod nn;
 mod noise;
+mod normalize;
 mod npg;
 mod pendulum;
 mod ppo;
@@ -58,14 +63,9 @@ pub use env::{
     ParallelEnv, ParallelEnvSpec, ParallelStep, SingleAgent, Step,
 };
 pub use error::{MarlError, Result};
-pub use gaussian::{GaussianPolicy, RunningMeanStd};
 pub use maddpg::{CriticInput, Ddpg, Maddpg, MaddpgConfig, Transition};
-pub use nets_adapter::NetsNet;
-pub use nn::{
-    adam_step, check_diff_net, clip_grad_norm, grad_norm, soft_update, Activation, Adam,
-    AdamConfig, DiffNet, Init, Mlp, MlpConfig,
-};
 pub use noise::{Noise, NoiseConfig, NoiseKind};
+pub use normalize::RunningMeanStd;
 pub use npg::{cg_solve, Npg, NpgConfig};
 pub use pendulum::{angle_normalize, Pendulum, PendulumConfig};
 pub use ppo::{Ppo, PpoConfig};
@@ -75,7 +75,7 @@ pub use runner::{
 };
 pub use spread::{Spread, SpreadConfig};
 pub use validation::{
-    default_budget, learn_check, learn_check_with, off_policy_preset, print_learning_curve, Algo,
-    LearnCheckReport, NetBackend, Task, SPREAD_BUDGET,
+    default_budget, learn_check, off_policy_preset, print_learning_curve, Algo, LearnCheckReport,
+    Task, SPREAD_BUDGET,
 };
 pub use vec_env::VecEnv;

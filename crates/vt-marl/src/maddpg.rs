@@ -13,8 +13,10 @@
 //!
 //! Actions are normalised to [-1, 1] inside the learner (actor outputs, replay, critic inputs) and
 //! mapped to each agent's box only when handed to the env, so agents with different action ranges
-//! share one code path. Networks are `Box<dyn DiffNet>`: any actor type (e.g. vt-nets' visuo-tactile
-//! fusion actor) can be passed to [`Maddpg::with_networks`] without touching this file.
+//! share one code path. Networks are `Box<dyn vt_nets::Network>`: any actor type (vt-nets'
+//! visuo-tactile fusion actor, an MLP actor) can be passed to [`Maddpg::with_networks`] without
+//! touching this file. Every training step is one `forward_train` and one `backward` per network
+//! (vt-nets' tape-free path); optimisers are vt-nets' [`Adam`].
 
 use std::path::Path;
 
@@ -28,10 +30,8 @@ use crate::buffer::ReplayBuffer;
 use crate::checkpoint::Checkpoint;
 use crate::env::{BoxSpace, ParallelEnvSpec};
 use crate::error::{bad_config, check_len, MarlError, Result};
-use crate::nn::{
-    adam_step, clip_grad_norm, soft_update, Activation, Adam, AdamConfig, DiffNet, MlpConfig,
-};
 use crate::noise::{Noise, NoiseConfig};
+use vt_nets::{Activation, Adam, AdamConfig, MlpConfig, Network};
 
 /// What each agent's critic sees.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -73,7 +73,7 @@ pub struct MaddpgConfig {
     pub policy_delay: u64,
     /// Hidden widths of the default MLP actor and critic (default: [64, 64]; openai/maddpg `num_units`).
     pub hidden: Vec<usize>,
-    /// Hidden activation of the default MLPs (default: ReLU; both references).
+    /// Hidden activation of the default MLPs (default: `relu`; both references).
     pub activation: Activation,
     /// Global gradient-norm clip for actor and critic, 0 = off (default: 0.5; openai/maddpg
     /// `grad_norm_clipping=0.5`, applied there per variable, here jointly as PyTorch does).
@@ -228,12 +228,15 @@ pub struct Transition<'a> {
 }
 
 struct AgentNets {
-    actor: Box<dyn DiffNet>,
-    actor_target: Box<dyn DiffNet>,
-    critics: Vec<Box<dyn DiffNet>>,
-    critic_targets: Vec<Box<dyn DiffNet>>,
+    actor: Box<dyn Network>,
+    actor_target: Box<dyn Network>,
+    critics: Vec<Box<dyn Network>>,
+    critic_targets: Vec<Box<dyn Network>>,
     actor_opt: Adam,
     critic_opts: Vec<Adam>,
+    /// Gradient buffers, laid out like θ (zeroed after every step).
+    actor_grad: Vec<f32>,
+    critic_grads: Vec<Vec<f32>>,
     noise: Noise,
     space: BoxSpace,
     obs_dim: usize,
@@ -295,26 +298,42 @@ fn critic_in_dim(cfg: &MaddpgConfig, spec: &ParallelEnvSpec, i: usize) -> usize 
 }
 
 impl Maddpg {
-    /// Builds the learner with MLP actors (tanh output) and critics from `cfg.hidden`, PyTorch
-    /// default initialisation.
+    /// Builds the learner with vt-nets MLP actors (tanh output) and critics from `cfg.hidden`,
+    /// PyTorch default initialisation ([`vt_nets::WeightInit::Torch`]).
     pub fn new(cfg: MaddpgConfig, spec: &ParallelEnvSpec) -> Result<Self> {
         cfg.validate()?;
-        let mut actors: Vec<Box<dyn DiffNet>> = Vec::new();
-        let mut critics: Vec<Vec<Box<dyn DiffNet>>> = Vec::new();
+        let mut actors: Vec<Box<dyn Network>> = Vec::new();
+        let mut critics: Vec<Vec<Box<dyn Network>>> = Vec::new();
+        let mlp = |i: usize, o: usize, out: Activation, seed: u64| -> Result<Box<dyn Network>> {
+            let m = MlpConfig {
+                in_dim: i,
+                out_dim: o,
+                hidden: cfg.hidden.clone(),
+                activation: cfg.activation,
+                output_activation: out,
+                ..MlpConfig::default()
+            }
+            .build::<f32>(seed)?;
+            Ok(Box::new(m))
+        };
         for (i, a) in spec.agents.iter().enumerate() {
             let seed = cfg.seed.wrapping_mul(1000).wrapping_add(10 * i as u64);
-            actors.push(Box::new(
-                MlpConfig::new(a.obs_dim, &cfg.hidden, a.action_space.dim(), cfg.activation)
-                    .with_output(Activation::Tanh)
-                    .build(seed)?,
-            ));
+            actors.push(mlp(
+                a.obs_dim,
+                a.action_space.dim(),
+                Activation::Tanh,
+                seed,
+            )?);
             let n_critics = if cfg.twin_critics { 2 } else { 1 };
             critics.push(
                 (0..n_critics)
                     .map(|k| {
-                        MlpConfig::new(critic_in_dim(&cfg, spec, i), &cfg.hidden, 1, cfg.activation)
-                            .build(seed + 1 + k as u64)
-                            .map(|m| Box::new(m) as Box<dyn DiffNet>)
+                        mlp(
+                            critic_in_dim(&cfg, spec, i),
+                            1,
+                            Activation::Identity,
+                            seed + 1 + k as u64,
+                        )
                     })
                     .collect::<Result<_>>()?,
             );
@@ -322,21 +341,30 @@ impl Maddpg {
         Self::with_networks(cfg, spec, actors, critics)
     }
 
-    /// Builds the learner around caller-supplied networks: `actors[i]` maps agent i's observation
-    /// to its normalised action (outputs are clamped to [-1, 1]; use a tanh head); `critics[i]`
-    /// holds one (two with `twin_critics`) networks mapping the critic input (see
+    /// Builds the learner around caller-supplied vt-nets networks: `actors[i]` maps agent i's
+    /// observation to its normalised action (outputs are clamped to [-1, 1]; use a tanh head,
+    /// e.g. [`vt_nets::ActorConfig`] or [`vt_nets::FusionActorConfig`]); `critics[i]` holds one
+    /// (two with `twin_critics`) networks mapping the critic input (see
     /// [`Maddpg::critic_input_dim`]) to one value. Network types may differ between agents.
     pub fn with_networks(
         cfg: MaddpgConfig,
         spec: &ParallelEnvSpec,
-        actors: Vec<Box<dyn DiffNet>>,
-        critics: Vec<Vec<Box<dyn DiffNet>>>,
+        actors: Vec<Box<dyn Network>>,
+        critics: Vec<Vec<Box<dyn Network>>>,
     ) -> Result<Self> {
         cfg.validate()?;
         let n = spec.agents.len();
         check_len("actors", n, actors.len())?;
         check_len("critics", n, critics.len())?;
         let n_critics = if cfg.twin_critics { 2 } else { 1 };
+        let adam = |lr: f32, n: usize| -> Result<Adam> {
+            Ok(AdamConfig {
+                lr: lr as f64,
+                max_grad_norm: (cfg.max_grad_norm > 0.0).then_some(cfg.max_grad_norm as f64),
+                ..AdamConfig::default()
+            }
+            .build::<f32>(n)?)
+        };
         let mut agents = Vec::new();
         for (i, (actor, cs)) in actors.into_iter().zip(critics).enumerate() {
             let a = &spec.agents[i];
@@ -347,24 +375,16 @@ impl Maddpg {
                 check_len("critic input", critic_in_dim(&cfg, spec, i), c.in_dim())?;
                 check_len("critic output", 1, c.out_dim())?;
             }
-            let actor_opt = AdamConfig {
-                lr: cfg.actor_lr,
-                ..AdamConfig::default()
-            }
-            .build(actor.params().len())?;
+            let actor_opt = adam(cfg.actor_lr, actor.num_params())?;
             let critic_opts = cs
                 .iter()
-                .map(|c| {
-                    AdamConfig {
-                        lr: cfg.critic_lr,
-                        ..AdamConfig::default()
-                    }
-                    .build(c.params().len())
-                })
+                .map(|c| adam(cfg.critic_lr, c.num_params()))
                 .collect::<Result<_>>()?;
             agents.push(AgentNets {
-                actor_target: actor.clone_box(),
-                critic_targets: cs.iter().map(|c| c.clone_box()).collect(),
+                actor_target: actor.box_clone(),
+                critic_targets: cs.iter().map(|c| c.box_clone()).collect(),
+                actor_grad: vec![0.0; actor.num_params()],
+                critic_grads: cs.iter().map(|c| vec![0.0; c.num_params()]).collect(),
                 actor,
                 critics: cs,
                 actor_opt,
@@ -411,11 +431,11 @@ impl Maddpg {
         self.updates
     }
     /// Agent i's actor.
-    pub fn actor(&self, i: usize) -> &dyn DiffNet {
+    pub fn actor(&self, i: usize) -> &dyn Network {
         self.agents[i].actor.as_ref()
     }
     /// Agent i's critic k and its target (tests of the target update).
-    pub fn critic_and_target(&self, i: usize, k: usize) -> (&dyn DiffNet, &dyn DiffNet) {
+    pub fn critic_and_target(&self, i: usize, k: usize) -> (&dyn Network, &dyn Network) {
         (
             self.agents[i].critics[k].as_ref(),
             self.agents[i].critic_targets[k].as_ref(),
@@ -558,7 +578,7 @@ impl Maddpg {
         // Target actions (with TD3 smoothing).
         for (i, a) in self.agents.iter_mut().enumerate() {
             a.actor_target
-                .forward(&self.s.next_obs[i], b, &mut self.s.next_act[i])?;
+                .forward_into(&self.s.next_obs[i], b, &mut self.s.next_act[i])?;
             for v in self.s.next_act[i].iter_mut() {
                 if self.cfg.target_noise > 0.0 {
                     let z: f32 = self.rng.sample(StandardNormal);
@@ -583,7 +603,7 @@ impl Maddpg {
             self.s.y.fill(f32::INFINITY);
             let mut qn = std::mem::take(&mut self.s.q_next);
             for ct in self.agents[i].critic_targets.iter_mut() {
-                ct.forward(&x_next, b, &mut qn)?;
+                ct.forward_into(&x_next, b, &mut qn)?;
                 for (y, q) in self.s.y.iter_mut().zip(&qn) {
                     *y = y.min(*q);
                 }
@@ -599,7 +619,12 @@ impl Maddpg {
             self.s.q.resize(b, 0.0);
             self.s.g.resize(b, 0.0);
             let ag = &mut self.agents[i];
-            for (c, opt) in ag.critics.iter_mut().zip(ag.critic_opts.iter_mut()) {
+            for ((c, opt), grad) in ag
+                .critics
+                .iter_mut()
+                .zip(ag.critic_opts.iter_mut())
+                .zip(ag.critic_grads.iter_mut())
+            {
                 c.forward_train(&x, b, &mut self.s.q)?;
                 let mut loss = 0.0f32;
                 for r in 0..b {
@@ -608,11 +633,9 @@ impl Maddpg {
                     self.s.g[r] = 2.0 * e / b as f32;
                 }
                 critic_loss_sum += loss / b as f32;
-                c.backward(&self.s.g, None)?;
-                if self.cfg.max_grad_norm > 0.0 {
-                    clip_grad_norm(&mut [c.as_mut()], self.cfg.max_grad_norm);
-                }
-                adam_step(c.as_mut(), opt)?;
+                c.backward(&self.s.g, Some(grad), None)?;
+                opt.step(c.params_mut(), grad)?;
+                grad.fill(0.0);
             }
             self.s.x = x;
             if !critic_loss_sum.is_finite() {
@@ -643,8 +666,8 @@ impl Maddpg {
                 let ag = &mut self.agents[i];
                 ag.critics[0].forward_train(&x_mu, b, &mut self.s.q)?;
                 actor_loss_sum -= self.s.q.iter().sum::<f32>() / b as f32;
-                ag.critics[0].backward(&self.s.g, Some(&mut self.s.g_in))?;
-                ag.critics[0].zero_grad();
+                // Only dQ/da is needed: no critic parameter gradient.
+                ag.critics[0].backward(&self.s.g, None, Some(&mut self.s.g_in))?;
                 // Columns of agent i's action inside the critic input.
                 let col = match self.cfg.critic {
                     CriticInput::Centralised => {
@@ -661,15 +684,15 @@ impl Maddpg {
                     self.s.g_mu[r * ad..(r + 1) * ad]
                         .copy_from_slice(&self.s.g_in[r * d + col..r * d + col + ad]);
                 }
-                ag.actor.backward(&self.s.g_mu, None)?;
-                if self.cfg.max_grad_norm > 0.0 {
-                    clip_grad_norm(&mut [ag.actor.as_mut()], self.cfg.max_grad_norm);
-                }
-                adam_step(ag.actor.as_mut(), &mut ag.actor_opt)?;
+                ag.actor
+                    .backward(&self.s.g_mu, Some(&mut ag.actor_grad), None)?;
+                ag.actor_opt.step(ag.actor.params_mut(), &ag.actor_grad)?;
+                ag.actor_grad.fill(0.0);
                 self.s.x = x_mu;
-                soft_update(ag.actor_target.as_mut(), ag.actor.as_ref(), self.cfg.tau);
+                let tau = self.cfg.tau as f64;
+                ag.actor_target.soft_update_from(ag.actor.as_ref(), tau)?;
                 for (t, c) in ag.critic_targets.iter_mut().zip(&ag.critics) {
-                    soft_update(t.as_mut(), c.as_ref(), self.cfg.tau);
+                    t.soft_update_from(c.as_ref(), tau)?;
                 }
             }
         }
@@ -695,20 +718,19 @@ impl Maddpg {
         c.put_rng("replay.rng", self.replay.rng());
         for (i, a) in self.agents.iter().enumerate() {
             let p = format!("agent{i}");
-            c.put(format!("{p}.actor"), a.actor.params());
-            c.put(format!("{p}.actor_target"), a.actor_target.params());
-            c.put(format!("{p}.actor_adam.m"), &a.actor_opt.m);
-            c.put(format!("{p}.actor_adam.v"), &a.actor_opt.v);
-            c.put_meta(&format!("{p}.actor_adam.t"), a.actor_opt.t);
+            c.put(format!("{p}.actor"), a.actor.params().as_slice());
+            c.put(
+                format!("{p}.actor_target"),
+                a.actor_target.params().as_slice(),
+            );
+            c.put_adam(&format!("{p}.actor_adam"), &a.actor_opt);
             for k in 0..a.critics.len() {
-                c.put(format!("{p}.critic{k}"), a.critics[k].params());
+                c.put(format!("{p}.critic{k}"), a.critics[k].params().as_slice());
                 c.put(
                     format!("{p}.critic{k}_target"),
-                    a.critic_targets[k].params(),
+                    a.critic_targets[k].params().as_slice(),
                 );
-                c.put(format!("{p}.critic{k}_adam.m"), &a.critic_opts[k].m);
-                c.put(format!("{p}.critic{k}_adam.v"), &a.critic_opts[k].v);
-                c.put_meta(&format!("{p}.critic{k}_adam.t"), a.critic_opts[k].t);
+                c.put_adam(&format!("{p}.critic{k}_adam"), &a.critic_opts[k]);
             }
             c.put(format!("{p}.noise.x"), &a.noise.x);
             c.put_meta(&format!("{p}.noise.steps"), a.noise.steps);
@@ -723,10 +745,6 @@ impl Maddpg {
         }
         Ok(c)
     }
-}
-
-fn copy_into(dst: &mut [f32], src: &[f32]) {
-    dst.copy_from_slice(src);
 }
 
 impl Learner for Maddpg {
@@ -744,9 +762,12 @@ impl Learner for Maddpg {
         // Validate everything before mutating anything.
         for (i, a) in self.agents.iter().enumerate() {
             let p = format!("agent{i}");
-            c.get(&format!("{p}.actor"), a.actor.params().len())?;
+            c.get(&format!("{p}.actor"), a.actor.num_params())?;
+            c.get(&format!("{p}.actor_adam.m"), a.actor.num_params())?;
             for k in 0..a.critics.len() {
-                c.get(&format!("{p}.critic{k}"), a.critics[k].params().len())?;
+                c.get(&format!("{p}.critic{k}"), a.critics[k].num_params())?;
+                c.get(&format!("{p}.critic{k}_target"), a.critics[k].num_params())?;
+                c.get(&format!("{p}.critic{k}_adam.m"), a.critics[k].num_params())?;
             }
         }
         let include_replay: bool = c.meta_parse("replay.included")?;
@@ -763,41 +784,19 @@ impl Learner for Maddpg {
         let replay_rng = c.get_rng("replay.rng")?;
         for (i, a) in self.agents.iter_mut().enumerate() {
             let p = format!("agent{i}");
-            let n = a.actor.params().len();
-            copy_into(a.actor.params_mut(), c.get(&format!("{p}.actor"), n)?);
-            let n = a.actor_target.params().len();
-            copy_into(
-                a.actor_target.params_mut(),
-                c.get(&format!("{p}.actor_target"), n)?,
-            );
-            let n = a.actor_opt.m.len();
-            a.actor_opt
-                .m
-                .copy_from_slice(c.get(&format!("{p}.actor_adam.m"), n)?);
-            a.actor_opt
-                .v
-                .copy_from_slice(c.get(&format!("{p}.actor_adam.v"), n)?);
-            a.actor_opt.t = c.meta_parse(&format!("{p}.actor_adam.t"))?;
+            c.get_params(&format!("{p}.actor"), a.actor.as_mut())?;
+            c.get_params(&format!("{p}.actor_target"), a.actor_target.as_mut())?;
+            c.get_adam(&format!("{p}.actor_adam"), &mut a.actor_opt)?;
             for k in 0..a.critics.len() {
-                let n = a.critics[k].params().len();
-                copy_into(
-                    a.critics[k].params_mut(),
-                    c.get(&format!("{p}.critic{k}"), n)?,
-                );
-                copy_into(
-                    a.critic_targets[k].params_mut(),
-                    c.get(&format!("{p}.critic{k}_target"), n)?,
-                );
-                a.critic_opts[k]
-                    .m
-                    .copy_from_slice(c.get(&format!("{p}.critic{k}_adam.m"), n)?);
-                a.critic_opts[k]
-                    .v
-                    .copy_from_slice(c.get(&format!("{p}.critic{k}_adam.v"), n)?);
-                a.critic_opts[k].t = c.meta_parse(&format!("{p}.critic{k}_adam.t"))?;
-                a.critics[k].zero_grad();
+                c.get_params(&format!("{p}.critic{k}"), a.critics[k].as_mut())?;
+                c.get_params(
+                    &format!("{p}.critic{k}_target"),
+                    a.critic_targets[k].as_mut(),
+                )?;
+                c.get_adam(&format!("{p}.critic{k}_adam"), &mut a.critic_opts[k])?;
+                a.critic_grads[k].fill(0.0);
             }
-            a.actor.zero_grad();
+            a.actor_grad.fill(0.0);
             let n = a.noise.x.len();
             a.noise
                 .x
@@ -840,7 +839,7 @@ impl MultiAgent for Maddpg {
                     *v = self.rng.gen_range(-1.0..=1.0);
                 }
             } else {
-                a.actor.forward(&obs[i], 1, &mut u)?;
+                a.actor.act(&obs[i], &mut u)?;
                 if mode == Mode::Explore {
                     a.noise.add(&mut self.rng, &mut u);
                 }

@@ -5,7 +5,7 @@
 //! (`(A − mean)/(std + 1e-6)`); vanilla gradient `g = ∇θ mean(A · log π(a|s))`; natural direction
 //! `x ≈ (F + damping·I)⁻¹ g` by 10 conjugate-gradient iterations started at `x0 = g` (mjrl
 //! `cg_solve(hvp, vpg_grad, x_0=vpg_grad.copy())`), where F·v is the exact Fisher-vector product of
-//! [`GaussianPolicy::fisher_vector_product`]; step `θ ← θ + √(δ / gᵀx) · x` (normalised step size
+//! [`vt_nets::GaussianPolicy::fisher_vector_product`] (plus damping); step `θ ← θ + √(δ / gᵀx) · x` (normalised step size
 //! δ); clamp log σ to [−3, 1]; then fit the baseline to the discounted returns (mjrl `MLPBaseline`:
 //! 128-128 ReLU on `[clip(o, ±10)/10, t/1000, (t/1000)², (t/1000)³, (t/1000)⁴]`, Adam 1e-3,
 //! minibatch 64). Unlike mjrl, the returns and advantages bootstrap from V(final observation) on
@@ -23,8 +23,9 @@ use crate::buffer::{gae, RolloutBuffer};
 use crate::checkpoint::Checkpoint;
 use crate::env::{BoxSpace, Env, EnvSpec};
 use crate::error::{bad_config, check_len, MarlError, Result};
-use crate::gaussian::GaussianPolicy;
-use crate::nn::{adam_step, Activation, Adam, AdamConfig, DiffNet, MlpConfig};
+use vt_nets::{
+    Activation, Adam, AdamConfig, GaussianPolicy, GaussianPolicyConfig, Network, ValueConfig,
+};
 
 /// NPG hyper-parameters (defaults: mjrl `NPG`, `MLP` policy and `MLPBaseline`, and issue 5).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -94,8 +95,9 @@ pub struct Npg {
     cfg: NpgConfig,
     spec: EnvSpec,
     policy: GaussianPolicy,
-    baseline: Box<dyn DiffNet>,
+    baseline: Box<dyn Network>,
     baseline_opt: Adam,
+    baseline_grad: Vec<f32>,
     rng: ChaCha8Rng,
     env_steps: u64,
     iterations: u64,
@@ -194,45 +196,65 @@ fn validate(cfg: &NpgConfig) -> Result<()> {
 }
 
 impl Npg {
-    /// Builds NPG with mjrl's networks (PyTorch default init, last policy layer scaled by 0.01).
-    pub fn new(cfg: NpgConfig, spec: &EnvSpec) -> Result<Self> {
-        validate(&cfg)?;
-        let (od, ad) = (spec.obs_dim, spec.action_space.dim());
-        let mean = MlpConfig::new(od, &cfg.hidden, ad, Activation::Tanh)
-            .with_last_layer_scale(0.01)
-            .build(cfg.seed.wrapping_mul(104_729))?;
-        let baseline = MlpConfig::new(od + 4, &cfg.baseline_hidden, 1, Activation::Relu)
-            .build(cfg.seed.wrapping_mul(104_729).wrapping_add(1))?;
-        Self::with_networks(cfg, spec, Box::new(mean), Box::new(baseline))
+    /// The policy config [`Npg::new`] builds: mjrl's `MLP` (tanh hidden layers, PyTorch default
+    /// init, the last layer's weights and biases scaled by 0.01, i.e. U(±0.01/√fan_in); log σ
+    /// starts at `init_log_std` and is kept in `[min_log_std, max_log_std]`).
+    pub fn policy_config(cfg: &NpgConfig, spec: &EnvSpec) -> GaussianPolicyConfig {
+        let fan_in = cfg.hidden.last().copied().unwrap_or(spec.obs_dim).max(1);
+        GaussianPolicyConfig {
+            obs_dim: spec.obs_dim,
+            act_dim: spec.action_space.dim(),
+            hidden: cfg.hidden.clone(),
+            activation: Activation::Tanh,
+            mean_activation: Activation::Identity,
+            init_log_std: cfg.init_log_std as f64,
+            log_std_min: cfg.min_log_std as f64,
+            log_std_max: cfg.max_log_std as f64,
+            output_init_bound: 0.01 / (fan_in as f64).sqrt(),
+            ..GaussianPolicyConfig::default()
+        }
     }
 
-    /// Builds NPG around caller-supplied networks: `mean` maps the observation to the Gaussian's
-    /// mean (it must support [`DiffNet::jvp`] for the exact Fisher-vector product), `baseline`
-    /// maps `obs_dim + 4` features (see the module docs) to V. ℓ starts at `init_log_std`.
+    /// Builds NPG with mjrl's networks ([`Npg::policy_config`]; baseline: `MLPBaseline`).
+    pub fn new(cfg: NpgConfig, spec: &EnvSpec) -> Result<Self> {
+        validate(&cfg)?;
+        let policy =
+            Self::policy_config(&cfg, spec).build::<f32>(cfg.seed.wrapping_mul(104_729))?;
+        let baseline = ValueConfig {
+            obs_dim: spec.obs_dim + 4,
+            hidden: cfg.baseline_hidden.clone(),
+            activation: Activation::Relu,
+            ..ValueConfig::default()
+        }
+        .build::<f32>(cfg.seed.wrapping_mul(104_729).wrapping_add(1))?;
+        Self::with_networks(cfg, spec, policy, Box::new(baseline))
+    }
+
+    /// Builds NPG around caller-supplied networks: a vt-nets Gaussian `policy` (its exact
+    /// Fisher-vector product drives the natural gradient) and a `baseline` mapping
+    /// `obs_dim + 4` features (see the module docs) to V.
     pub fn with_networks(
         cfg: NpgConfig,
         spec: &EnvSpec,
-        mean: Box<dyn DiffNet>,
-        baseline: Box<dyn DiffNet>,
+        policy: GaussianPolicy,
+        baseline: Box<dyn Network>,
     ) -> Result<Self> {
         validate(&cfg)?;
         let (od, ad) = (spec.obs_dim, spec.action_space.dim());
-        check_len("policy mean input", od, mean.in_dim())?;
-        check_len("policy mean output", ad, mean.out_dim())?;
+        check_len("policy input", od, policy.in_dim())?;
+        check_len("policy output", ad, policy.out_dim())?;
         check_len("baseline input", od + 4, baseline.in_dim())?;
         check_len("baseline output", 1, baseline.out_dim())?;
+        let mut policy = policy;
+        policy.clamp_log_std();
         Ok(Self {
-            policy: GaussianPolicy::new(
-                mean,
-                cfg.init_log_std,
-                Some(cfg.min_log_std),
-                Some(cfg.max_log_std),
-            ),
+            policy,
             baseline_opt: AdamConfig {
-                lr: cfg.baseline_lr,
+                lr: cfg.baseline_lr as f64,
                 ..AdamConfig::default()
             }
-            .build(baseline.params().len())?,
+            .build(baseline.num_params())?,
+            baseline_grad: vec![0.0; baseline.num_params()],
             baseline,
             rng: ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x6e7067),
             env_steps: 0,
@@ -277,7 +299,7 @@ impl Npg {
                 &mut f[i * (od + 4)..(i + 1) * (od + 4)],
             );
         }
-        self.baseline.forward(&f, n, out)
+        Ok(self.baseline.forward_into(&f, n, out)?)
     }
 
     /// Collects `num_traj` complete trajectories (mjrl `sample_paths`). Trajectory k of iteration
@@ -316,8 +338,12 @@ impl Npg {
             .par_iter_mut()
             .enumerate()
             .map(|(wi, env)| {
-                let mut pol = policy.clone();
+                let pol = policy.clone();
                 let (od, ad) = (spec.obs_dim, spec.action_space.dim());
+                let mut std = vec![0.0f32; ad];
+                pol.log_std_into(&mut std)?;
+                std.iter_mut().for_each(|l| *l = l.exp());
+                let mut lp = [0.0f32];
                 let mut out = Vec::new();
                 let mut obs = vec![0.0f32; od];
                 let mut mu = vec![0.0f32; ad];
@@ -337,14 +363,15 @@ impl Npg {
                     };
                     for _ in 0..horizon {
                         t.obs.extend_from_slice(&obs);
-                        pol.mean.forward(&obs, 1, &mut mu)?;
+                        pol.act(&obs, &mut mu)?;
                         for j in 0..ad {
                             let z: f32 = rng.sample(StandardNormal);
-                            a[j] = mu[j] + pol.log_std[j].exp() * z;
+                            a[j] = mu[j] + std[j] * z;
                             env_a[j] =
                                 a[j].clamp(spec.action_space.low[j], spec.action_space.high[j]);
                         }
-                        t.log_probs.push(pol.log_prob_given_mean(&mu, &a));
+                        pol.log_prob_of_mean(&mu, &a, 1, &mut lp)?;
+                        t.log_probs.push(lp[0]);
                         t.actions.extend_from_slice(&a);
                         let st = env.step(&env_a, &mut obs)?;
                         t.rewards.push(st.reward);
@@ -412,7 +439,7 @@ impl Npg {
     pub fn update(&mut self) -> Result<UpdateStats> {
         let cfg = self.cfg.clone();
         let n_total = self.buf.len();
-        let (od, ad) = (self.spec.obs_dim, self.spec.action_space.dim());
+        let od = self.spec.obs_dim;
         self.buf.compute_gae(cfg.gamma, cfg.gae_lambda)?;
         let mut adv = self.buf.advantages.clone();
         let mean = adv.iter().map(|x| *x as f64).sum::<f64>() / n_total as f64;
@@ -425,20 +452,22 @@ impl Npg {
         let obs = self.buf.obs.clone();
         let acts = self.buf.actions.clone();
         let mut logp = vec![0.0f32; n_total];
-        self.policy.zero_grad();
         self.policy
-            .forward_log_prob(&obs, &acts, n_total, &mut logp)?;
+            .log_prob_train(&obs, &acts, n_total, &mut logp)?;
         let dlogp: Vec<f32> = adv.iter().map(|a| a / n_total as f32).collect();
-        self.policy
-            .backward_log_prob(&acts, &dlogp, &vec![0.0; ad])?;
-        let mut g = Vec::new();
-        self.policy.flat_grads(&mut g);
-        self.policy.zero_grad();
+        let mut g = vec![0.0f32; self.policy.num_params()];
+        self.policy.log_prob_backward(&acts, &dlogp, &mut g)?;
         // Natural direction.
         let damping = cfg.cg_damping;
-        let policy = &mut self.policy;
+        let policy = &self.policy;
         let x = cg_solve(
-            |v, out| policy.fisher_vector_product(&obs, n_total, v, damping, out),
+            |v, out| {
+                policy.fisher_vector_product(&obs, n_total, v, out)?;
+                for (o, vi) in out.iter_mut().zip(v) {
+                    *o += damping * vi;
+                }
+                Ok(())
+            },
             &g,
             &g.clone(),
             cfg.cg_iters,
@@ -454,12 +483,12 @@ impl Npg {
                 update: self.iterations,
             });
         }
-        let mut theta = Vec::new();
-        self.policy.flat_params(&mut theta);
+        let mut theta = self.policy.params().as_slice().to_vec();
         for (t, xi) in theta.iter_mut().zip(&x) {
             *t += (alpha * *xi as f64) as f32;
         }
-        self.policy.set_flat_params(&theta)?;
+        self.policy.params_mut().set(&theta)?;
+        self.policy.clamp_log_std();
         // Baseline fit on discounted returns (λ = 1), bootstrapped on truncation.
         let mut adv1 = vec![0.0f32; n_total];
         let mut rets = vec![0.0f32; n_total];
@@ -514,8 +543,11 @@ impl Npg {
                     gout[r] = 2.0 * e / bsz as f32;
                 }
                 bl_loss = l / bsz as f64;
-                self.baseline.backward(&gout, None)?;
-                adam_step(self.baseline.as_mut(), &mut self.baseline_opt)?;
+                self.baseline
+                    .backward(&gout, Some(&mut self.baseline_grad), None)?;
+                self.baseline_opt
+                    .step(self.baseline.params_mut(), &self.baseline_grad)?;
+                self.baseline_grad.fill(0.0);
             }
         }
         self.iterations += 1;
@@ -525,7 +557,7 @@ impl Npg {
                 ("alpha", alpha as f32),
                 ("g_dot_x", gx as f32),
                 ("baseline_mse", bl_loss as f32),
-                ("std", self.policy.log_std[0].exp()),
+                ("std", self.policy.log_std()[0].exp()),
             ],
         })
     }
@@ -541,8 +573,11 @@ impl Agent for Npg {
     fn act(&mut self, obs: &[f32], mode: Mode, action: &mut [f32]) -> Result<()> {
         check_len("obs", self.spec.obs_dim, obs.len())?;
         check_len("action", self.spec.action_space.dim(), action.len())?;
-        self.policy
-            .act(obs, mode == Mode::Explore, &mut self.rng, action)?;
+        if mode == Mode::Explore {
+            self.policy.sample(obs, &mut self.rng, action)?;
+        } else {
+            self.policy.act(obs, action)?;
+        }
         for (k, a) in action.iter_mut().enumerate() {
             *a = a.clamp(
                 self.spec.action_space.low[k],
@@ -566,12 +601,14 @@ impl Learner for Npg {
             "config",
             serde_json::to_string(&self.cfg).unwrap_or_default(),
         );
-        c.put("policy.mean", self.policy.mean.params());
-        c.put("policy.log_std", &self.policy.log_std);
-        c.put("baseline", self.baseline.params());
-        c.put("baseline_adam.m", &self.baseline_opt.m);
-        c.put("baseline_adam.v", &self.baseline_opt.v);
-        c.put_meta("baseline_adam.t", self.baseline_opt.t);
+        let (theta, off) = (
+            self.policy.params().as_slice(),
+            self.policy.log_std_offset(),
+        );
+        c.put("policy.mean", &theta[..off]);
+        c.put("policy.log_std", &theta[off..]);
+        c.put("baseline", self.baseline.params().as_slice());
+        c.put_adam("baseline_adam", &self.baseline_opt);
         c.put_rng("rng", &self.rng);
         c.put_meta("env_steps", self.env_steps);
         c.put_meta("iterations", self.iterations);
@@ -579,22 +616,16 @@ impl Learner for Npg {
     }
     fn load(&mut self, path: &Path) -> Result<()> {
         let c = Checkpoint::load(path, "npg")?;
-        let (n, ad, nb) = (
-            self.policy.mean.params().len(),
-            self.policy.log_std.len(),
-            self.baseline.params().len(),
-        );
-        let mean = c.get("policy.mean", n)?.to_vec();
-        let ls = c.get("policy.log_std", ad)?.to_vec();
-        let bl = c.get("baseline", nb)?.to_vec();
-        let m = c.get("baseline_adam.m", nb)?.to_vec();
-        let v = c.get("baseline_adam.v", nb)?.to_vec();
-        self.policy.mean.params_mut().copy_from_slice(&mean);
-        self.policy.log_std.copy_from_slice(&ls);
-        self.baseline.params_mut().copy_from_slice(&bl);
-        self.baseline_opt.m = m;
-        self.baseline_opt.v = v;
-        self.baseline_opt.t = c.meta_parse("baseline_adam.t")?;
+        let off = self.policy.log_std_offset();
+        let ad = self.policy.num_params() - off;
+        let mut theta = c.get("policy.mean", off)?.to_vec();
+        theta.extend_from_slice(c.get("policy.log_std", ad)?);
+        c.get("baseline", self.baseline.num_params())?;
+        c.get("baseline_adam.m", self.baseline.num_params())?;
+        self.policy.params_mut().set(&theta)?;
+        c.get_params("baseline", self.baseline.as_mut())?;
+        c.get_adam("baseline_adam", &mut self.baseline_opt)?;
+        self.baseline_grad.fill(0.0);
         self.rng = c.get_rng("rng")?;
         self.env_steps = c.meta_parse("env_steps")?;
         self.iterations = c.meta_parse("iterations")?;

@@ -16,9 +16,12 @@ use crate::buffer::RolloutBuffer;
 use crate::checkpoint::Checkpoint;
 use crate::env::{BoxSpace, Env, EnvSpec};
 use crate::error::{bad_config, check_len, MarlError, Result};
-use crate::gaussian::{GaussianPolicy, RunningMeanStd};
-use crate::nn::{clip_grad_norm, Activation, Adam, AdamConfig, DiffNet, Init, MlpConfig};
+use crate::normalize::RunningMeanStd;
 use crate::vec_env::VecEnv;
+use vt_nets::{
+    clip_grad_norm, Activation, Adam, AdamConfig, GaussianPolicy, GaussianPolicyConfig, Network,
+    ValueConfig, WeightInit,
+};
 
 /// PPO hyper-parameters (defaults: CleanRL `ppo_continuous_action.py`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -62,6 +65,9 @@ pub struct PpoConfig {
     pub hidden: Vec<usize>,
     /// Initial log σ (default: 0.0; CleanRL `actor_logstd = zeros`).
     pub init_log_std: f32,
+    /// Clamp range of log σ (default: [−20, 2]: CleanRL has none; vt-nets' Gaussian policy needs
+    /// a finite range, and this one is wide enough never to bind on the validation tasks).
+    pub log_std_range: [f32; 2],
     /// Observation normalisation (default: true; CleanRL `NormalizeObservation`).
     pub normalize_obs: bool,
     /// Reward scaling by the running std of the discounted return (default: true; CleanRL
@@ -98,6 +104,7 @@ impl Default for PpoConfig {
             target_kl: None,
             hidden: vec![64, 64],
             init_log_std: 0.0,
+            log_std_range: [-20.0, 2.0],
             normalize_obs: true,
             normalize_reward: true,
             clip_obs_reward: 10.0,
@@ -112,10 +119,13 @@ pub struct Ppo {
     cfg: PpoConfig,
     spec: EnvSpec,
     policy: GaussianPolicy,
-    value: Box<dyn DiffNet>,
-    opt_mean: Adam,
-    opt_log_std: Adam,
+    value: Box<dyn Network>,
+    /// One Adam over the policy's θ = [mean | log σ] (Adam is elementwise: the same as
+    /// CleanRL's one optimiser over all parameters) and one over the value network.
+    opt_policy: Adam,
     opt_value: Adam,
+    policy_grad: Vec<f32>,
+    value_grad: Vec<f32>,
     obs_rms: RunningMeanStd,
     ret_rms: RunningMeanStd,
     returns: Vec<f64>,
@@ -162,50 +172,68 @@ fn validate(cfg: &PpoConfig) -> Result<()> {
 }
 
 impl Ppo {
+    /// The policy config [`Ppo::new`] builds: CleanRL's `actor_mean` (tanh MLP, orthogonal init,
+    /// gain √2, output gain 0.01) and `actor_logstd` (`init_log_std`).
+    pub fn policy_config(cfg: &PpoConfig, spec: &EnvSpec) -> GaussianPolicyConfig {
+        GaussianPolicyConfig {
+            obs_dim: spec.obs_dim,
+            act_dim: spec.action_space.dim(),
+            hidden: cfg.hidden.clone(),
+            activation: Activation::Tanh,
+            mean_activation: Activation::Identity,
+            init_log_std: cfg.init_log_std as f64,
+            log_std_min: cfg.log_std_range[0] as f64,
+            log_std_max: cfg.log_std_range[1] as f64,
+            init: WeightInit::Orthogonal {
+                gain: std::f64::consts::SQRT_2,
+                output_gain: 0.01,
+            },
+            ..GaussianPolicyConfig::default()
+        }
+    }
+
     /// Builds PPO with CleanRL's networks (orthogonal init, gains √2 / 0.01 actor / 1.0 critic).
     pub fn new(cfg: PpoConfig, spec: &EnvSpec) -> Result<Self> {
         validate(&cfg)?;
-        let (od, ad) = (spec.obs_dim, spec.action_space.dim());
-        let sq2 = std::f32::consts::SQRT_2;
-        let mean = MlpConfig::new(od, &cfg.hidden, ad, Activation::Tanh)
-            .with_init(Init::Orthogonal {
-                gain: sq2,
-                output_gain: 0.01,
-            })
-            .build(cfg.seed.wrapping_mul(7919))?;
-        let value = MlpConfig::new(od, &cfg.hidden, 1, Activation::Tanh)
-            .with_init(Init::Orthogonal {
-                gain: sq2,
+        let policy = Self::policy_config(&cfg, spec).build::<f32>(cfg.seed.wrapping_mul(7919))?;
+        let value = ValueConfig {
+            obs_dim: spec.obs_dim,
+            hidden: cfg.hidden.clone(),
+            activation: Activation::Tanh,
+            init: WeightInit::Orthogonal {
+                gain: std::f64::consts::SQRT_2,
                 output_gain: 1.0,
-            })
-            .build(cfg.seed.wrapping_mul(7919).wrapping_add(1))?;
-        Self::with_networks(cfg, spec, Box::new(mean), Box::new(value))
+            },
+        }
+        .build::<f32>(cfg.seed.wrapping_mul(7919).wrapping_add(1))?;
+        Self::with_networks(cfg, spec, policy, Box::new(value))
     }
 
-    /// Builds PPO around caller-supplied networks: `mean` (obs → Gaussian mean) and `value`
-    /// (obs → V). ℓ starts at `init_log_std`.
+    /// Builds PPO around caller-supplied networks: a vt-nets Gaussian `policy` (obs → mean,
+    /// state-independent log σ) and a `value` network (obs → V).
     pub fn with_networks(
         cfg: PpoConfig,
         spec: &EnvSpec,
-        mean: Box<dyn DiffNet>,
-        value: Box<dyn DiffNet>,
+        policy: GaussianPolicy,
+        value: Box<dyn Network>,
     ) -> Result<Self> {
         validate(&cfg)?;
         let (od, ad) = (spec.obs_dim, spec.action_space.dim());
-        check_len("policy mean input", od, mean.in_dim())?;
-        check_len("policy mean output", ad, mean.out_dim())?;
+        check_len("policy input", od, policy.in_dim())?;
+        check_len("policy output", ad, policy.out_dim())?;
         check_len("value input", od, value.in_dim())?;
         check_len("value output", 1, value.out_dim())?;
         let adam = AdamConfig {
-            lr: cfg.learning_rate,
-            eps: cfg.adam_eps,
+            lr: cfg.learning_rate as f64,
+            eps: cfg.adam_eps as f64,
             ..AdamConfig::default()
         };
         Ok(Self {
-            opt_mean: adam.build(mean.params().len())?,
-            opt_log_std: adam.build(ad)?,
-            opt_value: adam.build(value.params().len())?,
-            policy: GaussianPolicy::new(mean, cfg.init_log_std, None, None),
+            opt_policy: adam.build(policy.num_params())?,
+            opt_value: adam.build(value.num_params())?,
+            policy_grad: vec![0.0; policy.num_params()],
+            value_grad: vec![0.0; value.num_params()],
+            policy,
             value,
             obs_rms: RunningMeanStd::new(od),
             ret_rms: RunningMeanStd::new(1),
@@ -268,26 +296,33 @@ impl Ppo {
         let mut mu = vec![0.0f32; n * ad];
         let mut env_act = vec![0.0f32; n * ad];
         let mut v1 = [0.0f32];
+        let mut lp1 = [0.0f32];
+        let mut std = vec![0.0f32; ad];
+        self.policy.log_std_into(&mut std)?;
+        std.iter_mut().for_each(|l| *l = l.exp());
         for t in 0..self.cfg.num_steps {
             let base = t * n;
             self.buf.obs[base * od..(base + n) * od].copy_from_slice(&self.cur_obs);
-            self.value.forward(&self.cur_obs, n, &mut vals)?;
-            self.policy.mean.forward(&self.cur_obs, n, &mut mu)?;
+            self.value.forward_into(&self.cur_obs, n, &mut vals)?;
+            self.policy.forward_into(&self.cur_obs, n, &mut mu)?;
             for e in 0..n {
                 let i = base + e;
                 for k in 0..ad {
                     let z: f32 = self.rng.sample(StandardNormal);
-                    let a = mu[e * ad + k] + self.policy.log_std[k].exp() * z;
+                    let a = mu[e * ad + k] + std[k] * z;
                     self.buf.actions[i * ad + k] = a;
                     env_act[e * ad + k] = a.clamp(
                         self.spec.action_space.low[k],
                         self.spec.action_space.high[k],
                     );
                 }
-                self.buf.log_probs[i] = self.policy.log_prob_given_mean(
+                self.policy.log_prob_of_mean(
                     &mu[e * ad..(e + 1) * ad],
                     &self.buf.actions[i * ad..(i + 1) * ad],
-                );
+                    1,
+                    &mut lp1,
+                )?;
+                self.buf.log_probs[i] = lp1[0];
                 self.buf.values[i] = vals[e];
                 self.buf.timestep[i] = venv.episode_len(e) as u32;
                 if t > 0 && !self.buf.episode_end[i - n] {
@@ -321,7 +356,7 @@ impl Ppo {
                     } else {
                         o.copy_from_slice(venv.final_obs(e));
                     }
-                    let r = self.value.forward(&o, 1, &mut v1);
+                    let r = self.value.act(&o, &mut v1);
                     self.tmp = o;
                     r?;
                     self.buf.next_values[i] = v1[0];
@@ -329,7 +364,7 @@ impl Ppo {
                 self.push_obs(venv.obs(e), true, e * od);
             }
         }
-        self.value.forward(&self.cur_obs, n, &mut vals)?;
+        self.value.forward_into(&self.cur_obs, n, &mut vals)?;
         let last = (self.cfg.num_steps - 1) * n;
         for e in 0..n {
             if !self.buf.episode_end[last + e] {
@@ -348,9 +383,8 @@ impl Ppo {
         if cfg.anneal_lr {
             let frac = (1.0 - self.iterations as f64 / iters_total as f64).max(0.0) as f32;
             let lr = frac * cfg.learning_rate;
-            self.opt_mean.set_lr(lr);
-            self.opt_log_std.set_lr(lr);
-            self.opt_value.set_lr(lr);
+            self.opt_policy.set_lr(lr as f64);
+            self.opt_value.set_lr(lr as f64);
         }
         self.iterations += 1;
         let (od, ad) = (self.spec.obs_dim, self.spec.action_space.dim());
@@ -383,7 +417,7 @@ impl Ppo {
                         *a = ((*a as f64 - mean) / (sd + 1e-8)) as f32;
                     }
                 }
-                self.policy.forward_log_prob(&obs, &act, m, &mut logp)?;
+                self.policy.log_prob_train(&obs, &act, m, &mut logp)?;
                 let mut kl = 0.0f64;
                 for (r, &i) in mb.iter().enumerate() {
                     let logratio = logp[r] - self.buf.log_probs[i];
@@ -406,8 +440,12 @@ impl Ppo {
                 }
                 kl /= m as f64;
                 kl_sum += kl;
-                let dls = vec![-cfg.ent_coef; ad];
-                self.policy.backward_log_prob(&act, &dlogp, &dls)?;
+                self.policy
+                    .log_prob_backward(&act, &dlogp, &mut self.policy_grad)?;
+                if cfg.ent_coef != 0.0 {
+                    self.policy
+                        .entropy_grad(-cfg.ent_coef, &mut self.policy_grad)?;
+                }
                 self.value.forward_train(&obs, m, &mut v)?;
                 let mut vl = 0.0f64;
                 for (r, &i) in mb.iter().enumerate() {
@@ -432,13 +470,14 @@ impl Ppo {
                     }
                 }
                 v_sum += 0.5 * vl / m as f64;
-                self.value.backward(&dv, None)?;
+                self.value.backward(&dv, Some(&mut self.value_grad), None)?;
                 // Joint clip over all parameters (CleanRL clips agent.parameters() together).
-                let norm = crate::nn::grad_norm(&[
-                    self.policy.mean.grads(),
-                    &self.policy.log_std_grad,
-                    self.value.grads(),
-                ]);
+                let max = if cfg.max_grad_norm > 0.0 {
+                    cfg.max_grad_norm as f64
+                } else {
+                    f64::INFINITY
+                };
+                let norm = clip_grad_norm(&mut [&mut self.policy_grad, &mut self.value_grad], max);
                 if !norm.is_finite() {
                     return Err(MarlError::NonFinite {
                         algo: "ppo",
@@ -446,30 +485,12 @@ impl Ppo {
                         update: self.iterations,
                     });
                 }
-                if cfg.max_grad_norm > 0.0 {
-                    let coef = cfg.max_grad_norm / (norm + 1e-6);
-                    if coef < 1.0 {
-                        clip_grad_norm(
-                            &mut [self.policy.mean.as_mut(), self.value.as_mut()],
-                            f32::INFINITY,
-                        );
-                        for g in self
-                            .policy
-                            .mean
-                            .grads_mut()
-                            .iter_mut()
-                            .chain(self.value.grads_mut().iter_mut())
-                        {
-                            *g *= coef;
-                        }
-                        self.policy.log_std_grad.iter_mut().for_each(|g| *g *= coef);
-                    }
-                }
-                crate::nn::adam_step(self.policy.mean.as_mut(), &mut self.opt_mean)?;
-                self.opt_log_std
-                    .step(&mut self.policy.log_std, &self.policy.log_std_grad)?;
-                self.policy.log_std_grad.fill(0.0);
-                crate::nn::adam_step(self.value.as_mut(), &mut self.opt_value)?;
+                self.opt_policy
+                    .step(self.policy.params_mut(), &self.policy_grad)?;
+                self.opt_value
+                    .step(self.value.params_mut(), &self.value_grad)?;
+                self.policy_grad.fill(0.0);
+                self.value_grad.fill(0.0);
                 count += 1;
                 if let Some(tk) = cfg.target_kl {
                     if kl > tk as f64 {
@@ -486,7 +507,7 @@ impl Ppo {
                 ("v_loss", (v_sum / c) as f32),
                 ("approx_kl", (kl_sum / c) as f32),
                 ("clipfrac", (clipfrac / (c * m as f64)) as f32),
-                ("std", self.policy.log_std[0].exp()),
+                ("std", self.policy.log_std()[0].exp()),
             ],
         })
     }
@@ -510,9 +531,11 @@ impl Agent for Ppo {
         } else {
             o.copy_from_slice(obs);
         }
-        let r = self
-            .policy
-            .act(&o, mode == Mode::Explore, &mut self.rng, action);
+        let r = if mode == Mode::Explore {
+            self.policy.sample(&o, &mut self.rng, action)
+        } else {
+            self.policy.act(&o, action)
+        };
         self.tmp = o;
         r?;
         for (k, a) in action.iter_mut().enumerate() {
@@ -538,21 +561,25 @@ impl Learner for Ppo {
             "config",
             serde_json::to_string(&self.cfg).unwrap_or_default(),
         );
-        c.put("policy.mean", self.policy.mean.params());
-        c.put("policy.log_std", &self.policy.log_std);
-        c.put("value", self.value.params());
-        for (name, o) in [
-            ("adam.mean", &self.opt_mean),
-            ("adam.log_std", &self.opt_log_std),
-            ("adam.value", &self.opt_value),
-        ] {
-            c.put(format!("{name}.m"), &o.m);
-            c.put(format!("{name}.v"), &o.v);
-            c.put_meta(&format!("{name}.t"), o.t);
-        }
-        let f = |v: &[f64]| v.iter().map(|x| *x as f32).collect::<Vec<f32>>();
-        c.put("obs_rms.mean", &f(&self.obs_rms.mean));
-        c.put("obs_rms.var", &f(&self.obs_rms.var));
+        let (theta, off) = (
+            self.policy.params().as_slice(),
+            self.policy.log_std_offset(),
+        );
+        c.put("policy.mean", &theta[..off]);
+        c.put("policy.log_std", &theta[off..]);
+        c.put("value", self.value.params().as_slice());
+        c.put_adam("adam.policy", &self.opt_policy);
+        c.put_adam("adam.value", &self.opt_value);
+        // f64 statistics as exact decimal text (`Display` round-trips): an f32 tensor would
+        // round them, and a resumed run would normalise observations differently.
+        let f = |v: &[f64]| {
+            v.iter()
+                .map(|x| x.to_string())
+                .collect::<Vec<_>>()
+                .join(",")
+        };
+        c.put_meta("obs_rms.mean", f(&self.obs_rms.mean));
+        c.put_meta("obs_rms.var", f(&self.obs_rms.var));
         c.put_meta("obs_rms.count", self.obs_rms.count);
         c.put_meta(
             "ret_rms",
@@ -568,35 +595,34 @@ impl Learner for Ppo {
     }
     fn load(&mut self, path: &Path) -> Result<()> {
         let c = Checkpoint::load(path, "ppo")?;
-        let n = self.policy.mean.params().len();
-        let ad = self.policy.log_std.len();
-        let nv = self.value.params().len();
-        let mean = c.get("policy.mean", n)?.to_vec();
-        let ls = c.get("policy.log_std", ad)?.to_vec();
-        let val = c.get("value", nv)?.to_vec();
-        self.policy.mean.params_mut().copy_from_slice(&mean);
-        self.policy.log_std.copy_from_slice(&ls);
-        self.value.params_mut().copy_from_slice(&val);
-        for (name, o, len) in [
-            ("adam.mean", &mut self.opt_mean, n),
-            ("adam.log_std", &mut self.opt_log_std, ad),
-            ("adam.value", &mut self.opt_value, nv),
-        ] {
-            o.m.copy_from_slice(c.get(&format!("{name}.m"), len)?);
-            o.v.copy_from_slice(c.get(&format!("{name}.v"), len)?);
-            o.t = c.meta_parse(&format!("{name}.t"))?;
-        }
+        let off = self.policy.log_std_offset();
+        let ad = self.policy.num_params() - off;
+        let mut theta = c.get("policy.mean", off)?.to_vec();
+        theta.extend_from_slice(c.get("policy.log_std", ad)?);
+        c.get("value", self.value.num_params())?;
+        c.get("adam.policy.m", theta.len())?;
+        c.get("adam.value.m", self.value.num_params())?;
+        self.policy.params_mut().set(&theta)?;
+        c.get_params("value", self.value.as_mut())?;
+        c.get_adam("adam.policy", &mut self.opt_policy)?;
+        c.get_adam("adam.value", &mut self.opt_value)?;
+        self.policy_grad.fill(0.0);
+        self.value_grad.fill(0.0);
         let od = self.spec.obs_dim;
-        self.obs_rms.mean = c
-            .get("obs_rms.mean", od)?
-            .iter()
-            .map(|x| *x as f64)
-            .collect();
-        self.obs_rms.var = c
-            .get("obs_rms.var", od)?
-            .iter()
-            .map(|x| *x as f64)
-            .collect();
+        let f64s = |key: &str| -> Result<Vec<f64>> {
+            let text = c.meta(key)?;
+            let v: Vec<f64> = text.split(',').filter_map(|p| p.parse().ok()).collect();
+            if v.len() != od {
+                return Err(MarlError::Checkpoint {
+                    path: path.to_path_buf(),
+                    element: key.into(),
+                    problem: format!("{} values, the learner needs {od}", v.len()),
+                });
+            }
+            Ok(v)
+        };
+        self.obs_rms.mean = f64s("obs_rms.mean")?;
+        self.obs_rms.var = f64s("obs_rms.var")?;
         self.obs_rms.count = c.meta_parse("obs_rms.count")?;
         let rr = c.meta("ret_rms")?.to_string();
         let parts: Vec<f64> = rr.split(':').filter_map(|p| p.parse().ok()).collect();

@@ -84,77 +84,6 @@ impl Task {
     }
 }
 
-/// Which network implementation the off-policy learners use in a validation run.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum NetBackend {
-    /// vt-marl's own [`crate::Mlp`] (PyTorch default init).
-    #[default]
-    Native,
-    /// vt-nets' `Mlp` networks through [`crate::NetsNet`] (same widths; actor output layer
-    /// U(±3e-3) as vt-nets' `ActorConfig`).
-    VtNets,
-}
-
-impl NetBackend {
-    /// Parses `native` or `vt-nets`.
-    pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "native" => Some(Self::Native),
-            "vt-nets" | "vtnets" => Some(Self::VtNets),
-            _ => None,
-        }
-    }
-}
-
-fn build_off_policy(
-    cfg: MaddpgConfig,
-    spec: &crate::env::ParallelEnvSpec,
-    backend: NetBackend,
-) -> Result<Maddpg> {
-    match backend {
-        NetBackend::Native => Maddpg::new(cfg, spec),
-        NetBackend::VtNets => {
-            let probe = Maddpg::new(
-                MaddpgConfig {
-                    buffer_capacity: 1,
-                    ..cfg.clone()
-                },
-                spec,
-            )?;
-            let n_critics = if cfg.twin_critics { 2 } else { 1 };
-            let mut actors = Vec::new();
-            let mut critics = Vec::new();
-            for (i, a) in spec.agents.iter().enumerate() {
-                let seed = cfg.seed.wrapping_mul(1000).wrapping_add(10 * i as u64);
-                actors.push(crate::NetsNet::boxed(
-                    vt_nets::ActorConfig {
-                        obs_dim: a.obs_dim,
-                        act_dim: a.action_space.dim(),
-                        hidden: cfg.hidden.clone(),
-                        ..Default::default()
-                    }
-                    .build::<f32>(seed)?,
-                ));
-                let mut cs = Vec::new();
-                for k in 0..n_critics {
-                    cs.push(crate::NetsNet::boxed(
-                        vt_nets::MlpConfig {
-                            in_dim: probe.critic_input_dim(i),
-                            out_dim: 1,
-                            hidden: cfg.hidden.clone(),
-                            ..Default::default()
-                        }
-                        .build::<f32>(seed + 1 + k as u64)?,
-                    ));
-                }
-                critics.push(cs);
-            }
-            Maddpg::with_networks(cfg, spec, actors, critics)
-        }
-    }
-}
-
 /// What a validation run reports (the `learn-check --json` object).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LearnCheckReport {
@@ -248,28 +177,6 @@ pub fn learn_check(
     eval_every: u64,
     on_point: &mut dyn FnMut(&CurvePoint, Option<&UpdateStats>),
 ) -> Result<LearnCheckReport> {
-    learn_check_with(
-        algo,
-        task,
-        seed,
-        budget,
-        eval_every,
-        NetBackend::Native,
-        on_point,
-    )
-}
-
-/// [`learn_check`] with a choice of network implementation for the off-policy learners (the
-/// on-policy learners always use vt-marl's MLP).
-pub fn learn_check_with(
-    algo: Algo,
-    task: Task,
-    seed: u64,
-    budget: Option<u64>,
-    eval_every: u64,
-    backend: NetBackend,
-    on_point: &mut dyn FnMut(&CurvePoint, Option<&UpdateStats>),
-) -> Result<LearnCheckReport> {
     let t0 = std::time::Instant::now();
     let budget = budget.unwrap_or_else(|| default_budget(algo, task));
     let run = OffPolicyRun {
@@ -296,7 +203,7 @@ pub fn learn_check_with(
             let cfg = off_policy_preset(algo, task, seed)?;
             let mut env = SingleAgent::new(PendulumConfig::default().build()?);
             let mut eval_env = SingleAgent::new(PendulumConfig::default().build()?);
-            let mut l = build_off_policy(cfg, crate::env::ParallelEnv::spec(&env), backend)?;
+            let mut l = Maddpg::new(cfg, crate::env::ParallelEnv::spec(&env))?;
             train_off_policy(&mut env, &mut eval_env, &mut l, &run, on_point)?;
             let e = evaluate_parallel(&mut eval_env, &mut l, 100)?;
             let ten = e.returns[..10].iter().sum::<f64>() / 10.0;
@@ -306,7 +213,7 @@ pub fn learn_check_with(
             let cfg = off_policy_preset(algo, task, seed)?;
             let mut env = SpreadConfig::default().build()?;
             let mut eval_env = SpreadConfig::default().build()?;
-            let mut l = build_off_policy(cfg, crate::env::ParallelEnv::spec(&env), backend)?;
+            let mut l = Maddpg::new(cfg, crate::env::ParallelEnv::spec(&env))?;
             train_off_policy(&mut env, &mut eval_env, &mut l, &run, on_point)?;
             let e = evaluate_parallel(&mut eval_env, &mut l, 100)?;
             let ten = e.returns[..10].iter().sum::<f64>() / 10.0;

@@ -4,11 +4,26 @@
 #![allow(clippy::needless_range_loop)]
 
 use vt_marl::{
-    check_agent, evaluate, evaluate_parallel, train_off_policy, Activation, Agent, CriticInput,
-    DiffNet, DummyEnv, DummyParallelEnv, Env, Learner, Maddpg, MaddpgConfig, MarlError, Mlp,
-    MlpConfig, Mode, MultiAgent, Npg, NpgConfig, OffPolicyRun, ParallelEnv, PendulumConfig, Ppo,
-    PpoConfig, RandomAgent, SingleAgent, SpreadConfig,
+    check_agent, evaluate, evaluate_parallel, train_off_policy, Agent, CriticInput, DummyEnv,
+    DummyParallelEnv, Env, Learner, Maddpg, MaddpgConfig, MarlError, Mode, MultiAgent, Npg,
+    NpgConfig, OffPolicyRun, ParallelEnv, PendulumConfig, Ppo, PpoConfig, RandomAgent, SingleAgent,
+    SpreadConfig,
 };
+use vt_nets::{Activation, Mlp, MlpConfig, Network, Params, TapedBatch};
+
+/// A vt-nets MLP `in → hidden → out` with the given activations.
+fn mlp(i: usize, hidden: &[usize], o: usize, act: Activation, out: Activation, seed: u64) -> Mlp {
+    MlpConfig {
+        in_dim: i,
+        out_dim: o,
+        hidden: hidden.to_vec(),
+        activation: act,
+        output_activation: out,
+        ..Default::default()
+    }
+    .build::<f32>(seed)
+    .unwrap()
+}
 
 fn small_ddpg(seed: u64) -> MaddpgConfig {
     MaddpgConfig {
@@ -33,10 +48,10 @@ fn run(total: u64) -> OffPolicyRun {
 fn all_params(l: &Maddpg, n: usize) -> Vec<f32> {
     let mut v = Vec::new();
     for i in 0..n {
-        v.extend_from_slice(l.actor(i).params());
+        v.extend_from_slice(l.actor(i).params().as_slice());
         let (c, t) = l.critic_and_target(i, 0);
-        v.extend_from_slice(c.params());
-        v.extend_from_slice(t.params());
+        v.extend_from_slice(c.params().as_slice());
+        v.extend_from_slice(t.params().as_slice());
     }
     v
 }
@@ -177,12 +192,12 @@ fn ddpg_learns_the_dummy_task() -> anyhow::Result<()> {
     Ok(())
 }
 
-/// A network type other than `Mlp` (stands in for vt-nets' fusion actor): an MLP whose output
-/// is halved, implemented only through the `DiffNet` trait.
-#[derive(Clone)]
+/// A network type of the test's own (any `vt_nets::Network` plugs in): an MLP whose output is
+/// halved, on every path (taped, inference, training).
+#[derive(Clone, Debug)]
 struct Halved(Mlp, Vec<f32>);
-impl DiffNet for Halved {
-    fn kind(&self) -> &str {
+impl Network for Halved {
+    fn kind(&self) -> &'static str {
         "halved"
     }
     fn in_dim(&self) -> usize {
@@ -191,42 +206,50 @@ impl DiffNet for Halved {
     fn out_dim(&self) -> usize {
         self.0.out_dim()
     }
-    fn params(&self) -> &[f32] {
+    fn params(&self) -> &Params<f32> {
         self.0.params()
     }
-    fn params_mut(&mut self) -> &mut [f32] {
+    fn params_mut(&mut self) -> &mut Params<f32> {
         self.0.params_mut()
     }
-    fn grads(&self) -> &[f32] {
-        self.0.grads()
+    fn forward_taped(&self, x: TapedBatch) -> vt_nets::Result<TapedBatch> {
+        Ok(self.0.forward_taped(x)? * 0.5f32)
     }
-    fn grads_mut(&mut self) -> &mut [f32] {
-        self.0.grads_mut()
-    }
-    fn params_grads_mut(&mut self) -> (&mut [f32], &mut [f32]) {
-        self.0.params_grads_mut()
-    }
-    fn forward(&mut self, x: &[f32], b: usize, out: &mut [f32]) -> vt_marl::Result<()> {
-        self.0.forward(x, b, out)?;
+    fn forward_into(&self, x: &[f32], b: usize, out: &mut [f32]) -> vt_nets::Result<()> {
+        self.0.forward_into(x, b, out)?;
         out.iter_mut().for_each(|v| *v *= 0.5);
         Ok(())
     }
-    fn forward_train(&mut self, x: &[f32], b: usize, out: &mut [f32]) -> vt_marl::Result<()> {
+    fn box_clone(&self) -> Box<dyn Network> {
+        Box::new(self.clone())
+    }
+    fn forward_train(&mut self, x: &[f32], b: usize, out: &mut [f32]) -> vt_nets::Result<()> {
         self.0.forward_train(x, b, out)?;
         out.iter_mut().for_each(|v| *v *= 0.5);
         Ok(())
     }
-    fn backward(&mut self, g: &[f32], gi: Option<&mut [f32]>) -> vt_marl::Result<()> {
+    fn backward(
+        &mut self,
+        g: &[f32],
+        grad: Option<&mut [f32]>,
+        dx: Option<&mut [f32]>,
+    ) -> vt_nets::Result<()> {
         self.1.clear();
         self.1.extend(g.iter().map(|v| v * 0.5));
         let h = std::mem::take(&mut self.1);
-        let r = self.0.backward(&h, gi);
+        let r = self.0.backward(&h, grad, dx);
         self.1 = h;
         r
     }
-    fn clone_box(&self) -> Box<dyn DiffNet> {
-        Box::new(self.clone())
-    }
+}
+
+#[test]
+fn a_custom_network_type_passes_the_network_check() {
+    let mut h = Halved(
+        mlp(3, &[5], 2, Activation::Tanh, Activation::Tanh, 1),
+        Vec::new(),
+    );
+    vt_nets::check_network(&mut h, 3, 6, 2, None).unwrap();
 }
 
 #[test]
@@ -247,16 +270,21 @@ fn heterogeneous_agents_and_network_types_share_one_learner() -> anyhow::Result<
             ..MaddpgConfig::default()
         };
         let probe = Maddpg::new(cfg.clone(), &spec)?;
-        let mut actors: Vec<Box<dyn DiffNet>> = Vec::new();
-        let mut critics: Vec<Vec<Box<dyn DiffNet>>> = Vec::new();
+        let mut actors: Vec<Box<dyn Network>> = Vec::new();
+        let mut critics: Vec<Vec<Box<dyn Network>>> = Vec::new();
         for (i, a) in spec.agents.iter().enumerate() {
-            let m = MlpConfig::new(a.obs_dim, &[8 + i], a.action_space.dim(), Activation::Tanh)
-                .with_output(Activation::Tanh)
-                .build(i as u64)?;
-            // Agent 1: a different DiffNet type; agent 2: vt-nets' visuo-tactile fusion actor.
+            let m = mlp(
+                a.obs_dim,
+                &[8 + i],
+                a.action_space.dim(),
+                Activation::Tanh,
+                Activation::Tanh,
+                i as u64,
+            );
+            // Agent 1: a network type of its own; agent 2: vt-nets' visuo-tactile fusion actor.
             actors.push(match i {
                 1 => Box::new(Halved(m, Vec::new())),
-                2 => vt_marl::NetsNet::boxed(
+                2 => Box::new(
                     vt_nets::FusionActorConfig {
                         visual_dim: 3,
                         tactile_dim: 1,
@@ -273,22 +301,28 @@ fn heterogeneous_agents_and_network_types_share_one_learner() -> anyhow::Result<
             });
             critics.push(
                 (0..2)
-                    .map(|k| -> vt_marl::Result<Box<dyn DiffNet>> {
-                        Ok(Box::new(
-                            MlpConfig::new(probe.critic_input_dim(i), &[12], 1, Activation::Relu)
-                                .build(10 + k)?,
+                    .map(|k| -> Box<dyn Network> {
+                        Box::new(mlp(
+                            probe.critic_input_dim(i),
+                            &[12],
+                            1,
+                            Activation::Relu,
+                            Activation::Identity,
+                            10 + k,
                         ))
                     })
-                    .collect::<vt_marl::Result<_>>()?,
+                    .collect(),
             );
         }
         let mut l = Maddpg::with_networks(cfg.clone(), &spec, actors, critics)?;
-        let before: Vec<Vec<f32>> = (0..3).map(|i| l.actor(i).params().to_vec()).collect();
+        let before: Vec<Vec<f32>> = (0..3)
+            .map(|i| l.actor(i).params().as_slice().to_vec())
+            .collect();
         train_off_policy(&mut env, &mut ev, &mut l, &run(400), &mut |_, _| {})?;
         assert!(l.updates() > 0);
         for (i, b) in before.iter().enumerate() {
             assert_ne!(
-                &l.actor(i).params().to_vec(),
+                &l.actor(i).params().as_slice().to_vec(),
                 b,
                 "agent {i}'s actor never moved"
             );
@@ -306,24 +340,23 @@ fn heterogeneous_agents_and_network_types_share_one_learner() -> anyhow::Result<
             .collect();
         vt_marl::check_multi_agent(&mut randoms, &spec, 2, 20)?;
         // A wrongly shaped actor is refused.
-        let bad: Vec<Box<dyn DiffNet>> = (0..3)
+        let bad: Vec<Box<dyn Network>> = (0..3)
             .map(|_| {
-                Box::new(
-                    MlpConfig::new(5, &[4], 1, Activation::Tanh)
-                        .build(0)
-                        .unwrap(),
-                ) as Box<dyn DiffNet>
+                Box::new(mlp(5, &[4], 1, Activation::Tanh, Activation::Tanh, 0)) as Box<dyn Network>
             })
             .collect();
         let crit = (0..3)
             .map(|i| {
                 (0..2)
                     .map(|_| {
-                        Box::new(
-                            MlpConfig::new(probe.critic_input_dim(i), &[4], 1, Activation::Relu)
-                                .build(0)
-                                .unwrap(),
-                        ) as Box<dyn DiffNet>
+                        Box::new(mlp(
+                            probe.critic_input_dim(i),
+                            &[4],
+                            1,
+                            Activation::Relu,
+                            Activation::Identity,
+                            0,
+                        )) as Box<dyn Network>
                     })
                     .collect()
             })
@@ -398,7 +431,10 @@ fn on_policy_learners_round_trip_and_pass_the_agent_check() -> anyhow::Result<()
     };
     let mut p1 = ppo_run()?;
     let p2 = ppo_run()?;
-    assert_eq!(p1.policy().mean.params(), p2.policy().mean.params());
+    assert_eq!(
+        p1.policy().params().as_slice(),
+        p2.policy().params().as_slice()
+    );
     assert_eq!(p1.env_steps(), 1024);
     let path = dir.path().join("ppo.safetensors");
     p1.save(&path, false)?;
@@ -583,11 +619,7 @@ fn npg_resume_continues_bit_for_bit_and_ignores_the_number_of_copies() -> anyhow
         seed: 6,
         ..Default::default()
     };
-    let params = |n: &Npg| {
-        let mut p = Vec::new();
-        n.policy().flat_params(&mut p);
-        p
-    };
+    let params = |n: &Npg| n.policy().params().as_slice().to_vec();
     // Four iterations straight, on one env copy.
     let mut a = Npg::new(cfg.clone(), &spec)?;
     let mut one = vec![make()?];
