@@ -1,5 +1,7 @@
 //! `vt-magic bench-nets`: timings of the networks (single-sample inference; forward, backward
-//! and Adam at batch 256) for the default finger fusion actor and the default grasp critic.
+//! and Adam at batch 256) for the default finger fusion actor, its matched MLP and the default
+//! grasp critic. `*_train_step_ms` is the learners' path (`forward_train` + `backward` + Adam);
+//! `*_taped_train_step_ms` the same step through dfdx's tape (`forward_taped` + `backward()`).
 //! Each key is the median over repetitions, `<key>_min` the fastest repetition (on a shared
 //! machine the minimum is the best estimate of the uncontended cost).
 
@@ -30,7 +32,9 @@ pub struct Args {
     /// networks' own kernels are single-threaded).
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
-    /// Which measurements: `all`, `fusion` (inference + training step) or `critic`.
+    /// Which measurements: `all`, `fusion` (fusion and matched MLP: inference + training step,
+    /// in one run so their ratio is measured side by side), `mlp` (the matched MLP alone) or
+    /// `critic`.
     #[arg(long, default_value = "all")]
     pub only: String,
     /// Fusion-actor config overrides as JSON (e.g. `'{"d_model": 32}'`); defaults otherwise.
@@ -65,8 +69,30 @@ fn infer_us(net: &dyn Network, reps: usize) -> anyhow::Result<(f64, f64)> {
     Ok(stats(t))
 }
 
-/// Median `forward_taped + Σ c·y + backward + Adam` at `batch`, ms.
+/// Median training step on the learners' path: `forward_train`, `backward(c)` (the gradient
+/// of `Σ c·y`) and Adam at `batch`, ms.
 fn actor_step_ms(net: &mut dyn Network, batch: usize, reps: usize) -> anyhow::Result<(f64, f64)> {
+    let x = seq(batch * net.in_dim(), 0.013);
+    let c = seq(batch * net.out_dim(), 0.7);
+    let mut y = vec![0.0f32; batch * net.out_dim()];
+    let mut grad = vec![0.0f32; net.num_params()];
+    let mut adam = AdamConfig::default().build::<f32>(net.num_params())?;
+    let mut t = Vec::with_capacity(reps);
+    for i in 0..reps + 3 {
+        let t0 = Instant::now();
+        net.forward_train(&x, batch, &mut y)?;
+        net.backward(&c, Some(&mut grad), None)?;
+        adam.step(net.params_mut(), &grad)?;
+        grad.fill(0.0);
+        if i >= 3 {
+            t.push(t0.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+    Ok(stats(t))
+}
+
+/// Median `forward_taped + Σ c·y + backward + Adam` at `batch` (the dfdx tape), ms.
+fn taped_step_ms(net: &mut dyn Network, batch: usize, reps: usize) -> anyhow::Result<(f64, f64)> {
     let dev = Cpu::default();
     let x = batch_from_slice(&dev, &seq(batch * net.in_dim(), 0.013), batch, net.in_dim())?;
     let c = seq(batch * net.out_dim(), 0.7);
@@ -107,35 +133,77 @@ fn critic_step_ms(cfg: &CriticConfig, batch: usize, reps: usize) -> anyhow::Resu
     Ok(stats(t))
 }
 
-/// Median MADDPG-style actor update: μ(s) taped into the critic, −mean Q, backward, Adam.
+/// Median MADDPG actor update on the learners' path: μ(o) by `forward_train`, the critic
+/// input `[s | a]`, Q by `forward_train`, dQ/da by the critic's `backward` (no critic parameter
+/// gradient), the actor's `backward` and Adam, ms.
 fn maddpg_actor_step_ms(
     actor: &mut dyn Network,
     ccfg: &CriticConfig,
     batch: usize,
     reps: usize,
 ) -> anyhow::Result<(f64, f64)> {
-    let dev = Cpu::default();
-    let critic = CriticConfig {
+    let mut critic = CriticConfig {
         act_dim: actor.out_dim(),
         ..ccfg.clone()
     }
     .build::<f32>(2)?;
-    let obs = batch_from_slice(
-        &dev,
-        &seq(batch * actor.in_dim(), 0.013),
-        batch,
-        actor.in_dim(),
-    )?;
-    let s = batch_from_slice(&dev, &seq(batch * ccfg.obs_dim, 0.011), batch, ccfg.obs_dim)?;
+    let (od, ad, sd) = (actor.in_dim(), actor.out_dim(), ccfg.obs_dim);
+    let obs = seq(batch * od, 0.013);
+    let s = seq(batch * sd, 0.011);
+    let mut mu = vec![0.0f32; batch * ad];
+    let mut x = vec![0.0f32; batch * (sd + ad)];
+    let mut q = vec![0.0f32; batch];
+    let dq = vec![-1.0 / batch as f32; batch];
+    let mut dx = vec![0.0f32; batch * (sd + ad)];
+    let mut dmu = vec![0.0f32; batch * ad];
+    let mut grad = vec![0.0f32; actor.num_params()];
     let mut adam = AdamConfig::default().build::<f32>(actor.num_params())?;
     let mut t = Vec::with_capacity(reps);
     for i in 0..reps + 3 {
         let t0 = Instant::now();
-        let a = actor.forward_taped(taped(&obs))?;
-        let q = critic.q_taped(taped(&s), a)?;
-        let loss = q.mean().negate();
-        let mut grads = loss.backward();
-        adam.step_from(actor.params_mut(), &mut grads)?;
+        actor.forward_train(&obs, batch, &mut mu)?;
+        for r in 0..batch {
+            x[r * (sd + ad)..r * (sd + ad) + sd].copy_from_slice(&s[r * sd..(r + 1) * sd]);
+            x[r * (sd + ad) + sd..(r + 1) * (sd + ad)].copy_from_slice(&mu[r * ad..(r + 1) * ad]);
+        }
+        critic.forward_train(&x, batch, &mut q)?;
+        critic.backward(&dq, None, Some(&mut dx))?;
+        for r in 0..batch {
+            dmu[r * ad..(r + 1) * ad].copy_from_slice(&dx[r * (sd + ad) + sd..(r + 1) * (sd + ad)]);
+        }
+        actor.backward(&dmu, Some(&mut grad), None)?;
+        adam.step(actor.params_mut(), &grad)?;
+        grad.fill(0.0);
+        if i >= 3 {
+            t.push(t0.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+    Ok(stats(t))
+}
+
+/// Median critic step on the learners' path: `forward_train`, MSE gradient, `backward`, Adam, ms.
+fn critic_direct_step_ms(
+    cfg: &CriticConfig,
+    batch: usize,
+    reps: usize,
+) -> anyhow::Result<(f64, f64)> {
+    let mut critic = cfg.build::<f32>(1)?;
+    let x = seq(batch * critic.in_dim(), 0.011);
+    let target = seq(batch, 0.5);
+    let mut q = vec![0.0f32; batch];
+    let mut g = vec![0.0f32; batch];
+    let mut grad = vec![0.0f32; critic.num_params()];
+    let mut adam = AdamConfig::default().build::<f32>(critic.num_params())?;
+    let mut t = Vec::with_capacity(reps);
+    for i in 0..reps + 3 {
+        let t0 = Instant::now();
+        critic.forward_train(&x, batch, &mut q)?;
+        for r in 0..batch {
+            g[r] = 2.0 * (q[r] - target[r]) / batch as f32;
+        }
+        critic.backward(&g, Some(&mut grad), None)?;
+        adam.step(critic.params_mut(), &grad)?;
+        grad.fill(0.0);
         if i >= 3 {
             t.push(t0.elapsed().as_secs_f64() * 1e3);
         }
@@ -151,8 +219,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     anyhow::ensure!(args.threads > 0, "--threads must be > 0");
     anyhow::ensure!(
-        ["all", "fusion", "critic"].contains(&args.only.as_str()),
-        "--only `{}`: expected all, fusion or critic",
+        ["all", "fusion", "mlp", "critic"].contains(&args.only.as_str()),
+        "--only `{}`: expected all, fusion, mlp or critic",
         args.only
     );
     let pool = rayon::ThreadPoolBuilder::new()
@@ -188,9 +256,30 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 actor_step_ms(&mut fusion, args.batch, args.train_reps)?,
             );
         }
+        if all || args.only == "mlp" || args.only == "fusion" {
+            put("matched_mlp_infer_us", infer_us(&matched, args.infer_reps)?);
+            put(
+                "matched_mlp_train_step_ms",
+                actor_step_ms(&mut matched, args.batch, args.train_reps)?,
+            );
+        }
         if all || args.only == "critic" {
             put(
                 "critic_train_step_ms",
+                critic_direct_step_ms(&ccfg, args.batch, args.train_reps)?,
+            );
+        }
+        if all {
+            put(
+                "fusion_taped_train_step_ms",
+                taped_step_ms(&mut fusion, args.batch, args.train_reps)?,
+            );
+            put(
+                "matched_mlp_taped_train_step_ms",
+                taped_step_ms(&mut matched, args.batch, args.train_reps)?,
+            );
+            put(
+                "critic_taped_train_step_ms",
                 critic_step_ms(&ccfg, args.batch, args.train_reps)?,
             );
         }
@@ -198,11 +287,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             put(
                 "fusion_maddpg_actor_step_ms",
                 maddpg_actor_step_ms(&mut fusion, &ccfg, args.batch, args.train_reps)?,
-            );
-            put("matched_mlp_infer_us", infer_us(&matched, args.infer_reps)?);
-            put(
-                "matched_mlp_train_step_ms",
-                actor_step_ms(&mut matched, args.batch, args.train_reps)?,
             );
             put("arm_actor_infer_us", infer_us(&arm, args.infer_reps)?);
         }
