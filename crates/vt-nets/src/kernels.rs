@@ -172,8 +172,51 @@ impl Activation {
     }
 }
 
+/// `Σ x` with eight interleaved partial sums (vectorises; a sequential float sum does not, as
+/// the compiler may not reorder it). Tail entries are added last.
+#[inline(always)]
+fn sum8<E: Float>(x: &[E]) -> E {
+    let mut a = [E::zero(); 8];
+    let mut it = x.chunks_exact(8);
+    for c in &mut it {
+        for k in 0..8 {
+            a[k] += c[k];
+        }
+    }
+    let mut s = ((a[0] + a[4]) + (a[1] + a[5])) + ((a[2] + a[6]) + (a[3] + a[7]));
+    for v in it.remainder() {
+        s += *v;
+    }
+    s
+}
+
+/// `(Σ x, Σ x·y)` with eight interleaved partial sums each (see [`sum8`]).
+#[inline(always)]
+fn sum_and_dot8<E: Float>(x: &[E], y: &[E]) -> (E, E) {
+    let mut a = [E::zero(); 8];
+    let mut b = [E::zero(); 8];
+    let n = x.len().min(y.len());
+    let (xs, ys) = (&x[..n], &y[..n]);
+    let mut ix = xs.chunks_exact(8);
+    let mut iy = ys.chunks_exact(8);
+    for (cx, cy) in (&mut ix).zip(&mut iy) {
+        for k in 0..8 {
+            a[k] += cx[k];
+            b[k] += cx[k] * cy[k];
+        }
+    }
+    let fold = |a: [E; 8]| ((a[0] + a[4]) + (a[1] + a[5])) + ((a[2] + a[6]) + (a[3] + a[7]));
+    let (mut s, mut t) = (fold(a), fold(b));
+    for (u, v) in ix.remainder().iter().zip(iy.remainder()) {
+        s += *u;
+        t += *u * *v;
+    }
+    (s, t)
+}
+
 /// Layer norm over rows of width `d` (biased variance, eps inside the square root, as PyTorch's
 /// `nn.LayerNorm(d, eps)`). Writes `y`, and caches `xhat` and `rstd` for the backward pass.
+/// (Row sums use [`sum8`]'s order: results differ from a sequential sum in the last bits.)
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn layer_norm_fwd<E: Float>(
     x: &[E],
@@ -187,25 +230,20 @@ pub(crate) fn layer_norm_fwd<E: Float>(
     rstd: &mut [E],
 ) {
     let inv_d = E::one() / E::of(d as f64);
+    let (g, b) = (&g[..d], &b[..d]);
     for r in 0..rows {
         let xr = &x[r * d..(r + 1) * d];
-        let mut mean = E::zero();
-        for v in xr {
-            mean += *v;
-        }
-        mean *= inv_d;
-        let mut var = E::zero();
-        for v in xr {
-            let c = *v - mean;
-            var += c * c;
-        }
-        var *= inv_d;
-        let rs = E::one() / (var + eps).sqrt();
-        rstd[r] = rs;
+        let mean = sum8(xr) * inv_d;
         let xh = &mut xhat[r * d..(r + 1) * d];
+        for (h, v) in xh.iter_mut().zip(xr) {
+            *h = *v - mean;
+        }
+        let (_, sq) = sum_and_dot8(xh, xh);
+        let rs = E::one() / (sq * inv_d + eps).sqrt();
+        rstd[r] = rs;
         let yr = &mut y[r * d..(r + 1) * d];
         for j in 0..d {
-            let h = (xr[j] - mean) * rs;
+            let h = xh[j] * rs;
             xh[j] = h;
             yr[j] = h * g[j] + b[j];
         }
@@ -226,25 +264,22 @@ pub(crate) fn layer_norm_bwd<E: Float>(
     dx: &mut [E],
 ) {
     let inv_d = E::one() / E::of(d as f64);
+    let (g, dg, db) = (&g[..d], &mut dg[..d], &mut db[..d]);
     for r in 0..rows {
         let dyr = &dy[r * d..(r + 1) * d];
         let xh = &xhat[r * d..(r + 1) * d];
-        let mut m1 = E::zero();
-        let mut m2 = E::zero();
+        let dxr = &mut dx[r * d..(r + 1) * d];
         for j in 0..d {
             dg[j] += dyr[j] * xh[j];
             db[j] += dyr[j];
-            let dh = dyr[j] * g[j];
-            m1 += dh;
-            m2 += dh * xh[j];
+            // dx holds dh = dy·g until the last loop.
+            dxr[j] = dyr[j] * g[j];
         }
-        m1 *= inv_d;
-        m2 *= inv_d;
+        let (m1, m2) = sum_and_dot8(dxr, xh);
+        let (m1, m2) = (m1 * inv_d, m2 * inv_d);
         let rs = rstd[r];
-        let dxr = &mut dx[r * d..(r + 1) * d];
         for j in 0..d {
-            let dh = dyr[j] * g[j];
-            dxr[j] = rs * (dh - m1 - xh[j] * m2);
+            dxr[j] = rs * (dxr[j] - m1 - xh[j] * m2);
         }
     }
 }
