@@ -88,6 +88,10 @@ pub struct MaddpgConfig {
     pub target_noise: f32,
     /// Clip of the smoothing noise (default: 0.5; TD3 `noise_clip`).
     pub target_noise_clip: f32,
+    /// Run the agents' updates of one round in parallel on rayon's pool (default: true). The
+    /// results are bitwise the same either way and for any number of threads; only the wall
+    /// time changes.
+    pub parallel_updates: bool,
     /// Seed of network init, exploration and replay sampling (default: 1).
     pub seed: u64,
 }
@@ -114,6 +118,7 @@ impl Default for MaddpgConfig {
             twin_critics: false,
             target_noise: 0.0,
             target_noise_clip: 0.5,
+            parallel_updates: true,
             seed: 1,
         }
     }
@@ -241,21 +246,15 @@ struct AgentNets {
     space: BoxSpace,
     obs_dim: usize,
     act_dim: usize,
+    /// This agent's update buffers (per agent, so agents update in parallel).
+    w: AgentScratch,
 }
 
-/// Scratch buffers of one update (kept to avoid allocation).
+/// One agent's buffers of an update (kept to avoid allocation).
 #[derive(Default)]
-struct Scratch {
-    idx: Vec<usize>,
-    obs: Vec<Vec<f32>>,
-    next_obs: Vec<Vec<f32>>,
-    act: Vec<Vec<f32>>,
-    next_act: Vec<Vec<f32>>,
-    mu: Vec<f32>,
-    state: Vec<f32>,
-    next_state: Vec<f32>,
+struct AgentScratch {
     rew: Vec<f32>,
-    term: Vec<f32>,
+    mu: Vec<f32>,
     x: Vec<f32>,
     x_next: Vec<f32>,
     q: Vec<f32>,
@@ -264,6 +263,19 @@ struct Scratch {
     g: Vec<f32>,
     g_in: Vec<f32>,
     g_mu: Vec<f32>,
+}
+
+/// The minibatch of one update, shared (read-only) by every agent's update.
+#[derive(Default)]
+struct Scratch {
+    idx: Vec<usize>,
+    obs: Vec<Vec<f32>>,
+    next_obs: Vec<Vec<f32>>,
+    act: Vec<Vec<f32>>,
+    next_act: Vec<Vec<f32>>,
+    state: Vec<f32>,
+    next_state: Vec<f32>,
+    term: Vec<f32>,
     unit: Vec<f32>,
 }
 
@@ -393,6 +405,7 @@ impl Maddpg {
                 space: a.action_space.clone(),
                 obs_dim: a.obs_dim,
                 act_dim: a.action_space.dim(),
+                w: AgentScratch::default(),
             });
         }
         let mut widths = Vec::new();
@@ -508,43 +521,12 @@ impl Maddpg {
         Ok(None)
     }
 
-    /// Fills `x` with agent i's critic input rows for the current minibatch: next-step or current,
-    /// with agent i's action replaced by `s.mu` if `replace_i`.
-    fn build_critic_input(&self, i: usize, next: bool, replace_i: bool, x: &mut Vec<f32>) {
-        let s = &self.s;
-        let b = s.idx.len();
-        let acts = if next { &s.next_act } else { &s.act };
-        let d = self.critic_input_dim(i);
-        x.resize(b * d, 0.0);
-        for r in 0..b {
-            let row = &mut x[r * d..(r + 1) * d];
-            let mut k = 0;
-            let mut put = |src: &[f32]| {
-                row[k..k + src.len()].copy_from_slice(src);
-                k += src.len();
-            };
-            match self.cfg.critic {
-                CriticInput::Centralised => {
-                    let sd = self.spec.state_dim;
-                    let st = if next { &s.next_state } else { &s.state };
-                    put(&st[r * sd..(r + 1) * sd]);
-                    for (j, a) in self.agents.iter().enumerate() {
-                        let src = if replace_i && j == i { &s.mu } else { &acts[j] };
-                        put(&src[r * a.act_dim..(r + 1) * a.act_dim]);
-                    }
-                }
-                CriticInput::Local => {
-                    let a = &self.agents[i];
-                    let o = if next { &s.next_obs[i] } else { &s.obs[i] };
-                    put(&o[r * a.obs_dim..(r + 1) * a.obs_dim]);
-                    let src = if replace_i { &s.mu } else { &acts[i] };
-                    put(&src[r * a.act_dim..(r + 1) * a.act_dim]);
-                }
-            }
-        }
-    }
-
-    /// One gradient step for every agent on one shared minibatch.
+    /// One gradient step for every agent on one shared minibatch: sample, target actions, then
+    /// each agent's critic and actor update. Given the minibatch and the target actions, the
+    /// agents' updates are independent (agent i's actor is judged by agent i's critic; the other
+    /// agents' actions come from the replay), so with `parallel_updates` they run on rayon's
+    /// pool; each computes exactly what it would sequentially, so results do not depend on the
+    /// number of threads.
     fn update(&mut self) -> Result<UpdateStats> {
         let n = self.agents.len();
         let b = self.cfg.batch_size;
@@ -556,13 +538,15 @@ impl Maddpg {
         self.s.next_obs.resize(n, Vec::new());
         self.s.act.resize(n, Vec::new());
         self.s.next_act.resize(n, Vec::new());
-        for (i, a) in self.agents.iter().enumerate() {
+        for (i, a) in self.agents.iter_mut().enumerate() {
             self.s.obs[i].resize(b * a.obs_dim, 0.0);
             self.s.next_obs[i].resize(b * a.obs_dim, 0.0);
             self.s.act[i].resize(b * a.act_dim, 0.0);
             self.s.next_act[i].resize(b * a.act_dim, 0.0);
+            a.w.rew.resize(b, 0.0);
             self.replay.gather(4 * i, &idx, &mut self.s.obs[i])?;
             self.replay.gather(4 * i + 1, &idx, &mut self.s.act[i])?;
+            self.replay.gather(4 * i + 2, &idx, &mut a.w.rew)?;
             self.replay
                 .gather(4 * i + 3, &idx, &mut self.s.next_obs[i])?;
         }
@@ -570,12 +554,12 @@ impl Maddpg {
         self.s.state.resize(b * sd, 0.0);
         self.s.next_state.resize(b * sd, 0.0);
         self.s.term.resize(b, 0.0);
-        self.s.rew.resize(b, 0.0);
         self.replay.gather(nf, &idx, &mut self.s.state)?;
         self.replay.gather(nf + 1, &idx, &mut self.s.next_state)?;
         self.replay.gather(nf + 2, &idx, &mut self.s.term)?;
         self.s.idx = idx;
-        // Target actions (with TD3 smoothing).
+        // Target actions (with TD3 smoothing), sequentially: the smoothing noise comes from the
+        // learner's one generator in agent order.
         for (i, a) in self.agents.iter_mut().enumerate() {
             a.actor_target
                 .forward_into(&self.s.next_obs[i], b, &mut self.s.next_act[i])?;
@@ -590,110 +574,34 @@ impl Maddpg {
         }
         self.updates += 1;
         let actor_step = self.updates % self.cfg.policy_delay == 0;
+        let ctx = UpdateCtx {
+            cfg: &self.cfg,
+            spec: &self.spec,
+            s: &self.s,
+            actor_step,
+        };
+        let run = |(i, ag): (usize, &mut AgentNets)| ctx.agent(i, ag);
+        let losses: Vec<Result<AgentLosses>> = if self.cfg.parallel_updates && n > 1 {
+            use rayon::prelude::*;
+            self.agents.par_iter_mut().enumerate().map(run).collect()
+        } else {
+            self.agents.iter_mut().enumerate().map(run).collect()
+        };
+        // Summed in agent order, as a sequential loop would.
         let mut critic_loss_sum = 0.0f32;
         let mut actor_loss_sum = 0.0f32;
-        for i in 0..n {
-            self.replay
-                .gather(4 * i + 2, &self.s.idx, &mut self.s.rew)?;
-            // Targets.
-            let mut x_next = std::mem::take(&mut self.s.x_next);
-            self.build_critic_input(i, true, false, &mut x_next);
-            self.s.q_next.resize(b, 0.0);
-            self.s.y.resize(b, f32::INFINITY);
-            self.s.y.fill(f32::INFINITY);
-            let mut qn = std::mem::take(&mut self.s.q_next);
-            for ct in self.agents[i].critic_targets.iter_mut() {
-                ct.forward_into(&x_next, b, &mut qn)?;
-                for (y, q) in self.s.y.iter_mut().zip(&qn) {
-                    *y = y.min(*q);
-                }
+        for l in losses {
+            let l = l?;
+            for c in &l.critic[..l.n_critics] {
+                critic_loss_sum += c;
             }
-            self.s.q_next = qn;
-            for r in 0..b {
-                self.s.y[r] = self.s.rew[r] + self.cfg.gamma * (1.0 - self.s.term[r]) * self.s.y[r];
-            }
-            self.s.x_next = x_next;
-            // Critic regression.
-            let mut x = std::mem::take(&mut self.s.x);
-            self.build_critic_input(i, false, false, &mut x);
-            self.s.q.resize(b, 0.0);
-            self.s.g.resize(b, 0.0);
-            let ag = &mut self.agents[i];
-            for ((c, opt), grad) in ag
-                .critics
-                .iter_mut()
-                .zip(ag.critic_opts.iter_mut())
-                .zip(ag.critic_grads.iter_mut())
-            {
-                c.forward_train(&x, b, &mut self.s.q)?;
-                let mut loss = 0.0f32;
-                for r in 0..b {
-                    let e = self.s.q[r] - self.s.y[r];
-                    loss += e * e;
-                    self.s.g[r] = 2.0 * e / b as f32;
-                }
-                critic_loss_sum += loss / b as f32;
-                c.backward(&self.s.g, Some(grad), None)?;
-                opt.step(c.params_mut(), grad)?;
-                grad.fill(0.0);
-            }
-            self.s.x = x;
+            actor_loss_sum -= l.q_mean;
             if !critic_loss_sum.is_finite() {
                 return Err(MarlError::NonFinite {
                     algo: "maddpg",
                     what: "critic loss",
                     update: self.updates,
                 });
-            }
-        }
-        if actor_step {
-            for i in 0..n {
-                let (od, ad) = (self.agents[i].obs_dim, self.agents[i].act_dim);
-                self.s.mu.resize(b * ad, 0.0);
-                {
-                    let ag = &mut self.agents[i];
-                    ag.actor.forward_train(&self.s.obs[i], b, &mut self.s.mu)?;
-                }
-                for v in self.s.mu.iter_mut() {
-                    *v = v.clamp(-1.0, 1.0);
-                }
-                let mut x_mu = std::mem::take(&mut self.s.x);
-                self.build_critic_input(i, false, true, &mut x_mu);
-                let d = x_mu.len() / b;
-                self.s.g_in.resize(b * d, 0.0);
-                self.s.g.resize(b, 0.0);
-                self.s.g.fill(-1.0 / b as f32);
-                let ag = &mut self.agents[i];
-                ag.critics[0].forward_train(&x_mu, b, &mut self.s.q)?;
-                actor_loss_sum -= self.s.q.iter().sum::<f32>() / b as f32;
-                // Only dQ/da is needed: no critic parameter gradient.
-                ag.critics[0].backward(&self.s.g, None, Some(&mut self.s.g_in))?;
-                // Columns of agent i's action inside the critic input.
-                let col = match self.cfg.critic {
-                    CriticInput::Centralised => {
-                        self.spec.state_dim
-                            + self.spec.agents[..i]
-                                .iter()
-                                .map(|a| a.action_space.dim())
-                                .sum::<usize>()
-                    }
-                    CriticInput::Local => od,
-                };
-                self.s.g_mu.resize(b * ad, 0.0);
-                for r in 0..b {
-                    self.s.g_mu[r * ad..(r + 1) * ad]
-                        .copy_from_slice(&self.s.g_in[r * d + col..r * d + col + ad]);
-                }
-                ag.actor
-                    .backward(&self.s.g_mu, Some(&mut ag.actor_grad), None)?;
-                ag.actor_opt.step(ag.actor.params_mut(), &ag.actor_grad)?;
-                ag.actor_grad.fill(0.0);
-                self.s.x = x_mu;
-                let tau = self.cfg.tau as f64;
-                ag.actor_target.soft_update_from(ag.actor.as_ref(), tau)?;
-                for (t, c) in ag.critic_targets.iter_mut().zip(&ag.critics) {
-                    t.soft_update_from(c.as_ref(), tau)?;
-                }
             }
         }
         Ok(UpdateStats {
@@ -744,6 +652,160 @@ impl Maddpg {
             }
         }
         Ok(c)
+    }
+}
+
+/// One agent's losses in an update: its critics' mean squared errors and the mean Q of its
+/// actor's actions (0 when the actor did not step).
+struct AgentLosses {
+    critic: [f32; 2],
+    n_critics: usize,
+    q_mean: f32,
+}
+
+/// What every agent's update reads: the config, the spec and the shared minibatch.
+struct UpdateCtx<'a> {
+    cfg: &'a MaddpgConfig,
+    spec: &'a ParallelEnvSpec,
+    s: &'a Scratch,
+    actor_step: bool,
+}
+
+impl UpdateCtx<'_> {
+    /// Fills `x` with agent i's critic input rows for the minibatch: next-step or current, with
+    /// agent i's action replaced by `mu` if given.
+    fn critic_input(&self, i: usize, next: bool, mu: Option<&[f32]>, x: &mut Vec<f32>) {
+        let s = self.s;
+        let b = s.idx.len();
+        let acts = if next { &s.next_act } else { &s.act };
+        let d = critic_in_dim(self.cfg, self.spec, i);
+        x.resize(b * d, 0.0);
+        for r in 0..b {
+            let row = &mut x[r * d..(r + 1) * d];
+            let mut k = 0;
+            let mut put = |src: &[f32]| {
+                row[k..k + src.len()].copy_from_slice(src);
+                k += src.len();
+            };
+            match self.cfg.critic {
+                CriticInput::Centralised => {
+                    let sd = self.spec.state_dim;
+                    let st = if next { &s.next_state } else { &s.state };
+                    put(&st[r * sd..(r + 1) * sd]);
+                    for (j, a) in self.spec.agents.iter().enumerate() {
+                        let ad = a.action_space.dim();
+                        let src = match mu {
+                            Some(m) if j == i => m,
+                            _ => &acts[j],
+                        };
+                        put(&src[r * ad..(r + 1) * ad]);
+                    }
+                }
+                CriticInput::Local => {
+                    let a = &self.spec.agents[i];
+                    let (od, ad) = (a.obs_dim, a.action_space.dim());
+                    let o = if next { &s.next_obs[i] } else { &s.obs[i] };
+                    put(&o[r * od..(r + 1) * od]);
+                    put(&mu.unwrap_or(&acts[i])[r * ad..(r + 1) * ad]);
+                }
+            }
+        }
+    }
+
+    /// Agent i's critic regression and (on actor steps) actor update and target soft updates.
+    fn agent(&self, i: usize, ag: &mut AgentNets) -> Result<AgentLosses> {
+        let cfg = self.cfg;
+        let b = cfg.batch_size;
+        let mut w = std::mem::take(&mut ag.w);
+        let mut out = AgentLosses {
+            critic: [0.0; 2],
+            n_critics: ag.critics.len().min(2),
+            q_mean: 0.0,
+        };
+        // Targets y = r + γ(1 − terminated)·min_k Q'_k(s', μ'(o')).
+        self.critic_input(i, true, None, &mut w.x_next);
+        w.q_next.resize(b, 0.0);
+        w.y.clear();
+        w.y.resize(b, f32::INFINITY);
+        for ct in ag.critic_targets.iter_mut() {
+            ct.forward_into(&w.x_next, b, &mut w.q_next)?;
+            for (y, q) in w.y.iter_mut().zip(&w.q_next) {
+                *y = y.min(*q);
+            }
+        }
+        for r in 0..b {
+            w.y[r] = w.rew[r] + cfg.gamma * (1.0 - self.s.term[r]) * w.y[r];
+        }
+        // Critic regression.
+        self.critic_input(i, false, None, &mut w.x);
+        w.q.resize(b, 0.0);
+        w.g.resize(b, 0.0);
+        for (k, ((c, opt), grad)) in ag
+            .critics
+            .iter_mut()
+            .zip(ag.critic_opts.iter_mut())
+            .zip(ag.critic_grads.iter_mut())
+            .enumerate()
+        {
+            c.forward_train(&w.x, b, &mut w.q)?;
+            let mut loss = 0.0f32;
+            for r in 0..b {
+                let e = w.q[r] - w.y[r];
+                loss += e * e;
+                w.g[r] = 2.0 * e / b as f32;
+            }
+            if k < 2 {
+                out.critic[k] = loss / b as f32;
+            }
+            c.backward(&w.g, Some(grad), None)?;
+            opt.step(c.params_mut(), grad)?;
+            grad.fill(0.0);
+        }
+        if self.actor_step {
+            let (od, ad) = (ag.obs_dim, ag.act_dim);
+            w.mu.resize(b * ad, 0.0);
+            ag.actor.forward_train(&self.s.obs[i], b, &mut w.mu)?;
+            for v in w.mu.iter_mut() {
+                *v = v.clamp(-1.0, 1.0);
+            }
+            let mut x_mu = std::mem::take(&mut w.x);
+            self.critic_input(i, false, Some(&w.mu), &mut x_mu);
+            let d = x_mu.len() / b;
+            w.g_in.resize(b * d, 0.0);
+            w.g.clear();
+            w.g.resize(b, -1.0 / b as f32);
+            ag.critics[0].forward_train(&x_mu, b, &mut w.q)?;
+            out.q_mean = w.q.iter().sum::<f32>() / b as f32;
+            // Only dQ/da is needed: no critic parameter gradient.
+            ag.critics[0].backward(&w.g, None, Some(&mut w.g_in))?;
+            // Columns of agent i's action inside the critic input.
+            let col = match cfg.critic {
+                CriticInput::Centralised => {
+                    self.spec.state_dim
+                        + self.spec.agents[..i]
+                            .iter()
+                            .map(|a| a.action_space.dim())
+                            .sum::<usize>()
+                }
+                CriticInput::Local => od,
+            };
+            w.g_mu.resize(b * ad, 0.0);
+            for r in 0..b {
+                w.g_mu[r * ad..(r + 1) * ad]
+                    .copy_from_slice(&w.g_in[r * d + col..r * d + col + ad]);
+            }
+            ag.actor.backward(&w.g_mu, Some(&mut ag.actor_grad), None)?;
+            ag.actor_opt.step(ag.actor.params_mut(), &ag.actor_grad)?;
+            ag.actor_grad.fill(0.0);
+            w.x = x_mu;
+            let tau = cfg.tau as f64;
+            ag.actor_target.soft_update_from(ag.actor.as_ref(), tau)?;
+            for (t, c) in ag.critic_targets.iter_mut().zip(&ag.critics) {
+                t.soft_update_from(c.as_ref(), tau)?;
+            }
+        }
+        ag.w = w;
+        Ok(out)
     }
 }
 

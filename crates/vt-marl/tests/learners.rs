@@ -683,3 +683,46 @@ fn vectorised_off_policy_runner_is_deterministic() -> anyhow::Result<()> {
     assert_eq!(go()?, go()?);
     Ok(())
 }
+
+#[test]
+fn parallel_agent_updates_match_sequential_bit_for_bit() -> anyhow::Result<()> {
+    // MATD3 on spread (three agents, twin critics, smoothing, delayed actors): the per-agent
+    // updates on rayon's pool give bitwise the same networks as the sequential loop, on one
+    // thread and on three.
+    let go = |parallel: bool, threads: usize| -> anyhow::Result<Vec<f32>> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()?;
+        pool.install(|| {
+            let mut env = SpreadConfig::default().build()?;
+            let mut ev = SpreadConfig::default().build()?;
+            let cfg = MaddpgConfig {
+                batch_size: 64,
+                learning_starts: 300,
+                hidden: vec![16],
+                update_every: 10,
+                twin_critics: true,
+                target_noise: 0.2,
+                policy_delay: 2,
+                parallel_updates: parallel,
+                seed: 4,
+                ..MaddpgConfig::default()
+            };
+            let mut l = Maddpg::new(cfg, env.spec())?;
+            train_off_policy(&mut env, &mut ev, &mut l, &run(900), &mut |_, _| {})?;
+            assert!(l.updates() > 0);
+            Ok(all_params(&l, 3))
+        })
+    };
+    let seq = go(false, 1)?;
+    for threads in [1, 3] {
+        let par = go(true, threads)?;
+        assert!(
+            seq.iter()
+                .zip(&par)
+                .all(|(a, b)| a.to_bits() == b.to_bits()),
+            "{threads} threads"
+        );
+    }
+    Ok(())
+}
