@@ -211,6 +211,129 @@ fn critic_direct_step_ms(
     Ok(stats(t))
 }
 
+/// Median wall time of one MADDPG update round of the grasp phase's learner at `batch`: 7
+/// agents (5 fusion-actor fingers, MLP actors for arm and wrist), one centralised critic each
+/// (the default grasp critic), target actions, 7 critic regressions, 7 actor updates and soft
+/// updates, the agents' updates on a pool of `threads` threads. ms.
+fn maddpg_round_ms(
+    fcfg: &FusionActorConfig,
+    ccfg: &CriticConfig,
+    batch: usize,
+    reps: usize,
+    threads: usize,
+) -> anyhow::Result<(f64, f64)> {
+    use vt_marl::{AgentSpec, BoxSpace, Maddpg, MaddpgConfig, ParallelEnvSpec, Transition};
+    // (visual, action) per finger: thumb, index, middle, ring, little (the critic's doc counts).
+    let fingers = [(13, 5), (17, 4), (16, 4), (17, 4), (13, 5)];
+    let mut agents = vec![
+        AgentSpec {
+            name: "arm".into(),
+            obs_dim: 10,
+            action_space: BoxSpace::symmetric(6, 1.0),
+        },
+        AgentSpec {
+            name: "wrist".into(),
+            obs_dim: 6,
+            action_space: BoxSpace::symmetric(2, 1.0),
+        },
+    ];
+    let mut actors: Vec<Box<dyn Network>> = vec![
+        Box::new(
+            ActorConfig {
+                obs_dim: 10,
+                act_dim: 6,
+                ..Default::default()
+            }
+            .build::<f32>(1)?,
+        ),
+        Box::new(
+            ActorConfig {
+                obs_dim: 6,
+                act_dim: 2,
+                ..Default::default()
+            }
+            .build::<f32>(2)?,
+        ),
+    ];
+    for (k, (v, a)) in fingers.iter().enumerate() {
+        let cfg = FusionActorConfig {
+            visual_dim: *v,
+            act_dim: *a,
+            ..fcfg.clone()
+        };
+        agents.push(AgentSpec {
+            name: format!("finger{k}"),
+            obs_dim: cfg.in_dim(),
+            action_space: BoxSpace::symmetric(*a, 1.0),
+        });
+        actors.push(Box::new(cfg.build::<f32>(3 + k as u64)?));
+    }
+    let act_total: usize = agents.iter().map(|a| a.action_space.dim()).sum();
+    let spec = ParallelEnvSpec {
+        name: "bench".into(),
+        agents,
+        state_dim: ccfg.obs_dim,
+        max_episode_steps: None,
+    };
+    let critics = (0..spec.agents.len())
+        .map(|i| -> anyhow::Result<Vec<Box<dyn Network>>> {
+            let c = CriticConfig {
+                act_dim: act_total,
+                ..ccfg.clone()
+            }
+            .build::<f32>(20 + i as u64)?;
+            Ok(vec![Box::new(c) as Box<dyn Network>])
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let cfg = MaddpgConfig {
+        batch_size: batch,
+        buffer_capacity: 4 * batch,
+        learning_starts: batch as u64,
+        update_every: 1,
+        parallel_updates: true,
+        ..MaddpgConfig::default()
+    };
+    let mut l = Maddpg::with_networks(cfg, &spec, actors, critics)?;
+    let obs: Vec<Vec<f32>> = spec.agents.iter().map(|a| seq(a.obs_dim, 0.3)).collect();
+    let acts: Vec<Vec<f32>> = spec
+        .agents
+        .iter()
+        .map(|a| seq(a.action_space.dim(), 0.7))
+        .collect();
+    let rewards = vec![0.1f32; spec.agents.len()];
+    let state = seq(spec.state_dim, 0.11);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("building the rayon pool")?;
+    let mut t = Vec::with_capacity(reps);
+    pool.install(|| -> anyhow::Result<()> {
+        let mut k = 0usize;
+        while t.len() < reps {
+            let tr = Transition {
+                obs: &obs,
+                actions: &acts,
+                rewards: &rewards,
+                next_obs: &obs,
+                state: &state,
+                next_state: &state,
+                terminated: false,
+                episode_end: k % 50 == 49,
+            };
+            let t0 = Instant::now();
+            let up = l.observe(&tr)?;
+            let dt = t0.elapsed().as_secs_f64() * 1e3;
+            // The first two rounds warm the buffers up.
+            if up.is_some() && l.updates() > 2 {
+                t.push(dt);
+            }
+            k += 1;
+        }
+        Ok(())
+    })?;
+    Ok(stats(t))
+}
+
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     anyhow::ensure!(
@@ -289,6 +412,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 maddpg_actor_step_ms(&mut fusion, &ccfg, args.batch, args.train_reps)?,
             );
             put("arm_actor_infer_us", infer_us(&arm, args.infer_reps)?);
+            let reps = args.train_reps.min(10);
+            put(
+                "maddpg_round_ms",
+                maddpg_round_ms(&fcfg, &ccfg, args.batch, reps, 1)?,
+            );
+            put(
+                "maddpg_round_2threads_ms",
+                maddpg_round_ms(&fcfg, &ccfg, args.batch, reps, 2)?,
+            );
         }
         let extra = serde_json::json!({
             "fusion_params": fusion.num_params(),
