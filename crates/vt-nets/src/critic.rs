@@ -61,6 +61,7 @@ impl CriticConfig {
             activation: self.activation,
             output_activation: Activation::Identity,
             output_init_bound: self.output_init_bound,
+            init: crate::mlp::WeightInit::Torch,
         }
     }
     /// Validates and builds (seeded).
@@ -168,6 +169,12 @@ impl<E: Float> Network<E> for Critic<E> {
     }
     fn box_clone(&self) -> Box<dyn Network<E>> {
         Box::new(self.clone())
+    }
+    fn forward_train(&mut self, x: &[E], batch: usize, out: &mut [E]) -> Result<()> {
+        self.mlp.forward_train(x, batch, out)
+    }
+    fn backward(&mut self, dy: &[E], grad: Option<&mut [E]>, dx: Option<&mut [E]>) -> Result<()> {
+        self.mlp.backward(dy, grad, dx)
     }
     fn jvp(
         &self,

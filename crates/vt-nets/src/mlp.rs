@@ -3,8 +3,8 @@
 use crate::error::{config_err, Result};
 use crate::float::Float;
 use crate::kernels::{gemm, linear_bwd, linear_fwd, Activation};
-use crate::network::{check_len, Network};
-use crate::params::{Init, Params, ParamsBuilder};
+use crate::network::{check_backward, check_len, Network};
+use crate::params::{orthogonal, Init, Params, ParamsBuilder};
 use crate::tape::{Recorder, TapedBatch};
 use dfdx::prelude::HasShape;
 use rand::SeedableRng;
@@ -28,8 +28,31 @@ pub struct MlpConfig {
     /// Output activation (default: `identity`).
     pub output_activation: Activation,
     /// If set, the last layer's weights and biases are drawn from U(−b, b) instead of PyTorch's
-    /// default U(±1/√fan_in) (default: none; DDPG uses 3e-3 for actors, Lillicrap et al. 2016).
+    /// default U(±1/√fan_in) (default: none; DDPG uses 3e-3 for actors, Lillicrap et al. 2016;
+    /// mjrl's policy scales PyTorch's default by 0.01, i.e. b = 0.01/√fan_in). Only with
+    /// [`WeightInit::Torch`].
     pub output_init_bound: Option<f64>,
+    /// How the weights are drawn (default: `torch`, PyTorch's `nn.Linear` default).
+    pub init: WeightInit,
+}
+
+/// Weight initialisation of the MLP-based networks.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum WeightInit {
+    /// PyTorch's `nn.Linear` default: weights and biases U(±1/√fan_in) (or U(±b) on the last
+    /// layer with `output_init_bound`).
+    #[default]
+    Torch,
+    /// Orthogonal weights times `gain` on the hidden layers and `output_gain` on the last one,
+    /// zero biases: CleanRL's `layer_init` (PPO: gain √2, output 0.01 for the policy mean and
+    /// 1.0 for the value). PyTorch: `nn.init.orthogonal_(w, gain)`, `nn.init.constant_(b, 0)`.
+    Orthogonal {
+        /// Gain of the hidden layers.
+        gain: f64,
+        /// Gain of the last layer.
+        output_gain: f64,
+    },
 }
 
 impl Default for MlpConfig {
@@ -41,6 +64,7 @@ impl Default for MlpConfig {
             activation: Activation::Relu,
             output_activation: Activation::Identity,
             output_init_bound: None,
+            init: WeightInit::Torch,
         }
     }
 }
@@ -80,6 +104,9 @@ pub(crate) struct MlpArch {
 pub(crate) struct MlpCache<E> {
     pub acts: Vec<Vec<E>>,
     pub rows: usize,
+    /// Backward scratch (gradient w.r.t. the current layer's output, and its input).
+    d: Vec<E>,
+    dprev: Vec<E>,
 }
 
 impl MlpArch {
@@ -105,6 +132,14 @@ impl MlpArch {
                 ));
             }
         }
+        if let WeightInit::Orthogonal { gain, output_gain } = cfg.init {
+            if !(gain.is_finite() && output_gain.is_finite()) {
+                return Err(config_err(
+                    &format!("{prefix}init"),
+                    format!("orthogonal gains {gain}, {output_gain} must be finite"),
+                ));
+            }
+        }
         let mut dims = vec![cfg.in_dim];
         dims.extend(&cfg.hidden);
         dims.push(cfg.out_dim);
@@ -112,6 +147,16 @@ impl MlpArch {
         let mut offs = Vec::with_capacity(nl);
         for l in 0..nl {
             let (i, o) = (dims[l], dims[l + 1]);
+            if let WeightInit::Orthogonal { gain, output_gain } = cfg.init {
+                let g = if l + 1 == nl { output_gain } else { gain };
+                // PyTorch's weight is (out, in); ours is its transpose.
+                let wt = orthogonal(o, i, g, pb.rng());
+                let w: Vec<f64> = (0..i * o).map(|k| wt[(k % o) * i + k / o]).collect();
+                let w = pb.add_values(format!("{prefix}layers.{l}.weight"), &[i, o], &w);
+                let b = pb.add(format!("{prefix}layers.{l}.bias"), &[o], Init::Const(0.0));
+                offs.push((w, b));
+                continue;
+            }
             let bound = match cfg.output_init_bound {
                 Some(b) if l + 1 == nl => b,
                 _ => 1.0 / (i as f64).sqrt(),
@@ -167,54 +212,56 @@ impl MlpArch {
         }
     }
 
-    /// Backward from `dy` (rows × out): accumulates into `dp` (the whole flat gradient), and
-    /// writes `dx` (rows × in) if given.
+    /// Backward from `dy` (rows × out): accumulates into `dp` (the whole flat gradient) if
+    /// given, and writes `dx` (rows × in) if given. Scratch lives in the cache (no allocation
+    /// after warm-up).
     pub(crate) fn backward<E: Float>(
         &self,
         p: &[E],
-        cache: &MlpCache<E>,
+        cache: &mut MlpCache<E>,
         dy: &[E],
-        dp: &mut [E],
+        mut dp: Option<&mut [E]>,
         dx: Option<&mut [E]>,
     ) {
         let nl = self.offs.len();
         let rows = cache.rows;
-        let mut d = dy.to_vec();
-        let mut dprev: Vec<E> = Vec::new();
+        let mut d = std::mem::take(&mut cache.d);
+        let mut dprev = std::mem::take(&mut cache.dprev);
+        d.clear();
+        d.extend_from_slice(dy);
         let mut dx = dx;
         for l in (0..nl).rev() {
             let (i, o, (wo, bo)) = self.layer(l);
             let act = if l + 1 == nl { self.out_act } else { self.act };
             act.backward(&cache.acts[l + 1], &mut d);
-            let (dw, db) = split2(dp, wo, i * o, bo, o);
-            if l > 0 {
+            let w = &p[wo..wo + i * o];
+            let x = &cache.acts[l];
+            let want_dx = l > 0 || dx.is_some();
+            if want_dx {
                 dprev.resize(rows * i, E::zero());
-                linear_bwd(
-                    &cache.acts[l],
-                    rows,
-                    i,
-                    o,
-                    &p[wo..wo + i * o],
-                    &d,
-                    dw,
-                    db,
-                    Some(&mut dprev),
-                );
+            }
+            let dxl: Option<&mut [E]> = match (l > 0, want_dx) {
+                (true, _) => Some(&mut dprev[..]),
+                (false, true) => dx.take(),
+                (false, false) => None,
+            };
+            match dp.as_deref_mut() {
+                Some(dp) => {
+                    let (dw, db) = split2(dp, wo, i * o, bo, o);
+                    linear_bwd(x, rows, i, o, w, &d, dw, db, dxl);
+                }
+                None => {
+                    if let Some(dxl) = dxl {
+                        gemm(rows, o, i, &d, (o, 1), w, (1, o), E::zero(), dxl, i);
+                    }
+                }
+            }
+            if l > 0 {
                 std::mem::swap(&mut d, &mut dprev);
-            } else {
-                linear_bwd(
-                    &cache.acts[0],
-                    rows,
-                    i,
-                    o,
-                    &p[wo..wo + i * o],
-                    &d,
-                    dw,
-                    db,
-                    dx.take(),
-                );
             }
         }
+        cache.d = d;
+        cache.dprev = dprev;
     }
 
     /// Forward-mode tangent: `t = (∂f/∂θ)·v` for the rows of `x`; writes the output too.
@@ -306,6 +353,8 @@ pub struct Mlp<E: Float = f32> {
     params: Params<E>,
     pub(crate) kind: &'static str,
     pool: Pool<MlpCache<E>>,
+    /// Activations of the last `forward_train`.
+    train: MlpCache<E>,
 }
 
 impl<E: Float> Clone for Mlp<E> {
@@ -315,6 +364,7 @@ impl<E: Float> Clone for Mlp<E> {
             params: self.params.clone(),
             kind: self.kind,
             pool: Pool::default(),
+            train: MlpCache::default(),
         }
     }
 }
@@ -326,6 +376,7 @@ impl<E: Float> Mlp<E> {
             params,
             kind,
             pool: Pool::default(),
+            train: MlpCache::default(),
         }
     }
     pub(crate) fn arch_arc(&self) -> Arc<MlpArch> {
@@ -368,6 +419,20 @@ impl<E: Float> Network<E> for Mlp<E> {
     fn box_clone(&self) -> Box<dyn Network<E>> {
         Box::new(self.clone())
     }
+    fn forward_train(&mut self, x: &[E], batch: usize, out: &mut [E]) -> Result<()> {
+        mlp_forward_train(&self.arch, &self.params, &mut self.train, x, batch, out)
+    }
+    fn backward(&mut self, dy: &[E], grad: Option<&mut [E]>, dx: Option<&mut [E]>) -> Result<()> {
+        mlp_backward(
+            &self.arch,
+            &self.params,
+            &mut self.train,
+            self.kind,
+            dy,
+            grad,
+            dx,
+        )
+    }
     fn jvp(
         &self,
         x: &[E],
@@ -384,6 +449,43 @@ impl<E: Float> Network<E> for Mlp<E> {
             .jvp(self.params.as_slice(), dir, x, batch, out, tangent);
         Ok(())
     }
+}
+
+/// [`Network::forward_train`] of an MLP architecture (shared by the MLP-based networks).
+pub(crate) fn mlp_forward_train<E: Float>(
+    arch: &MlpArch,
+    params: &Params<E>,
+    cache: &mut MlpCache<E>,
+    x: &[E],
+    batch: usize,
+    out: &mut [E],
+) -> Result<()> {
+    check_len("forward_train input", x.len(), batch, arch.in_dim())?;
+    check_len("forward_train output", out.len(), batch, arch.out_dim())?;
+    arch.forward(params.as_slice(), x, batch, cache);
+    out.copy_from_slice(cache.acts.last().expect("mlp output"));
+    Ok(())
+}
+
+/// [`Network::backward`] of an MLP architecture after [`mlp_forward_train`].
+pub(crate) fn mlp_backward<E: Float>(
+    arch: &MlpArch,
+    params: &Params<E>,
+    cache: &mut MlpCache<E>,
+    kind: &'static str,
+    dy: &[E],
+    grad: Option<&mut [E]>,
+    dx: Option<&mut [E]>,
+) -> Result<()> {
+    check_backward(kind, cache.acts.len(), cache.rows, arch.out_dim(), dy.len())?;
+    if let Some(g) = &grad {
+        check_len("backward grad", g.len(), 1, params.len())?;
+    }
+    if let Some(d) = &dx {
+        check_len("backward dx", d.len(), cache.rows, arch.in_dim())?;
+    }
+    arch.backward(params.as_slice(), cache, dy, grad, dx);
+    Ok(())
 }
 
 /// Taped forward of an MLP architecture whose parameters are `params` (offset 0 layout).
@@ -408,7 +510,8 @@ pub(crate) fn mlp_taped<E: Float>(
         (b, arch.out_dim()),
         Some(params.key()),
         move |dy, dxs, dp| {
-            arch.backward(&p, &cache, dy, dp, Some(&mut dxs[0]));
+            let mut cache = cache;
+            arch.backward(&p, &mut cache, dy, Some(dp), Some(&mut dxs[0]));
         },
     )
 }
@@ -454,6 +557,7 @@ impl ActorConfig {
             activation: self.activation,
             output_activation: Activation::Tanh,
             output_init_bound: Some(self.output_init_bound),
+            init: WeightInit::Torch,
         }
     }
     /// Validates and builds (seeded).
@@ -476,6 +580,9 @@ pub struct ValueConfig {
     pub hidden: Vec<usize>,
     /// Hidden activation (default: `relu`, mjrl's `MLPBaseline`).
     pub activation: Activation,
+    /// Weight initialisation (default: `torch`, mjrl's `MLPBaseline`; CleanRL's PPO critic is
+    /// orthogonal with gain √2 and output gain 1).
+    pub init: WeightInit,
 }
 
 impl Default for ValueConfig {
@@ -484,6 +591,7 @@ impl Default for ValueConfig {
             obs_dim: 38,
             hidden: vec![128, 128],
             activation: Activation::Relu,
+            init: WeightInit::Torch,
         }
     }
 }
@@ -498,6 +606,7 @@ impl ValueConfig {
             activation: self.activation,
             output_activation: Activation::Identity,
             output_init_bound: None,
+            init: self.init,
         }
     }
     /// Validates and builds (seeded).
