@@ -647,8 +647,11 @@ impl Maddpg {
         if include_replay {
             c.put_meta("replay.len", self.replay.len());
             c.put_meta("replay.pos", self.replay.write_pos());
-            for k in 0..self.replay.widths().len() {
-                c.put(format!("replay.field{k}"), self.replay.raw(k));
+            // Only the filled rows: a buffer sized for a whole run is mostly empty at its
+            // early checkpoints (a 150 000-step grasp replay wrote 2.4 GB of zeros).
+            let len = self.replay.len();
+            for (k, w) in self.replay.widths().iter().enumerate() {
+                c.put(format!("replay.field{k}"), &self.replay.raw(k)[..len * w]);
             }
         }
         Ok(c)
@@ -835,11 +838,21 @@ impl Learner for Maddpg {
         let include_replay: bool = c.meta_parse("replay.included")?;
         let mut replay_data = Vec::new();
         if include_replay {
+            let len: usize = c.meta_parse("replay.len")?;
+            if len > self.replay.capacity() {
+                return Err(MarlError::Checkpoint {
+                    path: path.to_path_buf(),
+                    element: "replay.len".into(),
+                    problem: format!(
+                        "{len} rows do not fit this learner's replay of {}",
+                        self.replay.capacity()
+                    ),
+                });
+            }
             for (k, w) in self.replay.widths().iter().enumerate() {
-                replay_data.push(
-                    c.get(&format!("replay.field{k}"), w * self.replay.capacity())?
-                        .to_vec(),
-                );
+                let mut d = c.get(&format!("replay.field{k}"), w * len)?.to_vec();
+                d.resize(w * self.replay.capacity(), 0.0);
+                replay_data.push(d);
             }
         }
         let rng = c.get_rng("rng")?;

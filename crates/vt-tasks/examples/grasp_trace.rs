@@ -1,6 +1,6 @@
 //! Traces grasp-phase episodes with a constant action (experiment): ball displacement,
 //! contacts, grasp-point error. `... --example grasp_trace -- OBJECT SEED ARM_Y FINGER`
-use vt_marl::{Learner, Npg, NpgConfig, ParallelEnv};
+use vt_marl::ParallelEnv;
 use vt_sim::{Body, RapierSim, Simulator};
 use vt_tasks::eval::EvalConfig;
 use vt_tasks::grasp::ReferenceGrasp;
@@ -14,18 +14,24 @@ fn main() -> anyhow::Result<()> {
     let finger: f32 = a.get(4).map_or(0.0, |s| s.parse().unwrap());
     let scene = GraspScene::new(&SceneConfig::default(), &obj, None)?;
     let grasp = ReferenceGrasp::load(grasp_path(&scene.object.name))?;
+    // The approach actor of a trained run (RUN=dir), else the approach is skipped (the hand
+    // starts at the scene's initial pose).
     let acfg = ApproachConfig::default();
-    let env0 = ApproachEnv::new(RapierSim::new(scene.spec.clone())?, &scene.hand, &grasp, acfg.clone())?;
-    let mut npg = Npg::new(NpgConfig { num_traj: 20, init_log_std: -0.5, seed: 7, ..Default::default() }, vt_marl::Env::spec(&env0))?;
-    npg.load(std::path::Path::new(&format!("/tmp/approach_{obj}.safetensors")))?;
     let eval = eval_config_for(&scene, &EvalConfig::default());
-    let mut env = GraspEnv::new(RapierSim::new(scene.spec.clone())?, &scene.hand, &grasp, eval.probe(), acfg, Box::new(NetActor(npg.policy().mean.clone())), GraspConfig::default())?;
+    let approach: Box<dyn Actor> = match std::env::var("RUN") {
+        Ok(dir) => {
+            let (_, _, actors) = vt_tasks::train::load_run(std::path::Path::new(&dir))?;
+            Box::new(NetActor(actors.approach))
+        }
+        Err(_) => Box::new(Still),
+    };
+    let mut env = GraspEnv::new(RapierSim::new(scene.spec.clone())?, &scene.hand, &grasp, eval.probe(), acfg, approach, GraspConfig::default())?;
     let spec = env.spec().clone();
     let mut obs = vt_marl::obs_buffers(&spec);
     let mut acts = vt_marl::action_buffers(&spec);
     let mut rew = vec![0.0; 7];
     env.reset(Some(seed), &mut obs)?;
-    println!("approach ok {} steps {}", env.approach_succeeded(), Learner::env_steps(&npg));
+    println!("approach ok {}", env.approach_succeeded());
     let model = scene.spec.robot.clone();
     for t in 0..300 {
         for (i, a) in acts.iter_mut().enumerate() {
@@ -49,4 +55,14 @@ fn main() -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// An approach actor that holds still.
+struct Still;
+
+impl Actor for Still {
+    fn act(&mut self, _obs: &[f32], action: &mut [f32]) -> vt_tasks::Result<()> {
+        action.fill(0.0);
+        Ok(())
+    }
 }

@@ -322,13 +322,6 @@ pub trait Actor: Send {
     fn act(&mut self, obs: &[f32], action: &mut [f32]) -> Result<()>;
 }
 
-impl Actor for Box<dyn vt_nets::Network> {
-    fn act(&mut self, obs: &[f32], action: &mut [f32]) -> Result<()> {
-        vt_nets::Network::act(self.as_ref(), obs, action)?;
-        Ok(())
-    }
-}
-
 /// Runs a trained approach actor on a [`HandEpisode`] (the grasp environment's reset and the
 /// learned policy in the harness use it, so both start the grasp phase where the trained
 /// approach ends).
@@ -424,13 +417,13 @@ impl ApproachDriver {
     }
 }
 
-/// A vt-marl network as an [`Actor`] (e.g. the NPG policy's mean μ(s)); outputs clamped to
-/// [−1, 1].
-pub struct NetActor(pub Box<dyn vt_marl::DiffNet>);
+/// A network as an [`Actor`] (an MLP or fusion actor, or the NPG Gaussian policy, whose
+/// output is its mean μ(s)); outputs clamped to [−1, 1].
+pub struct NetActor(pub Box<dyn vt_nets::Network>);
 
 impl Actor for NetActor {
     fn act(&mut self, obs: &[f32], action: &mut [f32]) -> Result<()> {
-        self.0.forward(obs, 1, action)?;
+        self.0.act(obs, action)?;
         for a in action.iter_mut() {
             *a = a.clamp(-1.0, 1.0);
         }

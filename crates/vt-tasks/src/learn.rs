@@ -16,7 +16,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use vt_marl::{DiffNet, Learner, Maddpg, ParallelEnv, Transition, UpdateStats};
+use vt_marl::{Learner, Maddpg, ParallelEnv, Transition, UpdateStats};
+use vt_nets::Network;
 use vt_sim::Simulator;
 
 /// Exploration of the rollouts (normalised action units).
@@ -87,7 +88,7 @@ pub struct EpisodeLog {
 /// Gaussian noise σ = `std` from a generator seeded by `seed`.
 pub fn play_episode<S: Simulator>(
     env: &mut GraspEnv<S>,
-    actors: &mut [Box<dyn DiffNet>],
+    actors: &mut [Box<dyn Network>],
     seed: u64,
     std: f32,
     correlation: f32,
@@ -135,7 +136,7 @@ pub fn play_episode<S: Simulator>(
     let mut t = 0;
     loop {
         for i in 0..n {
-            actors[i].forward(&obs[i], 1, &mut acts[i])?;
+            actors[i].act(&obs[i], &mut acts[i])?;
             for (a, x) in acts[i].iter_mut().zip(noise[i].iter_mut()) {
                 let z: f32 = StandardNormal.sample(&mut rng);
                 *x = rho * *x + kick * std * z;
@@ -224,8 +225,8 @@ pub fn play_round<S: Simulator>(
         .zip(logs.par_iter_mut())
         .zip(seeds.par_iter())
         .try_for_each(|((env, log), &seed)| {
-            let mut actors: Vec<Box<dyn DiffNet>> =
-                (0..n).map(|i| learner.actor(i).clone_box()).collect();
+            let mut actors: Vec<Box<dyn Network>> =
+                (0..n).map(|i| learner.actor(i).box_clone()).collect();
             play_episode(env, &mut actors, seed, std, correlation, log)
         })
 }

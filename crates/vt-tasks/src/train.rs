@@ -29,11 +29,8 @@ use crate::{evaluate_approach, Actor, LearnedPolicy, Result, TaskError};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
-use vt_marl::{
-    Activation, Checkpoint, DiffNet, Learner, Maddpg, MaddpgConfig, MlpConfig, NetsNet, Npg,
-    NpgConfig,
-};
-use vt_nets::{FusionActorConfig, TactileGate};
+use vt_marl::{Checkpoint, Learner, Maddpg, MaddpgConfig, Npg, NpgConfig};
+use vt_nets::{Activation, ActorConfig, FusionActorConfig, MlpConfig, Network, TactileGate};
 use vt_sim::RapierSim;
 
 /// The evaluation's placement seeds (DESIGN.md §5): training never uses them.
@@ -407,7 +404,7 @@ fn approach_learner(cfg: &TrainConfig, spec: &vt_marl::EnvSpec) -> Result<Npg> {
 fn grasp_networks(
     cfg: &TrainConfig,
     spec: &vt_marl::ParallelEnvSpec,
-) -> Result<(Vec<Box<dyn DiffNet>>, Vec<Vec<Box<dyn DiffNet>>>)> {
+) -> Result<(Vec<Box<dyn Network>>, Vec<Vec<Box<dyn Network>>>)> {
     let g = &cfg.grasp_training;
     let cin = spec.state_dim + spec.agents.iter().map(|a| a.action_space.dim()).sum::<usize>();
     let base = cfg.seed.wrapping_mul(1_000_003);
@@ -416,11 +413,19 @@ fn grasp_networks(
     for (i, ag) in spec.agents.iter().enumerate() {
         actors.push(actor_network(cfg, i, ag.obs_dim, ag.action_space.dim(), base + i as u64)?);
         let n_critics = if g.maddpg.twin_critics { 2 } else { 1 };
-        let mut cs: Vec<Box<dyn DiffNet>> = Vec::new();
+        let mut cs: Vec<Box<dyn Network>> = Vec::new();
         for k in 0..n_critics {
             cs.push(Box::new(
-                MlpConfig::new(cin, &g.critic_hidden, 1, Activation::Relu)
-                    .build(base + 100 + 10 * i as u64 + k)?,
+                MlpConfig {
+                    in_dim: cin,
+                    out_dim: 1,
+                    hidden: g.critic_hidden.clone(),
+                    activation: Activation::Relu,
+                    output_activation: Activation::Identity,
+                    output_init_bound: None,
+                    ..MlpConfig::default()
+                }
+                .build::<f32>(base + 100 + 10 * i as u64 + k)?,
             ));
         }
         critics.push(cs);
@@ -435,7 +440,7 @@ pub fn actor_network(
     obs_dim: usize,
     act_dim: usize,
     seed: u64,
-) -> Result<Box<dyn DiffNet>> {
+) -> Result<Box<dyn Network>> {
     let g = &cfg.grasp_training;
     let finger = i >= 2;
     Ok(match (&g.fingers, finger) {
@@ -448,28 +453,31 @@ pub fn actor_network(
                 tactile_gate: TactileGate::InputColumn,
                 ..fc.clone()
             };
-            NetsNet::boxed(fc.build::<f32>(seed)?)
+            Box::new(fc.build::<f32>(seed)?)
         }
         (FingerNet::Mlp { hidden }, true) => mlp_actor(obs_dim, hidden, act_dim, seed)?,
         (_, false) => mlp_actor(obs_dim, &g.actor_hidden, act_dim, seed)?,
     })
 }
 
-fn mlp_actor(obs: usize, hidden: &[usize], act: usize, seed: u64) -> Result<Box<dyn DiffNet>> {
+fn mlp_actor(obs: usize, hidden: &[usize], act: usize, seed: u64) -> Result<Box<dyn Network>> {
     Ok(Box::new(
-        MlpConfig::new(obs, hidden, act, Activation::Relu)
-            .with_output(Activation::Tanh)
-            .with_last_layer_scale(0.01)
-            .build(seed)?,
+        ActorConfig {
+            obs_dim: obs,
+            act_dim: act,
+            hidden: hidden.to_vec(),
+            ..ActorConfig::default()
+        }
+        .build::<f32>(seed)?,
     ))
 }
 
 /// The actors of a run: approach mean + 7 grasp actors, as networks.
 pub struct Actors {
     /// The approach actor (NPG mean).
-    pub approach: Box<dyn DiffNet>,
+    pub approach: Box<dyn Network>,
     /// The grasp actors, [`crate::Part::ALL`] order.
-    pub grasp: Vec<Box<dyn DiffNet>>,
+    pub grasp: Vec<Box<dyn Network>>,
 }
 
 impl Actors {
@@ -478,9 +486,9 @@ impl Actors {
         let mut c = Checkpoint::new("vt-magic-policy");
         c.put_meta("method", cfg.method.name());
         c.put_meta("object", &cfg.object);
-        c.put("approach", self.approach.params());
+        c.put("approach", self.approach.params().as_slice());
         for (i, a) in self.grasp.iter().enumerate() {
-            c.put(format!("agent{i}"), a.params());
+            c.put(format!("agent{i}"), a.params().as_slice());
         }
         Ok(c.save(path)?)
     }
@@ -490,13 +498,11 @@ impl Actors {
     pub fn load(path: &Path, cfg: &TrainConfig, setup: &Setup) -> Result<Self> {
         let mut a = Self::build(cfg, setup)?;
         let c = Checkpoint::load(path, "vt-magic-policy")?;
-        let n = a.approach.params().len();
-        let p = c.get("approach", n)?.to_vec();
-        a.approach.params_mut().copy_from_slice(&p);
+        let n = a.approach.num_params();
+        a.approach.params_mut().set(c.get("approach", n)?)?;
         for (i, net) in a.grasp.iter_mut().enumerate() {
-            let n = net.params().len();
-            let p = c.get(&format!("agent{i}"), n)?.to_vec();
-            net.params_mut().copy_from_slice(&p);
+            let n = net.num_params();
+            net.params_mut().set(c.get(&format!("agent{i}"), n)?)?;
         }
         Ok(a)
     }
@@ -505,11 +511,11 @@ impl Actors {
     pub fn build(cfg: &TrainConfig, setup: &Setup) -> Result<Self> {
         let env = ApproachEnv::new(setup.sim()?, &setup.scene.hand, &setup.grasp, cfg.approach.clone())?;
         let npg = approach_learner(cfg, vt_marl::Env::spec(&env))?;
-        let genv = grasp_env(cfg, setup, Box::new(NetActor(npg.policy().mean.clone())))?;
+        let genv = grasp_env(cfg, setup, Box::new(NetActor(npg.policy().box_clone())))?;
         let spec = vt_marl::ParallelEnv::spec(&genv).clone();
         let (grasp, _) = grasp_networks(cfg, &spec)?;
         Ok(Actors {
-            approach: npg.policy().mean.clone(),
+            approach: npg.policy().box_clone(),
             grasp,
         })
     }
@@ -634,7 +640,7 @@ fn train_approach(
     setup: &Setup,
     resume: bool,
     progress: &mut dyn FnMut(Progress),
-) -> Result<(Box<dyn DiffNet>, f64, u64, f64)> {
+) -> Result<(Box<dyn Network>, f64, u64, f64)> {
     let a = &cfg.approach_training;
     let t0 = std::time::Instant::now();
     let mut envs = Vec::new();
@@ -646,7 +652,7 @@ fn train_approach(
     }
     let spec = vt_marl::Env::spec(&envs[0]).clone();
     let mut npg = approach_learner(cfg, &spec)?;
-    let mut best: (f64, Box<dyn DiffNet>) = (-1.0, npg.policy().mean.clone());
+    let mut best: (f64, Box<dyn Network>) = (-1.0, npg.policy().box_clone());
     let mut it0 = 0;
     let mut wall0 = 0.0;
     let header = "iteration,wall_s,env_steps,held_aside_success,selected";
@@ -670,8 +676,8 @@ fn train_approach(
         }
         if run.policy_approach().exists() {
             let c = Checkpoint::load(&run.policy_approach(), "approach-actor")?;
-            let n = best.1.params().len();
-            best.1.params_mut().copy_from_slice(c.get("mean", n)?);
+            let n = best.1.num_params();
+            best.1.params_mut().set(c.get("mean", n)?)?;
         }
         if done {
             return Ok((best.1, best.0, Learner::env_steps(&npg), wall0));
@@ -688,7 +694,7 @@ fn train_approach(
                 &setup.scene.hand,
                 &setup.grasp,
                 cfg.approach.clone(),
-                Box::new(NetActor(npg.policy().mean.clone())),
+                Box::new(NetActor(npg.policy().box_clone())),
             )?;
             let r = evaluate_approach(
                 &mut eval_sim,
@@ -698,9 +704,9 @@ fn train_approach(
             )?;
             let better = r.success_rate > best.0;
             if better {
-                best = (r.success_rate, npg.policy().mean.clone());
+                best = (r.success_rate, npg.policy().box_clone());
                 let mut c = Checkpoint::new("approach-actor");
-                c.put("mean", best.1.params());
+                c.put("mean", best.1.params().as_slice());
                 c.save(&run.policy_approach())?;
             }
             let done = last || r.success_rate >= a.stop_at;
@@ -744,7 +750,7 @@ fn train_grasp(
     run: &RunDir,
     cfg: &TrainConfig,
     setup: &Setup,
-    approach: Box<dyn DiffNet>,
+    approach: Box<dyn Network>,
     resume: bool,
     stop: &AtomicBool,
     progress: &mut dyn FnMut(Progress),
@@ -817,7 +823,7 @@ fn train_grasp(
             next_eval += g.eval_every;
             let actors = Actors {
                 approach: approach.clone(),
-                grasp: (0..7).map(|i| learner.actor(i).clone_box()).collect(),
+                grasp: (0..7).map(|i| learner.actor(i).box_clone()).collect(),
             };
             let mut pol = actors.policy(cfg, setup)?;
             let mut ok = 0;
@@ -842,7 +848,7 @@ fn train_grasp(
     crate::plot::learning_curve(&run.metrics(), &run.curve(), &format!("{} on {}", cfg.method.name(), cfg.object))?;
     let actors = Actors {
         approach,
-        grasp: (0..7).map(|i| learner.actor(i).clone_box()).collect(),
+        grasp: (0..7).map(|i| learner.actor(i).box_clone()).collect(),
     };
     Ok((
         TrainReport {
@@ -860,11 +866,11 @@ fn train_grasp(
     ))
 }
 
-fn checkpoint(run: &RunDir, cfg: &TrainConfig, learner: &Maddpg, approach: &dyn DiffNet) -> Result<()> {
+fn checkpoint(run: &RunDir, cfg: &TrainConfig, learner: &Maddpg, approach: &dyn Network) -> Result<()> {
     learner.save(&run.grasp_learner(), true)?;
     Actors {
-        approach: approach.clone_box(),
-        grasp: (0..7).map(|i| learner.actor(i).clone_box()).collect(),
+        approach: approach.box_clone(),
+        grasp: (0..7).map(|i| learner.actor(i).box_clone()).collect(),
     }
     .save(&run.policy(), cfg)
 }
