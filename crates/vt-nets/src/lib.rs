@@ -35,6 +35,12 @@
 //! ```
 //! Target networks: `target.soft_update_from(&*online, tau)`; acting: `net.act(&obs, &mut a)`.
 //!
+//! # The learners' training path (no tape)
+//! [`Network::forward_train`] keeps the activations inside the network, and
+//! [`Network::backward`]`(dy, Some(&mut grad), dx)` accumulates dθ into a buffer the caller owns
+//! and writes dx: one forward and one backward per training step, no allocation after warm-up.
+//! vt-marl trains every network this way; [`check_network`] checks it against the tape.
+//!
 //! # Heterogeneous agents
 //! `Vec<Box<dyn Network>>` may hold a [`FusionActor`] per finger (each its own
 //! [`FusionActorConfig::visual_dim`]) and an MLP actor ([`ActorConfig`]) for the arm and wrist.
