@@ -1,5 +1,6 @@
-//! `vt-magic render`: a picture of a grasp (the final pose after the scripted executor's trial,
-//! or the reference grasp drawn kinematically).
+//! `vt-magic render`: a picture of a grasp — the final pose after a trial of the scripted
+//! executor, or of a trained run's learned policy (`--run`), or the reference grasp drawn
+//! kinematically.
 
 use std::path::PathBuf;
 use vt_sim::Simulator;
@@ -12,9 +13,12 @@ use vt_tasks::{grasp_path, GraspScene, SceneConfig};
 /// Arguments of `vt-magic render`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Object name (assets/objects/<name>.toml) or a TOML path.
+    /// Object name (assets/objects/<name>.toml) or a TOML path (not with `--run`).
+    #[arg(long, required_unless_present = "run", conflicts_with = "run")]
+    pub object: Option<String>,
+    /// A trained run directory: draw the learned policy's final grasp.
     #[arg(long)]
-    pub object: String,
+    pub run: Option<PathBuf>,
     /// The PNG to write (atomically).
     #[arg(long)]
     pub out: PathBuf,
@@ -28,8 +32,12 @@ pub struct Args {
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    if let Some(dir) = &args.run {
+        return render_run(dir, &args);
+    }
     let cfg = SceneConfig::default();
-    let scene = GraspScene::new(&cfg, &args.object, None)?;
+    let object = args.object.clone().unwrap_or_default();
+    let scene = GraspScene::new(&cfg, &object, None)?;
     let grasp = ReferenceGrasp::load(grasp_path(&scene.object.name))?;
     let model = &scene.spec.robot;
     let table = scene.spec.table.clone();
@@ -78,6 +86,39 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             },
         )?
     };
+    img.write_png(&args.out)?;
+    tracing::info!("wrote {}", args.out.display());
+    Ok(())
+}
+
+/// The learned policy's final grasp after the trial seeded `--seed`.
+fn render_run(dir: &std::path::Path, args: &Args) -> anyhow::Result<()> {
+    let (cfg, setup, actors) = vt_tasks::train::load_run(dir)?;
+    let mut policy = actors.policy(&cfg, &setup)?;
+    let mut sim = vt_sim::RapierSim::new(setup.scene.spec.clone())?;
+    let (r, _) = run_trial(
+        &mut sim,
+        &setup.scene.hand,
+        &mut policy,
+        &setup.eval,
+        args.seed,
+        None,
+    )?;
+    tracing::info!(success = r.success, rise_m = r.max_rise_m, failure = ?r.failure, "trial {}", args.seed);
+    let model = &setup.scene.spec.robot;
+    let poses: Vec<_> = (0..model.links.len())
+        .map(|l| sim.link_pose(vt_sim::LinkId(l)))
+        .collect();
+    let img = grasp_picture(
+        model,
+        &setup.scene.hand,
+        &poses,
+        &vt_tasks::picture::Surroundings {
+            object: (&setup.scene.object, sim.object_pose(vt_sim::ObjectId(0))),
+            table: setup.scene.spec.table.as_ref(),
+            view_size: (640, 480),
+        },
+    )?;
     img.write_png(&args.out)?;
     tracing::info!("wrote {}", args.out.display());
     Ok(())

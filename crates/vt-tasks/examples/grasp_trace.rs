@@ -33,9 +33,18 @@ fn main() -> anyhow::Result<()> {
     env.reset(Some(seed), &mut obs)?;
     println!("approach ok {}", env.approach_succeeded());
     let model = scene.spec.robot.clone();
+    // NOISE=σ adds the training rollouts' AR(1) noise (ρ = 0.9) to every action.
+    let sigma: f32 = std::env::var("NOISE").ok().and_then(|s| s.parse().ok()).unwrap_or(0.0);
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
+    let mut noise = vec![vec![0.0f32; 6]; 7];
     for t in 0..300 {
         for (i, a) in acts.iter_mut().enumerate() {
-            a.fill(if i >= 2 { finger } else { 0.0 });
+            for (k, v) in a.iter_mut().enumerate() {
+                let z: f32 = rand_distr::Distribution::sample(&rand_distr::StandardNormal, &mut rng);
+                // As the rollouts: i.i.d. for the arm and wrist, AR(1) ρ = 0.9 for the fingers.
+                noise[i][k] = if i < 2 { sigma * z } else { 0.9 * noise[i][k] + 0.436 * sigma * z };
+                *v = (if i >= 2 { finger } else { 0.0 }) + noise[i][k];
+            }
         }
         acts[0][1] = arm_y; // ARTy: world z
         let s = env.step(&acts, &mut obs, &mut rew)?;

@@ -31,7 +31,10 @@ pub enum ActionMap {
     /// `target = lo + (a + 1)/2 · (hi − lo)` over the joint's range (the paper's "actions in
     /// [−1, 1] map to the joint range").
     Absolute,
-    /// `target = open + max(a, 0) · (reference + squeeze − open)`: a ≤ 0 the extended finger
+    /// `target = open + max(a, 0) · (reference + squeeze − open)` — through the reference
+    /// grasp's via posture where the finger has one (`[via]` in the grasp file: open → via for
+    /// a in (0, 0.5], via → reference + squeeze for a in (0.5, 1], as the scripted executor
+    /// closes; straight closings of the thumb run into large objects). a ≤ 0 the extended finger
     /// (every finger joint 0, the pre-grasp), a = +1 the reference grasp closed further by
     /// `squeeze_rad` on the flexion joints ([`HandLayout::is_flexion`], in their direction of
     /// closure) — the overshoot the position servos (kp 1 N·m/rad) turn into grip torque, as
@@ -49,13 +52,24 @@ pub enum ActionMap {
 }
 
 impl ActionMap {
-    /// The default `Delta`: slides 4 mm and hinges 0.02 rad per 10 ms control step (0.4 m/s,
-    /// 2 rad/s), leads 3 cm and 0.3 rad.
+    /// The default `Delta` of the wrist and the fingers: slides 4 mm and hinges 0.02 rad per
+    /// 10 ms control step (0.4 m/s, 2 rad/s), leads 3 cm and 0.3 rad.
     pub const DELTA: ActionMap = ActionMap::Delta {
         slide_step_m: 0.004,
         hinge_step_rad: 0.02,
         slide_lead_m: 0.03,
         hinge_lead_rad: 0.3,
+    };
+
+    /// The default `Delta` of the arm: slides as [`ActionMap::DELTA`], hinges 0.005 rad per
+    /// step and a 0.1 rad lead. Why smaller: the arm's hinges sit ~0.4 m from the palm, so
+    /// 0.02 rad moved the palm 8 mm per step, and exploration noise swung the hand into the
+    /// ball (measured: a 55 N hit of the little finger 0.8 s into an episode).
+    pub const ARM_DELTA: ActionMap = ActionMap::Delta {
+        slide_step_m: 0.004,
+        hinge_step_rad: 0.005,
+        slide_lead_m: 0.03,
+        hinge_lead_rad: 0.1,
     };
 
     fn validate(&self, what: &str) -> Result<()> {
@@ -100,9 +114,10 @@ struct JointMap {
     slide: bool,
     lo: f32,
     hi: f32,
-    /// Closure: open and closed (reference + squeeze) targets.
+    /// Closure: open and closed (reference + squeeze) targets, and the via on the way.
     open: f32,
     closed: f32,
+    via: Option<f32>,
 }
 
 /// Turns agents' actions into the 30 joint commands; holds the integrated targets of `Delta`
@@ -118,13 +133,15 @@ pub struct Commander {
 impl Commander {
     /// A commander for the action slots `parts` (their joints in [`HandLayout::joints`] order,
     /// concatenated), each part with its map (`map_of`). `reference` gives the reference grasp
-    /// angle of a DoF for [`ActionMap::Closure`] (`None`: 0).
+    /// angle of a DoF for [`ActionMap::Closure`] (`None`: 0), `via` its via angle (`None`:
+    /// closes straight).
     pub fn new(
         model: &RobotModel,
         hand: &HandLayout,
         parts: &[Part],
         map_of: impl Fn(Part, usize) -> ActionMap,
         reference: impl Fn(usize) -> Option<f64>,
+        via: impl Fn(usize) -> Option<f64>,
     ) -> Result<Self> {
         let limits = model.dof_limits();
         let mut slots = Vec::new();
@@ -149,6 +166,7 @@ impl Commander {
                     hi,
                     open: 0.0f32.clamp(lo, hi),
                     closed,
+                    via: via(j.0).map(|v| (v as f32).clamp(lo, hi)),
                 });
             }
         }
@@ -190,10 +208,16 @@ impl Commander {
                 continue;
             }
             let a = a.clamp(-1.0, 1.0);
-            let u = 0.5 * (a + 1.0);
             commands[s.dof] = match s.map {
-                ActionMap::Absolute => s.lo + u * (s.hi - s.lo),
-                ActionMap::Closure { .. } => s.open + a.max(0.0) * (s.closed - s.open),
+                ActionMap::Absolute => s.lo + 0.5 * (a + 1.0) * (s.hi - s.lo),
+                ActionMap::Closure { .. } => {
+                    let u = a.max(0.0);
+                    match s.via {
+                        None => s.open + u * (s.closed - s.open),
+                        Some(v) if u <= 0.5 => s.open + 2.0 * u * (v - s.open),
+                        Some(v) => v + (2.0 * u - 1.0) * (s.closed - v),
+                    }
+                }
                 ActionMap::Fixed => self.state[s.dof],
                 ActionMap::Delta {
                     slide_step_m,

@@ -45,12 +45,15 @@ pub struct ApproachConfig {
     pub alpha2: f64,
     /// β: weight of each fingertip's distance to its pre-grasp position (1/m) [1].
     pub beta: f64,
-    /// On success, the reward of the success step is added once more per step left to the
-    /// limit: what staying at the pre-grasp until the limit would have earned [true]. Without
-    /// it, Eq. 1–2 with termination at `T_t > 30` pay more for reaching `T_t = 30` and then
-    /// leaving the 2 cm ball (T_t keeps its value outside it) than for succeeding.
+    /// On success, the reward of the success step is added once more, discounted, for every
+    /// step left to the limit: what staying at the pre-grasp until the limit would have
+    /// earned [true]. Without it, Eq. 1–2 with termination at `T_t > 30` pay more for
+    /// reaching `T_t = 30` and then leaving the 2 cm ball (T_t keeps its value outside it)
+    /// than for succeeding.
     pub terminal_value: bool,
-    /// The arm's three slides [`ActionMap::DELTA`].
+    /// γ of the terminal value [0.995: NPG's discount].
+    pub terminal_gamma: f64,
+    /// The arm's three slides [`ActionMap::ARM_DELTA`].
     pub arm_translation: ActionMap,
     /// The arm's three rotation joints [`ActionMap::Fixed`: paper, translation only].
     pub arm_rotation: ActionMap,
@@ -75,7 +78,8 @@ impl Default for ApproachConfig {
             alpha2: 0.05,
             beta: 1.0,
             terminal_value: true,
-            arm_translation: ActionMap::DELTA,
+            terminal_gamma: 0.995,
+            arm_translation: ActionMap::ARM_DELTA,
             arm_rotation: ActionMap::Fixed,
             wrist: ActionMap::DELTA,
             fingers: ActionMap::DELTA,
@@ -107,6 +111,7 @@ impl ApproachConfig {
             ("alpha1", self.alpha1),
             ("alpha2", self.alpha2),
             ("beta", self.beta),
+            ("terminal_gamma", self.terminal_gamma),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(bad(f, v, "must be finite and >= 0"));
@@ -228,7 +233,7 @@ pub fn approach_commander(
     hand: &HandLayout,
     cfg: &ApproachConfig,
 ) -> Result<Commander> {
-    Commander::new(model, hand, &Part::ALL, |p, k| cfg.map(p, k), |_| None)
+    Commander::new(model, hand, &Part::ALL, |p, k| cfg.map(p, k), |_| None, |_| None)
 }
 
 /// An observation buffer of the wrong length, as vt-marl's error.
@@ -303,7 +308,11 @@ impl<S: Simulator> Env for ApproachEnv<S> {
         let mut reward = approach_reward(&self.cfg, d_palm as f64, tt, &d_tips);
         let terminated = self.counter.succeeded(&self.cfg);
         if terminated && self.cfg.terminal_value {
-            reward += reward * (self.cfg.max_steps - self.t) as f64;
+            reward += reward
+                * crate::grasp_env::terminal_factor(
+                    self.cfg.terminal_gamma,
+                    self.cfg.max_steps.saturating_sub(self.t),
+                );
         }
         let truncated = !terminated && self.t >= self.cfg.max_steps;
         self.live = !(terminated || truncated);

@@ -64,17 +64,21 @@ pub struct GraspConfig {
     pub alpha6: f64,
     /// α7 of `R_l` [0.1].
     pub alpha7: f64,
-    /// On termination each agent's reward of the terminal step is added once more per step
-    /// left to the limit, as if the terminal state lasted until the limit [true]: a bonus on a
-    /// stable grasp, a penalty when the object is knocked away. Without it the terminations
-    /// pay for the wrong thing: ending positive rewards early is avoided (the stable grasp),
-    /// ending negative ones early is sought (measured: after 15 k steps every training episode
-    /// ended with the ball knocked off the table).
+    /// On termination each agent's reward of the terminal step `r` is added once more,
+    /// discounted, for every step left to the limit — `r·(γ + … + γ^left)`, the value of the
+    /// terminal state if it lasted until the limit [true]: a bonus on a stable grasp, a
+    /// penalty when the object is knocked away. Without it the terminations pay for the wrong
+    /// thing: ending positive rewards early is avoided (the stable grasp), ending negative
+    /// ones early is sought (measured: after 15 k steps every training episode ended with the
+    /// ball knocked off the table). Discounted rather than summed: an undiscounted sum put
+    /// ±300 spikes among rewards of ±1 and the critics chased them.
     pub terminal_value: bool,
+    /// γ of the terminal value [0.98: the grasp learner's discount].
+    pub terminal_gamma: f64,
     /// The episode terminates (failure) when the object's centre of mass has moved this far
     /// horizontally from where it rested (m) [0.12: knocked away].
     pub knocked_away_m: f64,
-    /// The arm's six joints [`ActionMap::DELTA`].
+    /// The arm's six joints [`ActionMap::ARM_DELTA`].
     pub arm: ActionMap,
     /// The wrist [`ActionMap::DELTA`].
     pub wrist: ActionMap,
@@ -103,8 +107,9 @@ impl Default for GraspConfig {
             alpha6: 12.0,
             alpha7: 0.1,
             terminal_value: true,
+            terminal_gamma: 0.98,
             knocked_away_m: 0.12,
-            arm: ActionMap::DELTA,
+            arm: ActionMap::ARM_DELTA,
             wrist: ActionMap::DELTA,
             fingers: ActionMap::Closure { squeeze_rad: 0.5 },
             scales: ObsScales::default(),
@@ -135,6 +140,7 @@ impl GraspConfig {
             ("alpha6", self.alpha6),
             ("alpha7", self.alpha7),
             ("knocked_away_m", self.knocked_away_m),
+            ("terminal_gamma", self.terminal_gamma),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(TaskError::Invalid {
@@ -176,6 +182,14 @@ impl GraspConfig {
     }
 }
 
+/// `γ + γ² + … + γ^left`: how many more times a terminal reward is counted.
+pub fn terminal_factor(gamma: f64, left: usize) -> f64 {
+    if gamma >= 1.0 {
+        return left as f64;
+    }
+    gamma * (1.0 - gamma.powi(left as i32)) / (1.0 - gamma)
+}
+
 /// How a grasp episode ended (for metrics).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -192,7 +206,9 @@ pub enum GraspOutcome {
     Fault(Failure),
 }
 
-/// The 7 agents' action slots, in [`Part::ALL`] order.
+/// The 7 agents' action slots, in [`Part::ALL`] order. A finger that has a via posture in
+/// the grasp file closes through it (its joints the file does not list pass their straight
+/// midpoint, as in the scripted executor).
 pub fn grasp_commander(
     model: &RobotModel,
     hand: &HandLayout,
@@ -200,12 +216,24 @@ pub fn grasp_commander(
     cfg: &GraspConfig,
 ) -> Result<Commander> {
     let names: Vec<String> = model.dof_names().iter().map(|s| s.to_string()).collect();
+    let via_of = |dof: usize| grasp.via.iter().find(|(n, _)| *n == names[dof]).map(|v| v.1);
+    let mut via: Vec<Option<f64>> = vec![None; model.num_dofs()];
+    for p in Part::FINGERS {
+        let joints = hand.joints(p);
+        if joints.iter().any(|j| via_of(j.0).is_some()) {
+            for j in joints {
+                let r = grasp.joint(&names[j.0]).unwrap_or(0.0);
+                via[j.0] = Some(via_of(j.0).unwrap_or(0.5 * r));
+            }
+        }
+    }
     Commander::new(
         model,
         hand,
         &Part::ALL,
         |p, _| cfg.map(p),
         |dof| grasp.joint(&names[dof]),
+        |dof| via[dof],
     )
 }
 
@@ -464,9 +492,9 @@ impl<S: Simulator> ParallelEnv for GraspEnv<S> {
             self.outcome = GraspOutcome::KnockedAway;
         }
         if terminated && self.cfg.terminal_value {
-            let left = (self.cfg.max_steps.saturating_sub(self.t)) as f32;
+            let k = terminal_factor(self.cfg.terminal_gamma, self.cfg.max_steps.saturating_sub(self.t));
             for r in rewards.iter_mut() {
-                *r += *r * left;
+                *r += *r * k as f32;
             }
         }
         let truncated = !terminated && self.t >= self.cfg.max_steps;

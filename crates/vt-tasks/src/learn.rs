@@ -30,12 +30,16 @@ pub struct Exploration {
     pub std_end: f32,
     /// Env steps over which σ decays linearly [the whole budget when 0].
     pub decay_steps: u64,
-    /// Step-to-step correlation ρ of the noise, an AR(1) process `x ← ρ·x + √(1−ρ²)·σ·z`
-    /// with stationary σ [0.9: ~10 control steps, 0.1 s]. Why not i.i.d. (ρ = 0): a finger's
-    /// position servo barely moves in one 10 ms step, so independent noise made the fingers
-    /// flicker — too little closure to be rewarded, enough to knock the ball away (64 % of
-    /// the first 50 episodes).
+    /// Step-to-step correlation ρ of the fingers' noise, an AR(1) process
+    /// `x ← ρ·x + √(1−ρ²)·σ·z` with stationary σ [0.9: ~10 control steps, 0.1 s]. Why not
+    /// i.i.d.: a finger's position servo barely moves in one 10 ms step, so independent noise
+    /// made the fingers flicker — too little closure to be rewarded, enough to disturb the
+    /// ball.
     pub correlation: f32,
+    /// The same for the arm and the wrist [0: i.i.d.]. Their `Delta` map integrates the
+    /// action, so correlated noise random-walks the hand (σ 0.3, ρ 0.9: ~4 cm in 50 steps,
+    /// against ~8 mm i.i.d.).
+    pub arm_correlation: f32,
 }
 
 impl Default for Exploration {
@@ -45,6 +49,7 @@ impl Default for Exploration {
             std_end: 0.05,
             decay_steps: 0,
             correlation: 0.9,
+            arm_correlation: 0.0,
         }
     }
 }
@@ -91,7 +96,7 @@ pub fn play_episode<S: Simulator>(
     actors: &mut [Box<dyn Network>],
     seed: u64,
     std: f32,
-    correlation: f32,
+    explore: &Exploration,
     log: &mut EpisodeLog,
 ) -> Result<()> {
     let spec = env.spec().clone();
@@ -102,8 +107,18 @@ pub fn play_episode<S: Simulator>(
     let mut rew = vec![0.0f32; n];
     let mut state = vec![0.0f32; sd];
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x6e6f697365);
-    let rho = correlation.clamp(0.0, 0.999);
-    let kick = (1.0 - rho * rho).sqrt();
+    // Per agent: (ρ, √(1−ρ²)); agents 0 and 1 are the arm and the wrist.
+    let ar: Vec<(f32, f32)> = (0..n)
+        .map(|i| {
+            let rho = if i < 2 {
+                explore.arm_correlation
+            } else {
+                explore.correlation
+            }
+            .clamp(0.0, 0.999);
+            (rho, (1.0 - rho * rho).sqrt())
+        })
+        .collect();
     // The noise starts from its stationary distribution.
     let mut noise: Vec<Vec<f32>> = acts
         .iter()
@@ -137,6 +152,7 @@ pub fn play_episode<S: Simulator>(
     loop {
         for i in 0..n {
             actors[i].act(&obs[i], &mut acts[i])?;
+            let (rho, kick) = ar[i];
             for (a, x) in acts[i].iter_mut().zip(noise[i].iter_mut()) {
                 let z: f32 = StandardNormal.sample(&mut rng);
                 *x = rho * *x + kick * std * z;
@@ -217,7 +233,7 @@ pub fn play_round<S: Simulator>(
     learner: &Maddpg,
     seeds: &[u64],
     std: f32,
-    correlation: f32,
+    explore: &Exploration,
     logs: &mut [EpisodeLog],
 ) -> Result<()> {
     let n = learner_agents(learner);
@@ -227,7 +243,7 @@ pub fn play_round<S: Simulator>(
         .try_for_each(|((env, log), &seed)| {
             let mut actors: Vec<Box<dyn Network>> =
                 (0..n).map(|i| learner.actor(i).box_clone()).collect();
-            play_episode(env, &mut actors, seed, std, correlation, log)
+            play_episode(env, &mut actors, seed, std, explore, log)
         })
 }
 

@@ -134,7 +134,12 @@ pub struct GraspTraining {
     /// Env copies played in parallel per round (one world per thread) [2: the machine's
     /// cores].
     pub envs: usize,
-    /// MADDPG [see [`GraspTraining::default`]].
+    /// MADDPG [γ 0.98 (a ~0.5 s horizon: close, then lift), τ 0.01 (openai/maddpg),
+    /// critic lr 1e-3 and actor lr 3e-4 with actor updates every 2 critic updates (TD3's
+    /// delay: with both at 1e-3 and no delay the actors followed untrained critics and
+    /// knocked the ball away in 35 of the first 40 episodes after learning began), batch 256,
+    /// replay = the budget, learning after 5 000 steps, an update round every 8 env steps
+    /// (what the update cost allows: see `vt-magic bench-train`), gradient-norm clip 1].
     pub maddpg: MaddpgConfig,
     /// Exploration noise [`Exploration::default`].
     pub exploration: Exploration,
@@ -163,8 +168,9 @@ impl Default for GraspTraining {
             maddpg: MaddpgConfig {
                 gamma: 0.98,
                 tau: 0.01,
-                actor_lr: 1e-3,
+                actor_lr: 3e-4,
                 critic_lr: 1e-3,
+                policy_delay: 2,
                 batch_size: 256,
                 buffer_capacity: 150_000,
                 learning_starts: 5_000,
@@ -251,21 +257,34 @@ impl TrainConfig {
         Ok(())
     }
 
-    /// Reads `config.toml`-style TOML (unset fields take their defaults); errors name the
-    /// file and the field.
+    /// Reads `config.toml`-style TOML over the defaults: a field the file does not set keeps
+    /// [`TrainConfig::default`]'s value, also inside a table it sets in part (plain serde
+    /// defaults would reset a partly given `[grasp_training.maddpg]` to vt-marl's openai/maddpg
+    /// defaults instead of this task's). Errors name the file and the field.
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|source| TaskError::Io {
             path: path.to_owned(),
             source,
         })?;
-        let cfg: TrainConfig = toml::from_str(&text).map_err(|e| TaskError::Config {
+        let bad = |element: String, message: String| TaskError::Config {
             path: path.to_owned(),
-            element: e
-                .span()
-                .map(|s| format!("bytes {}..{}", s.start, s.end))
-                .unwrap_or_else(|| "document".into()),
-            message: e.message().to_string(),
+            element,
+            message,
+        };
+        let user: toml::Table = toml::from_str(&text).map_err(|e| {
+            bad(
+                e.span()
+                    .map(|s| format!("bytes {}..{}", s.start, s.end))
+                    .unwrap_or_else(|| "document".into()),
+                e.message().to_string(),
+            )
         })?;
+        let mut merged = toml::Table::try_from(TrainConfig::default())
+            .map_err(|e| bad("defaults".into(), e.to_string()))?;
+        merge_toml(&mut merged, user);
+        let cfg: TrainConfig = toml::Value::Table(merged)
+            .try_into()
+            .map_err(|e: toml::de::Error| bad("field".into(), e.message().to_string()))?;
         cfg.validate()?;
         Ok(cfg)
     }
@@ -273,6 +292,23 @@ impl TrainConfig {
     /// As TOML.
     pub fn to_toml(&self) -> String {
         toml::to_string_pretty(self).unwrap_or_else(|e| format!("# not serialisable: {e}\n"))
+    }
+}
+
+/// Deep-merges `over` into `base`: tables merge key by key, anything else replaces; a table
+/// whose `kind` (the tag of an enum such as [`FingerNet`]) differs replaces the default's.
+fn merge_toml(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o))
+                if o.get("kind").is_none_or(|kind| b.get("kind") == Some(kind)) =>
+            {
+                merge_toml(b, o)
+            }
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
     }
 }
 
@@ -804,7 +840,7 @@ fn train_grasp(
         let seeds: Vec<u64> = (0..n as u64).map(|k| train_seed(cfg.seed, k0 + k)).collect();
         let std = g.exploration.std(learner.env_steps(), g.env_steps);
         let t = std::time::Instant::now();
-        play_round(&mut envs, &learner, &seeds, std, g.exploration.correlation, &mut logs)?;
+        play_round(&mut envs, &learner, &seeds, std, &g.exploration, &mut logs)?;
         rollout_s += t.elapsed().as_secs_f64();
         let t = std::time::Instant::now();
         for l in &logs {

@@ -1,0 +1,359 @@
+//! The learned pipeline (issue 10): the two environments pass vt-marl's API checkers, the
+//! rewards equal hand-computed values, tactile activation happens exactly at the first
+//! hand–object contact, training is deterministic and resumes bit for bit, and bad inputs are
+//! typed errors. Every run here is tiny (seconds); real training is `vt-magic train`.
+
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use vt_marl::{check_env, check_parallel_env, ParallelEnv};
+use vt_sim::{Body, Contact, LinkId, ObjectId, RapierSim};
+use vt_tasks::eval::EvalConfig;
+use vt_tasks::grasp::ReferenceGrasp;
+use vt_tasks::observe::Tactile;
+use vt_tasks::train::{train, FingerNet, Progress, TrainConfig};
+use vt_tasks::*;
+
+fn ball() -> (GraspScene, ReferenceGrasp, EvalConfig) {
+    let scene = GraspScene::new(&SceneConfig::default(), "ball", None).unwrap();
+    let grasp = ReferenceGrasp::load(grasp_path("ball")).unwrap();
+    let eval = eval_config_for(&scene, &EvalConfig::default());
+    (scene, grasp, eval)
+}
+
+/// An approach actor that writes a fixed action (0 = hold still).
+struct Constant(f32);
+
+impl Actor for Constant {
+    fn act(&mut self, _obs: &[f32], action: &mut [f32]) -> vt_tasks::Result<()> {
+        action.fill(self.0);
+        Ok(())
+    }
+}
+
+/// A tiny but complete run: 2 NPG iterations of 4 trajectories, ~600 grasp-phase steps.
+fn tiny() -> TrainConfig {
+    let mut c = TrainConfig::default();
+    c.approach.max_steps = 40;
+    c.approach_training.iterations = 2;
+    c.approach_training.npg.num_traj = 4;
+    c.approach_training.select_every = 1;
+    c.approach_training.select_seeds = 2;
+    c.grasp.max_steps = 60;
+    let g = &mut c.grasp_training;
+    g.env_steps = 600;
+    g.checkpoint_every = 200;
+    g.log_every = 100;
+    g.eval_every = 0;
+    g.maddpg.batch_size = 32;
+    g.maddpg.learning_starts = 100;
+    g.maddpg.update_every = 4;
+    g.maddpg.buffer_capacity = 1000;
+    g.critic_hidden = vec![32];
+    g.actor_hidden = vec![16];
+    if let FingerNet::Fusion(f) = &mut g.fingers {
+        f.d_model = 8;
+        f.ffn_hidden = 8;
+    }
+    c
+}
+
+#[test]
+fn approach_env_passes_check_env() {
+    let (scene, grasp, _) = ball();
+    let cfg = ApproachConfig {
+        max_steps: 20,
+        ..Default::default()
+    };
+    let sim = RapierSim::new(scene.spec.clone()).unwrap();
+    let mut env = ApproachEnv::new(sim, &scene.hand, &grasp, cfg).unwrap();
+    let r = check_env(&mut env, 1234, 40).unwrap();
+    assert!(r.episodes >= 2 && r.steps >= 40, "{r:?}");
+}
+
+#[test]
+fn grasp_env_passes_check_parallel_env() {
+    let (scene, grasp, eval) = ball();
+    let cfg = GraspConfig {
+        max_steps: 20,
+        ..Default::default()
+    };
+    let acfg = ApproachConfig {
+        max_steps: 5,
+        ..Default::default()
+    };
+    let sim = RapierSim::new(scene.spec.clone()).unwrap();
+    let mut env = GraspEnv::new(
+        sim,
+        &scene.hand,
+        &grasp,
+        eval.probe(),
+        acfg,
+        Box::new(Constant(0.0)),
+        cfg,
+    )
+    .unwrap();
+    let spec = env.spec().clone();
+    assert_eq!(spec.agents.len(), 7);
+    let dims: Vec<usize> = spec.agents.iter().map(|a| a.action_space.dim()).collect();
+    assert_eq!(dims, [6, 2, 5, 4, 4, 4, 5], "the paper's action counts");
+    let r = check_parallel_env(&mut env, 99, 40).unwrap();
+    assert!(r.episodes >= 2, "{r:?}");
+}
+
+#[test]
+fn rewards_match_hand_computed_values() {
+    let a = ApproachConfig::default();
+    // Eq. 1-4: −α1·d + α2·T_t − β·Σd_i with α1 10, α2 0.05, β 1.
+    let r = approach_reward(&a, 0.1, 4, &[0.01, 0.02, 0.0, 0.0, 0.03]);
+    assert!((r - (-1.0 + 0.2 - 0.06)).abs() < 1e-6, "{r}");
+    let mut c = PregraspCounter::default();
+    assert_eq!(c.count(&a, 0.03), 0, "outside 2 cm: T_t unchanged (Eq. 2)");
+    assert_eq!(c.count(&a, 0.02), 1);
+    assert_eq!(c.count(&a, 0.5), 1);
+    assert!(!c.succeeded(&a));
+    let g = GraspConfig::default();
+    // Eq. 5: β_f (1 − min(d, d0)/d0)², d0 = 4 cm.
+    assert!((g.finger_reward(0.0) - 1.0).abs() < 1e-12);
+    assert!((g.finger_reward(0.02) - 0.25).abs() < 1e-12);
+    assert_eq!(g.finger_reward(0.04), 0.0);
+    assert_eq!(g.finger_reward(0.5), 0.0);
+    assert!(g.finger_reward(0.01) > g.finger_reward(0.011), "closer is better");
+    // Eq. 7: −α5 h² + α6 h + α7 = −50·0.01 + 12·0.1 + 0.1 at h = 0.1.
+    assert!((g.lift_reward(0.1) - 0.8).abs() < 1e-12);
+    assert!(g.lift_reward(0.12) > g.lift_reward(0.1) && g.lift_reward(0.12) > g.lift_reward(0.14));
+    // Eq. 6: −α3 (d + w·rot) + R_l.
+    let r = g.arm_reward(0.02, 0.2, 0.0);
+    assert!((r - (-10.0 * (0.02 + 0.05 * 0.2) + 0.1)).abs() < 1e-12, "{r}");
+}
+
+fn contact(link: LinkId, other: Body, f: f32) -> Contact {
+    Contact {
+        link,
+        other,
+        normal_force: f,
+        point: nalgebra::Point3::origin(),
+        normal: nalgebra::Vector3::z(),
+        penetration: 0.0,
+    }
+}
+
+#[test]
+fn tactile_activates_exactly_at_the_first_object_contact() {
+    let (scene, _, _) = ball();
+    let model = &scene.spec.robot;
+    let hand = &scene.hand;
+    let mut t = Tactile::new(model, hand).unwrap();
+    let n = model.num_dofs();
+    let mut ep = HandEpisode::new(hand, n, 5, ObjectProbe::default());
+    t.reset(0);
+    let index = hand.fingers[1].links[0];
+    // The table is felt by the sensor but does not activate the tactile stream.
+    ep.obs.contacts = vec![contact(index, Body::Table, 3.0)];
+    ep.obs.q.fill(0.1);
+    t.update(&ep.obs).unwrap();
+    assert!(!t.active);
+    assert_eq!(t.finger(1), [0.0; 4], "zero until activation");
+    // First object contact: activated, the hand's configuration recorded.
+    ep.obs.contacts = vec![contact(index, Body::Object(ObjectId(0)), 2.0)];
+    ep.obs.q.fill(0.2);
+    ep.obs.time = 1.25;
+    t.update(&ep.obs).unwrap();
+    assert!(t.active);
+    assert_eq!(t.activation_time, 1.25);
+    assert!(t.activation_q.iter().all(|&q| q == 0.2));
+    assert_eq!(t.finger(1), [2.0, 0.0, 0.0, 2.0], "distal, middle, proximal, sum");
+    // Losing contact keeps it active; the readings follow the contacts.
+    ep.obs.contacts.clear();
+    ep.obs.q.fill(0.3);
+    t.update(&ep.obs).unwrap();
+    assert!(t.active && t.activation_q[0] == 0.2);
+    assert_eq!(t.finger(1), [0.0; 4]);
+    t.reset(1);
+    assert!(!t.active && t.activation_q.is_empty());
+}
+
+#[test]
+fn grasp_env_gate_flips_on_the_step_the_hand_first_touches_the_ball() {
+    let (scene, grasp, eval) = ball();
+    let sim = RapierSim::new(scene.spec.clone()).unwrap();
+    // No approach: the hand starts above the ball; descending with open fingers, the palm
+    // and thumb reach it.
+    let mut env = GraspEnv::new(
+        sim,
+        &scene.hand,
+        &grasp,
+        eval.probe(),
+        ApproachConfig {
+            max_steps: 1,
+            ..Default::default()
+        },
+        Box::new(Constant(0.0)),
+        GraspConfig::default(),
+    )
+    .unwrap();
+    let spec = env.spec().clone();
+    let mut obs = vt_marl::obs_buffers(&spec);
+    let mut acts = vt_marl::action_buffers(&spec);
+    let mut rew = vec![0.0; 7];
+    env.reset(Some(1 << 33), &mut obs).unwrap();
+    let mut touched_at = None;
+    for t in 0..200 {
+        for a in acts.iter_mut() {
+            a.fill(0.0);
+        }
+        acts[0][1] = -1.0; // the lift slide down
+        let s = env.step(&acts, &mut obs, &mut rew).unwrap();
+        let touching = env.episode().obs.touching_object();
+        let gate = obs[3][obs[3].len() - 1];
+        match touched_at {
+            None if touching => {
+                touched_at = Some(t);
+                assert_eq!(gate, 1.0, "activated on the first contact's step");
+            }
+            None => assert_eq!(gate, 0.0, "step {t}: no contact yet"),
+            Some(_) => assert_eq!(gate, 1.0, "stays activated"),
+        }
+        if s.done() {
+            break;
+        }
+    }
+    assert!(touched_at.is_some(), "the descending hand touches the ball");
+}
+
+fn read(p: &Path) -> Vec<u8> {
+    std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// metrics.csv without its wall-time column.
+fn metrics_without_wall(dir: &Path) -> Vec<String> {
+    std::fs::read_to_string(dir.join("metrics.csv"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let mut c: Vec<&str> = l.split(',').collect();
+            c.remove(1);
+            c.join(",")
+        })
+        .collect()
+}
+
+#[test]
+fn training_is_deterministic_and_resumes_bit_for_bit() {
+    let cfg = tiny();
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b, c) = (
+        tmp.path().join("a"),
+        tmp.path().join("b"),
+        tmp.path().join("c"),
+    );
+    let never = AtomicBool::new(false);
+    let ra = train(&a, &cfg, false, &never, &mut |_| {}).unwrap();
+    assert!(ra.env_steps >= 600 && !ra.interrupted);
+    let rb = train(&b, &cfg, false, &never, &mut |_| {}).unwrap();
+    assert_eq!(ra.env_steps, rb.env_steps);
+    assert_eq!(read(&a.join("policy.safetensors")), read(&b.join("policy.safetensors")));
+    assert_eq!(metrics_without_wall(&a), metrics_without_wall(&b));
+    // Interrupted after ~300 steps (Ctrl-C is seen at the next round), then resumed.
+    let stop = AtomicBool::new(false);
+    let rc = train(&c, &cfg, false, &stop, &mut |p| {
+        if let Progress::Grasp { env_steps, .. } = p {
+            if env_steps >= 300 {
+                stop.store(true, Ordering::SeqCst);
+            }
+        }
+    })
+    .unwrap();
+    assert!(rc.interrupted && rc.env_steps < 600, "{rc:?}");
+    let never = AtomicBool::new(false);
+    let rc2 = train(&c, &cfg, true, &never, &mut |_| {}).unwrap();
+    assert_eq!(rc2.env_steps, ra.env_steps);
+    assert_eq!(
+        read(&a.join("policy.safetensors")),
+        read(&c.join("policy.safetensors")),
+        "the resumed run's actors equal the uninterrupted run's"
+    );
+    assert_eq!(
+        read(&a.join("grasp.safetensors")),
+        read(&c.join("grasp.safetensors")),
+        "and so do the learner, its replay and its generators"
+    );
+}
+
+#[test]
+fn bad_inputs_are_typed_errors_naming_the_file_and_field() {
+    let tmp = tempfile::tempdir().unwrap();
+    let p = tmp.path().join("bad.toml");
+    std::fs::write(&p, "[grasp_training]\nenvz = 2\n").unwrap();
+    let e = TrainConfig::load(&p).unwrap_err().to_string();
+    assert!(e.contains("bad.toml") && e.contains("envz"), "{e}");
+    std::fs::write(&p, "[grasp_training]\nenvs = 0\n").unwrap();
+    let e = TrainConfig::load(&p).unwrap_err().to_string();
+    assert!(e.contains("grasp_training.envs"), "{e}");
+    std::fs::write(&p, "[grasp]\nfinger_d0_m = -1.0\n").unwrap();
+    let e = TrainConfig::load(&p).unwrap_err().to_string();
+    assert!(e.contains("grasp.finger_d0_m"), "{e}");
+    // A partial nested table keeps the task's defaults for the fields it does not set.
+    std::fs::write(&p, "[grasp_training.maddpg]\nbatch_size = 64\n").unwrap();
+    let c = TrainConfig::load(&p).unwrap();
+    assert_eq!(c.grasp_training.maddpg.batch_size, 64);
+    assert_eq!(
+        c.grasp_training.maddpg.buffer_capacity,
+        TrainConfig::default().grasp_training.maddpg.buffer_capacity
+    );
+    // An object without a reference grasp.
+    let obj = tmp.path().join("cube.toml");
+    std::fs::write(
+        &obj,
+        "name = \"cube_without_grasp\"\nmass = 0.1\nfriction = 1.0\n[[parts]]\nshape = \"box\"\nsize = [0.05, 0.05, 0.05]\n",
+    )
+    .unwrap();
+    let cfg = TrainConfig {
+        object: obj.display().to_string(),
+        ..tiny()
+    };
+    let never = AtomicBool::new(false);
+    let e = train(&tmp.path().join("run"), &cfg, false, &never, &mut |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("cube_without_grasp") && e.contains("grasps synth"), "{e}");
+    // A run directory is not overwritten, and --resume needs the same config.
+    let dir = tmp.path().join("run2");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("config.toml"), tiny().to_toml()).unwrap();
+    let e = train(&dir, &tiny(), false, &never, &mut |_| {}).unwrap_err().to_string();
+    assert!(e.contains("already holds a run"), "{e}");
+    let other = TrainConfig {
+        seed: 9,
+        ..tiny()
+    };
+    let e = train(&dir, &other, true, &never, &mut |_| {}).unwrap_err().to_string();
+    assert!(e.contains("config.toml") && e.contains("differs"), "{e}");
+}
+
+#[test]
+fn a_policy_file_of_another_shape_is_a_typed_error_naming_the_tensor() {
+    let cfg = tiny();
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("run");
+    let never = AtomicBool::new(false);
+    train(&dir, &cfg, false, &never, &mut |_| {}).unwrap();
+    // Same run, but the config now asks for wider arm actors: the file no longer fits.
+    let mut other = cfg.clone();
+    other.grasp_training.actor_hidden = vec![24];
+    std::fs::write(dir.join("config.toml"), other.to_toml()).unwrap();
+    let e = match vt_tasks::train::load_run(&dir) {
+        Err(e) => e.to_string(),
+        Ok(_) => panic!("loaded a policy of another shape"),
+    };
+    assert!(e.contains("policy.safetensors") && e.contains("agent0"), "{e}");
+    // A truncated file.
+    let p = dir.join("policy.safetensors");
+    let bytes = read(&p);
+    std::fs::write(&p, &bytes[..bytes.len() / 2]).unwrap();
+    std::fs::write(dir.join("config.toml"), cfg.to_toml()).unwrap();
+    let e = match vt_tasks::train::load_run(&dir) {
+        Err(e) => e.to_string(),
+        Ok(_) => panic!("loaded a truncated policy"),
+    };
+    assert!(e.contains("policy.safetensors"), "{e}");
+}
