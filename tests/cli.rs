@@ -176,3 +176,101 @@ fn grasps_synth_writes_each_listed_object_and_names_a_bad_one() {
     );
     assert!(out.join("ball.toml").exists(), "what was written is kept");
 }
+
+/// Runs the binary in `dir` (so that `assets/grasps/` there is where grasps are written and read).
+fn vt_magic_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_vt-magic"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the binary runs")
+}
+
+#[test]
+fn a_users_mesh_and_object_urdf_go_through_synth_and_scripted_with_no_code() {
+    // The shipped example meshes, copied where a user keeps their own.
+    let dir = tempfile::tempdir().unwrap();
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/meshes");
+    let mine = dir.path().join("my_objects");
+    std::fs::create_dir_all(&mine).unwrap();
+    for f in ["cup.obj", "cup.urdf"] {
+        std::fs::copy(shipped.join(f), mine.join(f)).unwrap();
+    }
+    let cfg = write(
+        dir.path(),
+        "coarse.toml",
+        "yaw_steps = 1\npitches_deg = [0.0]\npalm_gaps = [0.0]\nxy_step = 0.03\n\
+         refine_iterations = 2\nrefine_seeds = 1\nthumb_via_samples = 0\n",
+    );
+    let cfg = cfg.to_str().unwrap();
+    // A bare mesh in millimetres would be 84 m across: one line that says so.
+    let err = one_line_error(&vt_magic_in(
+        dir.path(),
+        &[
+            "grasps",
+            "synth",
+            "--object",
+            "my_objects/cup.obj",
+            "--scale",
+            "1000",
+        ],
+    ));
+    assert!(
+        err.contains("cup.obj") && err.contains("--scale 0.001"),
+        "{err}"
+    );
+    let synth = |object: &str, extra: &[&str]| {
+        let mut a = vec![
+            "grasps",
+            "synth",
+            "--object",
+            object,
+            "--physics-trials",
+            "0",
+            "--config",
+            cfg,
+            "--json",
+        ];
+        a.extend_from_slice(extra);
+        json(&vt_magic_in(dir.path(), &a))
+    };
+    let v = synth("my_objects/cup.obj", &["--mass", "0.3"]);
+    assert_eq!(v["cup"]["force_closure"], true, "{v}");
+    let grasp = dir.path().join("assets/grasps/cup.toml");
+    assert_eq!(
+        vt_tasks::grasp::ReferenceGrasp::load(&grasp)
+            .unwrap()
+            .object,
+        "cup"
+    );
+    // The generated object file records the options and defaults, and reads back as the object.
+    let generated = dir.path().join("assets/grasps/cup.object.toml");
+    let text = std::fs::read_to_string(&generated).unwrap();
+    assert!(
+        text.contains("mass = 0.3") && text.contains("friction = 1.0"),
+        "{text}"
+    );
+    let spec = vt_sim::ObjectSpec::load(&generated).unwrap();
+    assert!((spec.mass() - 0.3).abs() < 1e-12);
+    // The scripted executor runs on the mesh as given, and on its generated file.
+    for object in ["my_objects/cup.obj", generated.to_str().unwrap()] {
+        let mut a = vec!["scripted", "--object", object, "--trials", "1", "--json"];
+        if object.ends_with(".obj") {
+            a.extend(["--mass", "0.3"]);
+        }
+        let v = json(&vt_magic_in(dir.path(), &a));
+        assert_eq!(v["objects"]["cup"]["trials"], 1, "{v}");
+    }
+    // PyBullet's object URDF: mass and friction from the file.
+    std::fs::remove_file(&grasp).unwrap();
+    let v = synth("my_objects/cup.urdf", &[]);
+    assert_eq!(v["cup"]["force_closure"], true, "{v}");
+    let spec = vt_sim::ObjectSpec::load(&generated).unwrap();
+    assert!((spec.mass() - 0.25).abs() < 1e-12 && spec.friction == 0.9);
+    // Options do not apply to a shipped object: one line.
+    let err = one_line_error(&vt_magic_in(
+        dir.path(),
+        &["scripted", "--object", "ball", "--mass", "1"],
+    ));
+    assert!(err.contains("--mass") && err.contains("ball"), "{err}");
+}

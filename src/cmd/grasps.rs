@@ -18,10 +18,14 @@ pub struct Args {
 pub enum Sub {
     /// Find one static reference grasp per object by search against its geometry.
     Synth {
-        /// Object name (assets/objects/<name>.toml), a TOML path, a comma-separated list of
-        /// them, or `all` (the paper's 8).
+        /// Object name (assets/objects/<name>.toml), a path to an object TOML, a mesh (.obj,
+        /// .stl) or an object URDF, a comma-separated list of them, or `all` (the paper's 8).
+        /// A mesh or URDF object's generated object file is written beside the grasps.
         #[arg(long)]
         object: String,
+        /// How a mesh or URDF object is made.
+        #[command(flatten)]
+        mesh: super::MeshArgs,
         /// Output directory.
         #[arg(long, default_value = "assets/grasps")]
         out_dir: PathBuf,
@@ -55,10 +59,13 @@ pub enum Sub {
     /// Measure grasp files again from their recorded contacts: force closure, ε, the lift
     /// capacity, and the total grip (normal) force that holding the object's weight takes.
     Check {
-        /// Object name (assets/objects/<name>.toml), a TOML path, a comma-separated list of
-        /// them, or `all` (the paper's 8).
+        /// Object name (assets/objects/<name>.toml), a path to an object TOML, a mesh or an
+        /// object URDF, a comma-separated list of them, or `all` (the paper's 8).
         #[arg(long)]
         object: String,
+        /// How a mesh or URDF object is made.
+        #[command(flatten)]
+        mesh: super::MeshArgs,
         /// Directory of the grasp files.
         #[arg(long, default_value = "assets/grasps")]
         dir: PathBuf,
@@ -73,11 +80,16 @@ pub enum Sub {
 }
 
 /// `grasps check`.
-fn check(object: String, dir: PathBuf, update: bool, json: bool) -> anyhow::Result<()> {
+fn check(
+    object: String,
+    mesh: &super::MeshArgs,
+    dir: PathBuf,
+    update: bool,
+    json: bool,
+) -> anyhow::Result<()> {
     let metric = SynthConfig::default().quality;
     let mut summary = serde_json::Map::new();
-    for name in super::object_names(&object) {
-        let spec = vt_sim::ObjectSpec::load(vt_tasks::object_path(&name))?;
+    for spec in super::resolve_objects(&object, mesh)? {
         let path = dir.join(format!("{}.toml", spec.name));
         let mut g = vt_tasks::grasp::ReferenceGrasp::load(&path)?;
         let r = g
@@ -164,8 +176,8 @@ struct SynthJob<'a> {
 }
 
 impl SynthJob<'_> {
-    /// Synthesises, checks and writes the grasp of the object `name` (as given: a name or a
-    /// TOML path) read as `spec`; returns its JSON summary.
+    /// Synthesises, checks and writes the grasp of the object `spec` (`name` as given on the
+    /// command line); returns its JSON summary.
     fn run(
         &self,
         name: &str,
@@ -180,7 +192,7 @@ impl SynthJob<'_> {
             let shake_cfg = vt_tasks::eval::ShakeConfig::default();
             let (mut g, check) = vt_tasks::select_by_physics(
                 &scene_cfg,
-                name,
+                spec,
                 candidates,
                 &seeds,
                 &vt_tasks::scripted::ScriptConfig::default(),
@@ -232,6 +244,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     match args.command {
         Sub::Synth {
             object,
+            mesh,
             out_dir,
             seed,
             json,
@@ -253,10 +266,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 ..defaults
             };
             // Every object is read before any work starts: a bad one fails fast.
-            let specs = objects
-                .iter()
-                .map(|name| Ok((name, vt_sim::ObjectSpec::load(vt_tasks::object_path(name))?)))
-                .collect::<anyhow::Result<Vec<_>>>()?;
+            let resolved = super::resolve_objects(&object, &mesh)?;
+            super::write_generated_objects(&resolved, &out_dir)?;
+            let specs: Vec<_> = objects.iter().zip(&resolved).collect();
             // Objects in parallel on rayon's pool (each search is single-threaded and
             // independent, so the files are the same as one at a time).
             let bar = indicatif::ProgressBar::with_draw_target(
@@ -300,9 +312,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         Sub::Check {
             object,
+            mesh,
             dir,
             update,
             json,
-        } => check(object, dir, update, json),
+        } => check(object, &mesh, dir, update, json),
     }
 }

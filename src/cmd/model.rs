@@ -17,6 +17,9 @@ pub struct Args {
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let model = vt_sim::load_urdf(&args.urdf).with_context(|| "invalid robot model".to_string())?;
+    for w in &model.warnings {
+        tracing::warn!("{w}");
+    }
     let names = model.dof_names();
     let frames: Vec<&str> = (0..model.links.len())
         .filter(|&i| model.is_pure_frame(vt_sim::LinkId(i)))
@@ -37,6 +40,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "frames": frames,
             "root": model.links[model.root.0].name,
             "total_mass_kg": mass,
+            "warnings": model.warnings,
         });
         println!("{out}");
     } else {

@@ -12,9 +12,13 @@ use vt_tasks::{grasp_path, GraspScene, SceneConfig};
 /// Arguments of `vt-magic render`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Object name (assets/objects/<name>.toml) or a TOML path.
+    /// Object name (assets/objects/<name>.toml), or a path to an object TOML, a mesh or an
+    /// object URDF (a generated object's file is written beside `--out`).
     #[arg(long)]
     pub object: String,
+    /// How a mesh or URDF object is made (give the same as to `grasps synth`).
+    #[command(flatten)]
+    pub mesh: super::MeshArgs,
     /// The PNG to write (atomically).
     #[arg(long)]
     pub out: PathBuf,
@@ -29,7 +33,11 @@ pub struct Args {
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let cfg = SceneConfig::default();
-    let scene = GraspScene::new(&cfg, &args.object, None)?;
+    let object = vt_tasks::resolve_object(&args.object, &args.mesh.options())?;
+    if let Some(dir) = args.out.parent() {
+        super::write_generated_objects(std::slice::from_ref(&object), dir)?;
+    }
+    let scene = GraspScene::for_object(&cfg, object, None)?;
     let grasp = ReferenceGrasp::load(grasp_path(&scene.object.name))?;
     let model = &scene.spec.robot;
     let table = scene.spec.table.clone();

@@ -9,9 +9,15 @@ use vt_tasks::scripted::ScriptConfig;
 /// Arguments shared by both commands.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Object name, a TOML path, or `all` (the paper's 8).
+    /// Object name, a path to an object TOML, a mesh (.obj, .stl) or an object URDF, a
+    /// comma-separated list of them, or `all` (the paper's 8). The grasp is
+    /// `assets/grasps/<name>.toml` (a mesh's or URDF's name is its file stem); a generated
+    /// object's file is written beside `--out`.
     #[arg(long, default_value = "all")]
     pub object: String,
+    /// How a mesh or URDF object is made (give the same as to `grasps synth`).
+    #[command(flatten)]
+    pub mesh: super::MeshArgs,
     /// Trials per object (trial k is seeded k).
     #[arg(long, default_value_t = 50)]
     pub trials: usize,
@@ -54,7 +60,10 @@ pub fn run(args: Args, with_tables: bool) -> anyhow::Result<()> {
     } else {
         args.shake
     };
-    let objs = super::object_names(&args.object);
+    let objects = super::resolve_objects(&args.object, &args.mesh)?;
+    if let Some(dir) = args.out.as_deref().and_then(|o| o.parent()) {
+        super::write_generated_objects(&objects, dir)?;
+    }
     let eval = EvalConfig {
         trials: args.trials,
         first_seed: args.first_seed,
@@ -66,17 +75,17 @@ pub fn run(args: Args, with_tables: bool) -> anyhow::Result<()> {
         ProgressStyle::with_template("{prefix:>14} [{bar:30}] {pos}/{len} trials {elapsed}")
             .unwrap_or_else(|_| ProgressStyle::default_bar())
             .progress_chars("=> ");
-    let bars: Vec<ProgressBar> = objs
+    let bars: Vec<ProgressBar> = objects
         .iter()
         .map(|o| {
             let b = mp.add(ProgressBar::new(args.trials as u64));
             b.set_style(style.clone());
-            b.set_prefix(o.clone());
+            b.set_prefix(o.name.clone());
             b
         })
         .collect();
     let report = vt_tasks::eval_scripted(
-        &objs,
+        &objects,
         &vt_tasks::SceneConfig::default(),
         &eval,
         &script,

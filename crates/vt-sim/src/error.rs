@@ -75,8 +75,8 @@ pub enum SimError {
         /// Upper limit (rad or m).
         upper: f64,
     },
-    /// A link's mass is zero, negative or not finite.
-    #[error("{path:?}: link `{link}` <inertial><mass>: mass {mass} kg is not positive")]
+    /// A link's mass is negative or not finite (0 is a massless link, see [`crate::load_urdf`]).
+    #[error("{path:?}: link `{link}` <inertial><mass>: mass {mass} kg is negative or not finite")]
     BadMass {
         /// The file.
         path: PathBuf,

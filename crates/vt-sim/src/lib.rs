@@ -33,6 +33,7 @@ pub use conformance::check_simulator;
 pub use dummy::ScriptedSim;
 pub use error::{Result, SimError};
 pub use ik::{solve_ik, IkOptions, IkSolution};
+pub use mesh::MeshIndex;
 pub use model::{
     joint_motion, Collision, Frame, Inertial, Joint, JointId, JointKind, Limits, Link, LinkId,
     RobotModel, Servo, Shape,

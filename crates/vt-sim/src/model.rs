@@ -4,6 +4,7 @@
 //! Conventions: SI units (m, kg, rad, N, N·m); every pose is "child in parent" (`parent_T_child`),
 //! as URDF's `<origin>`; a joint's axis is expressed in the joint (= child link) frame.
 
+use crate::mesh::MeshIndex;
 use nalgebra::{Isometry3, Matrix3, Point3, Unit, Vector3};
 use std::path::PathBuf;
 
@@ -75,18 +76,41 @@ pub enum Shape {
         length: f64,
     },
     /// A triangle mesh loaded from OBJ or STL; backends use its convex hull or a convex
-    /// decomposition.
+    /// decomposition. Build one with [`Shape::mesh`] (or load it, [`crate::ObjectSpec`],
+    /// [`crate::load_urdf`]).
     Mesh {
         /// Resolved path of the mesh file.
         path: PathBuf,
-        /// Vertices (m) after scaling.
+        /// Scale applied to the file's coordinates (per axis), as URDF's `<mesh scale>`.
+        scale: Vector3<f64>,
+        /// Vertices (m): the file's coordinates times `scale`.
         vertices: Vec<Point3<f64>>,
         /// Triangles (indices into `vertices`).
         triangles: Vec<[u32; 3]>,
+        /// Point queries (signed distance, inside) through a BVH; see [`MeshIndex`].
+        index: MeshIndex,
     },
 }
 
 impl Shape {
+    /// A mesh shape from vertices (m, shape frame; scale 1) and triangles, with its
+    /// [`MeshIndex`]; `path` names it (the file it came from). Errors when it has no triangles,
+    /// a vertex is not finite or an index is out of range.
+    pub fn mesh(
+        path: PathBuf,
+        vertices: Vec<Point3<f64>>,
+        triangles: Vec<[u32; 3]>,
+    ) -> crate::Result<Shape> {
+        crate::mesh::mesh_shape(path.clone(), Vector3::repeat(1.0), vertices, triangles).map_err(
+            |message| crate::SimError::BadMesh {
+                path: path.clone(),
+                element: "Shape::mesh".into(),
+                mesh: path,
+                message,
+            },
+        )
+    }
+
     /// Volume in m³ (meshes: volume of the closed triangle mesh, by the divergence theorem).
     pub fn volume(&self) -> f64 {
         use std::f64::consts::PI;
@@ -112,8 +136,18 @@ impl Shape {
         }
     }
 
-    /// Inertia tensor (kg·m²) about the shape's centre for a uniform solid of `mass` kg, in the
-    /// shape frame. Meshes use the inertia of their bounding box (an approximation, documented).
+    /// Centre of the shape's volume in its frame (m): the origin for primitives, the volume
+    /// centroid for a mesh (a mesh's frame is wherever its author put it).
+    pub fn centroid(&self) -> Point3<f64> {
+        match self {
+            Shape::Mesh { index, .. } => index.centroid(),
+            _ => Point3::origin(),
+        }
+    }
+
+    /// Inertia tensor (kg·m²) about [`Shape::centroid`] for a uniform solid of `mass` kg, in the
+    /// shape frame. Meshes: exact for a closed, consistently oriented mesh (parry's mass
+    /// properties), else the inertia of the bounding box.
     pub fn solid_inertia(&self, mass: f64) -> Matrix3<f64> {
         match self {
             Shape::Box { size } => box_inertia(mass, size),
@@ -125,15 +159,12 @@ impl Shape {
                 Matrix3::from_diagonal(&Vector3::new(ixx, ixx, 0.5 * mass * radius * radius))
             }
             Shape::Capsule { radius, length } => capsule_inertia(mass, *radius, *length),
-            Shape::Mesh { vertices, .. } => {
-                let (lo, hi) = bounds(vertices);
-                box_inertia(mass, &(hi - lo))
-            }
+            Shape::Mesh { index, .. } => index.solid_inertia(mass),
         }
     }
 }
 
-fn box_inertia(mass: f64, size: &Vector3<f64>) -> Matrix3<f64> {
+pub(crate) fn box_inertia(mass: f64, size: &Vector3<f64>) -> Matrix3<f64> {
     let (x2, y2, z2) = (size.x * size.x, size.y * size.y, size.z * size.z);
     Matrix3::from_diagonal(&Vector3::new(
         mass * (y2 + z2) / 12.0,
@@ -189,10 +220,15 @@ pub struct Collision {
 pub struct Link {
     /// Unique name.
     pub name: String,
-    /// Mass properties; `None` for a massless frame (e.g. a fingertip site).
+    /// Mass properties; `None` for a massless link (no `<inertial>`, or mass 0): a frame such as
+    /// a fingertip site, or a static root.
     pub inertial: Option<Inertial>,
     /// Collision elements.
     pub collisions: Vec<Collision>,
+    /// Coulomb friction of the link's surfaces from PyBullet's URDF extension
+    /// `<contact><lateral_friction value=".."/></contact>` (`None` when absent). Used when a
+    /// URDF describes an object; robots take their friction from the scene.
+    pub contact_friction: Option<f64>,
     /// Index into [`RobotModel::joints`] of the joint whose child this link is (`None` for the root).
     pub parent_joint: Option<usize>,
     /// Indices into [`RobotModel::joints`] of the joints whose parent this link is.
@@ -288,8 +324,12 @@ pub struct RobotModel {
     pub joints: Vec<Joint>,
     /// Movable joints in file order: `dofs[JointId.0]` is an index into `joints`.
     pub dofs: Vec<usize>,
-    /// The root link (no parent joint).
+    /// The root link (no parent joint). It is fixed to the world (a fixed base).
     pub root: LinkId,
+    /// What the loader accepted but the author may not have meant, one line each naming the
+    /// file, the element and its line (a joint that moves no mass, a joint whose range
+    /// defaulted to empty). Callers print them; see [`crate::load_urdf`].
+    pub warnings: Vec<String>,
 }
 
 impl RobotModel {

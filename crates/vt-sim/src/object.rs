@@ -132,6 +132,10 @@ pub struct ObjectSpec {
     pub restitution: f64,
     /// Where it was read from.
     pub source: PathBuf,
+    /// The document it was built from, name filled in and mesh paths made absolute: what
+    /// [`ObjectSpec::to_toml`] writes, so that a run or a generated object records the object
+    /// it used and reads back as the same object from anywhere.
+    pub file: ObjectFile,
 }
 
 impl ObjectSpec {
@@ -147,22 +151,37 @@ impl ObjectSpec {
 
     /// Parses TOML text; `source` names the file in errors and is the base for mesh paths.
     pub fn parse(text: &str, source: &Path) -> Result<Self> {
+        let file: ObjectFile = toml::from_str(text).map_err(|e| SimError::BadSpec {
+            path: source.to_owned(),
+            element: e.span().map_or("<toml>".into(), |s| {
+                format!(
+                    "line {}",
+                    text[..s.start.min(text.len())].lines().count().max(1)
+                )
+            }),
+            message: e.message().to_owned(),
+        })?;
+        Self::from_file(file, source)
+    }
+
+    /// The object file as TOML (see [`ObjectSpec::file`]); [`ObjectSpec::parse`] reads it back
+    /// as this object.
+    pub fn to_toml(&self) -> Result<String> {
+        toml::to_string_pretty(&self.file).map_err(|e| SimError::BadSpec {
+            path: self.source.clone(),
+            element: "<toml>".into(),
+            message: e.to_string(),
+        })
+    }
+
+    /// Validates an object document; `source` names it in errors and its folder is the base for
+    /// relative mesh paths.
+    pub fn from_file(mut file: ObjectFile, source: &Path) -> Result<Self> {
         let bad = |element: String, message: String| SimError::BadSpec {
             path: source.to_owned(),
             element,
             message,
         };
-        let file: ObjectFile = toml::from_str(text).map_err(|e| {
-            bad(
-                e.span().map_or("<toml>".into(), |s| {
-                    format!(
-                        "line {}",
-                        text[..s.start.min(text.len())].lines().count().max(1)
-                    )
-                }),
-                e.message().to_owned(),
-            )
-        })?;
         let name = file.name.clone().unwrap_or_else(|| {
             source
                 .file_stem()
@@ -226,7 +245,7 @@ impl ObjectSpec {
                         .as_ref()
                         .ok_or_else(|| bad(el("file"), "a mesh needs `file`".into()))?;
                     let scale = Vector3::from(p.scale.unwrap_or([1.0; 3]));
-                    let mesh_path = base.join(f);
+                    let mesh_path = crate::mesh::full_path(&base.join(f));
                     load_mesh(&mesh_path, scale).map_err(|message| SimError::BadMesh {
                         path: source.to_owned(),
                         element: el("file"),
@@ -286,13 +305,20 @@ impl ObjectSpec {
                 ))
             }
         }
+        for (spec, part) in file.parts.iter_mut().zip(&parts) {
+            if let Shape::Mesh { path, .. } = &part.shape {
+                spec.file = Some(path.clone());
+            }
+        }
+        file.name = Some(name.clone());
         Ok(ObjectSpec {
             name,
-            description: file.description,
+            description: file.description.clone(),
             parts,
             friction: file.friction,
             restitution: file.restitution,
             source: source.to_owned(),
+            file,
         })
     }
 
@@ -301,13 +327,13 @@ impl ObjectSpec {
         self.parts.iter().map(|p| p.mass).sum()
     }
 
-    /// Centre of mass in the object frame (m).
+    /// Centre of mass in the object frame (m), each part a uniform solid.
     pub fn center_of_mass(&self) -> Point3<f64> {
         let m = self.mass();
         let c = self
             .parts
             .iter()
-            .map(|p| p.origin.translation.vector * p.mass)
+            .map(|p| part_centroid(p) * p.mass)
             .sum::<Vector3<f64>>();
         Point3::from(c / m)
     }
@@ -319,7 +345,7 @@ impl ObjectSpec {
         for p in &self.parts {
             let r = p.origin.rotation.to_rotation_matrix();
             let local = p.shape.solid_inertia(p.mass);
-            let d = p.origin.translation.vector - com;
+            let d = part_centroid(p) - com;
             let shift = (Matrix3::identity() * d.dot(&d) - d * d.transpose()) * p.mass;
             total += r.matrix() * local * r.matrix().transpose() + shift;
         }
@@ -344,5 +370,13 @@ impl ObjectSpec {
             .iter()
             .map(|p| crate::shapes::min_z(&p.shape, &p.origin))
             .fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// A part's centre of volume in the object frame (m): its origin for a primitive.
+fn part_centroid(p: &ObjectPart) -> Vector3<f64> {
+    match &p.shape {
+        Shape::Mesh { .. } => (p.origin * p.shape.centroid()).coords,
+        _ => p.origin.translation.vector,
     }
 }

@@ -142,8 +142,8 @@ fn sphere_points(
 }
 
 /// Signed distance (m) from a point in the shape's frame to its surface: negative inside.
-/// Meshes: exact distance to the nearest triangle, signed by the parity of a ray cast (the mesh
-/// should be closed; O(triangles) per query).
+/// Meshes: exact distance to the nearest triangle through the mesh's BVH, inside by its
+/// pseudo-normals (see [`crate::MeshIndex`]; the mesh should be closed).
 pub fn signed_distance(shape: &Shape, p: &Point3<f64>) -> f64 {
     match shape {
         Shape::Box { size } => box_sd(&(size * 0.5), &p.coords),
@@ -156,103 +156,21 @@ pub fn signed_distance(shape: &Shape, p: &Point3<f64>) -> f64 {
             let d = Vector3::new(p.coords.xy().norm() - radius, p.z.abs() - 0.5 * length, 0.0);
             d.x.max(d.y).min(0.0) + Vector3::new(d.x.max(0.0), d.y.max(0.0), 0.0).norm()
         }
-        Shape::Mesh {
-            vertices,
-            triangles,
-            ..
-        } => mesh_sd(vertices, triangles, p),
+        Shape::Mesh { index, .. } => index.signed_distance(p),
     }
 }
 
-fn mesh_sd(vertices: &[Point3<f64>], triangles: &[[u32; 3]], p: &Point3<f64>) -> f64 {
-    let mut best = f64::INFINITY;
-    let mut crossings = 0usize;
-    // Ray along a fixed irrational direction, so that it rarely grazes an edge exactly.
-    let dir = Vector3::new(0.5773, 0.5774, 0.5774).normalize();
-    for t in triangles {
-        let [a, b, c] = t.map(|i| vertices[i as usize]);
-        best = best.min((closest_on_triangle(p, &a, &b, &c) - p).norm());
-        if ray_hits_triangle(p, &dir, &a, &b, &c) {
-            crossings += 1;
-        }
+/// [`signed_distance`] where it is below `bound`; elsewhere possibly just `f64::INFINITY`
+/// (some value ≥ `bound`). The minimum of distances over many points, the grasp search's
+/// question, is the same for a fraction of the cost on meshes (see
+/// [`crate::MeshIndex::signed_distance_below`]); primitives are exact anyway.
+pub fn signed_distance_below(shape: &Shape, p: &Point3<f64>, bound: f64) -> f64 {
+    match shape {
+        Shape::Mesh { index, .. } => index
+            .signed_distance_below(p, bound)
+            .unwrap_or(f64::INFINITY),
+        _ => signed_distance(shape, p),
     }
-    if crossings % 2 == 1 {
-        -best
-    } else {
-        best
-    }
-}
-
-/// Closest point on triangle abc to p (Ericson, Real-Time Collision Detection, 5.1.5).
-fn closest_on_triangle(
-    p: &Point3<f64>,
-    a: &Point3<f64>,
-    b: &Point3<f64>,
-    c: &Point3<f64>,
-) -> Point3<f64> {
-    let ab = b - a;
-    let ac = c - a;
-    let ap = p - a;
-    let d1 = ab.dot(&ap);
-    let d2 = ac.dot(&ap);
-    if d1 <= 0.0 && d2 <= 0.0 {
-        return *a;
-    }
-    let bp = p - b;
-    let d3 = ab.dot(&bp);
-    let d4 = ac.dot(&bp);
-    if d3 >= 0.0 && d4 <= d3 {
-        return *b;
-    }
-    let vc = d1 * d4 - d3 * d2;
-    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
-        return a + ab * (d1 / (d1 - d3));
-    }
-    let cp = p - c;
-    let d5 = ab.dot(&cp);
-    let d6 = ac.dot(&cp);
-    if d6 >= 0.0 && d5 <= d6 {
-        return *c;
-    }
-    let vb = d5 * d2 - d1 * d6;
-    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
-        return a + ac * (d2 / (d2 - d6));
-    }
-    let va = d3 * d6 - d5 * d4;
-    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
-        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
-    }
-    let denom = 1.0 / (va + vb + vc);
-    a + ab * (vb * denom) + ac * (vc * denom)
-}
-
-/// Möller–Trumbore ray/triangle test (ray from `o` along `d`, t > 0).
-fn ray_hits_triangle(
-    o: &Point3<f64>,
-    d: &Vector3<f64>,
-    a: &Point3<f64>,
-    b: &Point3<f64>,
-    c: &Point3<f64>,
-) -> bool {
-    let e1 = b - a;
-    let e2 = c - a;
-    let h = d.cross(&e2);
-    let det = e1.dot(&h);
-    if det.abs() < 1e-14 {
-        return false;
-    }
-    let inv = 1.0 / det;
-    let s = o - a;
-    let u = inv * s.dot(&h);
-    if !(0.0..=1.0).contains(&u) {
-        return false;
-    }
-    let q = s.cross(&e1);
-    let v = inv * d.dot(&q);
-    if v < 0.0 || u + v > 1.0 {
-        return false;
-    }
-    inv * e2.dot(&q) > 1e-12
 }
 
 fn box_sd(h: &Vector3<f64>, p: &Vector3<f64>) -> f64 {

@@ -161,17 +161,18 @@ fn every_primitive_covers_the_centre() {
             radius: 0.2,
             length: 0.3,
         },
-        Shape::Mesh {
-            path: "tetra".into(),
-            vertices: vec![
+        Shape::mesh(
+            "tetra".into(),
+            vec![
                 Point3::new(-0.5, -0.5, 0.0),
                 Point3::new(0.5, -0.5, 0.0),
                 Point3::new(0.0, 0.5, 0.0),
                 Point3::new(0.0, 0.0, 0.4),
             ],
             // Mixed windings on purpose: shading must not depend on them.
-            triangles: vec![[0, 1, 2], [0, 1, 3], [1, 3, 2], [2, 3, 0]],
-        },
+            vec![[0, 1, 2], [0, 1, 3], [1, 3, 2], [2, 3, 0]],
+        )
+        .unwrap(),
     ];
     for s in &shapes {
         let img = render_with(

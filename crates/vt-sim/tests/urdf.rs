@@ -14,6 +14,7 @@ const ADROIT: &str = concat!(
 #[test]
 fn adroit_model_has_thirty_named_joints_and_frames() {
     let m = load_urdf(ADROIT).unwrap();
+    assert!(m.warnings.is_empty(), "{:?}", m.warnings);
     assert_eq!(m.num_dofs(), 30);
     let names = m.dof_names();
     assert_eq!(
@@ -101,11 +102,12 @@ fn bad_limits_mass_type_and_nan_are_named() {
     let mass = r#"<robot name="r"><link name="a"><inertial><mass value="-2"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link></robot>"#;
     let s = err_line(mass);
     assert!(s.contains("link `a`") && s.contains("-2"), "{s}");
-    let zero = mass.replace("-2", "0");
-    assert!(matches!(
-        parse(&zero).unwrap_err(),
-        SimError::BadMass { .. }
-    ));
+    assert!(matches!(parse(mass).unwrap_err(), SimError::BadMass { .. }));
+    let s = err_line(&mass.replace("-2", "nan"));
+    assert!(s.contains("link `a`") && s.contains("mass"), "{s}");
+    // Mass 0 is a massless link (here the static root), not an error: see tests/urdf_interop.rs.
+    let zero = parse(&mass.replace("-2", "0")).unwrap();
+    assert!(zero.links[0].inertial.is_none());
 
     let s = err_line(
         &TWO_LINKS

@@ -16,7 +16,10 @@ mod runner;
 mod scene;
 pub mod scripted;
 
-pub use assets::{asset_path, default_urdf, object_path, PAPER_OBJECTS};
+pub use assets::{
+    asset_path, default_urdf, object_path, resolve_object, write_generated_object,
+    MeshObjectOptions, DEFAULT_DENSITY, DEFAULT_FRICTION, MAX_OBJECT_SIZE, PAPER_OBJECTS,
+};
 pub use bench::{bench_sim, grasp_ball, BenchSimReport, HeldBall, StabilityReport};
 pub use error::{Result, TaskError};
 pub use hand::{Finger, HandLayout, Part};

@@ -57,10 +57,11 @@ pub struct EvalReport {
     pub table2_markdown: String,
 }
 
-/// Evaluates the scripted executor on each object (objects in parallel on rayon's pool).
-/// `progress(object_index, trials_done)` is called as trials finish.
+/// Evaluates the scripted executor on each object (objects in parallel on rayon's pool; each
+/// resolved by [`crate::resolve_object`]). `progress(object_index, trials_done)` is called as
+/// trials finish.
 pub fn eval_scripted(
-    objects: &[String],
+    objects: &[vt_sim::ObjectSpec],
     scene_cfg: &SceneConfig,
     eval_cfg: &EvalConfig,
     script: &ScriptConfig,
@@ -70,8 +71,8 @@ pub fn eval_scripted(
     let reports: Vec<Result<(String, ObjectReport)>> = objects
         .par_iter()
         .enumerate()
-        .map(|(i, name)| {
-            let scene = GraspScene::new(scene_cfg, name, None)?;
+        .map(|(i, object)| {
+            let scene = GraspScene::for_object(scene_cfg, object.clone(), None)?;
             let grasp = ReferenceGrasp::load(grasp_path(&scene.object.name))?;
             let mut policy = ScriptedGrasp::new(
                 scene.spec.robot.clone(),
@@ -121,13 +122,13 @@ pub struct PhysicsCheck {
 /// lifts on every placement and drops under the vertical shake in 5 of 5 tries.)
 pub fn select_by_physics(
     scene_cfg: &SceneConfig,
-    object: &str,
+    object: &vt_sim::ObjectSpec,
     candidates: Vec<ReferenceGrasp>,
     seeds: &[u64],
     script: &ScriptConfig,
     shake: Option<&ShakeConfig>,
 ) -> Result<(ReferenceGrasp, PhysicsCheck)> {
-    let scene = GraspScene::new(scene_cfg, object, None)?;
+    let scene = GraspScene::for_object(scene_cfg, object.clone(), None)?;
     let eval = eval_config_for(&scene, &EvalConfig::default());
     let mut sim = RapierSim::new(scene.spec.clone())?;
     let mut successes = Vec::new();

@@ -1,6 +1,6 @@
 //! The grasp scene: the hand model on its arm, a table and one object, as a [`SceneSpec`].
 
-use crate::assets::{default_urdf, object_path};
+use crate::assets::{default_urdf, resolve_object, MeshObjectOptions};
 use crate::hand::{HandLayout, Part};
 use crate::Result;
 use serde::{Deserialize, Serialize};
@@ -54,12 +54,22 @@ pub struct GraspScene {
 }
 
 impl GraspScene {
-    /// Builds the scene for one object (a name from `assets/objects/` or a TOML path).
-    /// `initial_q` are the joint positions at reset (one per DoF), `None` for
+    /// Builds the scene for one object: a name from `assets/objects/`, or a path to an object
+    /// TOML, a mesh or a URDF with the default options ([`resolve_object`]). `initial_q` are
+    /// the joint positions at reset (one per DoF), `None` for
     /// [`GraspScene::default_initial_q`].
     pub fn new(cfg: &SceneConfig, object: &str, initial_q: Option<Vec<f64>>) -> Result<Self> {
+        let object = resolve_object(object, &MeshObjectOptions::default())?;
+        Self::for_object(cfg, object, initial_q)
+    }
+
+    /// Builds the scene for an already resolved object (the robot from `cfg.urdf`).
+    pub fn for_object(
+        cfg: &SceneConfig,
+        object: ObjectSpec,
+        initial_q: Option<Vec<f64>>,
+    ) -> Result<Self> {
         let model = vt_sim::load_urdf(&cfg.urdf)?;
-        let object = ObjectSpec::load(object_path(object))?;
         Self::from_parts(cfg, model, object, initial_q)
     }
 

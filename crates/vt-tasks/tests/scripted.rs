@@ -99,9 +99,10 @@ fn the_physics_check_passes_over_a_grasp_that_the_shake_test_drops() {
     let cfg = SceneConfig::default();
     let script = ScriptConfig::default();
     let shake = ShakeConfig::default();
+    let ball = vt_tasks::resolve_object("ball", &Default::default()).unwrap();
     let (g, check) = select_by_physics(
         &cfg,
-        "ball",
+        &ball,
         candidates.clone(),
         &[1000],
         &script,
@@ -114,7 +115,7 @@ fn the_physics_check_passes_over_a_grasp_that_the_shake_test_drops() {
     assert_eq!(check.shake.len(), 3);
     assert!(check.shake.iter().all(|s| !s.fell), "{:?}", check.shake);
     // Without the shake, the first that lifts is kept.
-    let (g, check) = select_by_physics(&cfg, "ball", candidates, &[1000], &script, None).unwrap();
+    let (g, check) = select_by_physics(&cfg, &ball, candidates, &[1000], &script, None).unwrap();
     assert_eq!((check.chosen, check.successes), (0, vec![1]));
     assert!(check.shake.is_empty());
     assert_eq!(g, dropped);

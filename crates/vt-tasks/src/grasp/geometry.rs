@@ -29,6 +29,17 @@ impl<'a> ObjectField<'a> {
             .fold(f64::INFINITY, f64::min)
     }
 
+    /// [`Self::sdf`] where it is below `bound`; elsewhere possibly just `f64::INFINITY`
+    /// (see [`shapes::signed_distance_below`]): a minimum over points for less.
+    pub fn sdf_below(&self, p: &Point3<f64>, bound: f64) -> f64 {
+        self.spec
+            .parts
+            .iter()
+            .zip(&self.inv)
+            .map(|(part, inv)| shapes::signed_distance_below(&part.shape, &(inv * p), bound))
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// Outward unit normal at the surface point nearest to `p` (central differences).
     pub fn normal(&self, p: &Point3<f64>) -> Vector3<f64> {
         let h = 1e-5;
@@ -115,7 +126,9 @@ pub fn primitive_distance(
     let mut best = (f64::INFINITY, Point3::origin());
     for p in &probes.0 {
         let w = t * p;
-        let d = field.sdf(&w) - probes.1;
+        // Only a probe nearer than the best so far matters (the margin keeps a tie within
+        // rounding exact): the same minimum as `sdf` on every probe, for less on meshes.
+        let d = field.sdf_below(&w, best.0 + probes.1 + 1e-9) - probes.1;
         if d < best.0 {
             best = (d, w);
         }
