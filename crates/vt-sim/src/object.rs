@@ -35,7 +35,9 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Decomposition {
-    /// One convex hull of all vertices (fast; right for convex-ish meshes).
+    /// One convex hull of all vertices (fast; right for convex-ish meshes). Of a mesh with more
+    /// than 256 vertices, the hull of its support points in 256 evenly spread directions
+    /// (within 0.2 mm of the true hull for a 7 cm object; see `rapier_sim.rs::hull_points`).
     #[default]
     Hull,
     /// Approximate convex decomposition (parry's VHACD) for concave meshes.

@@ -100,6 +100,51 @@ struct ColliderProto {
 /// Sides of the prism that stands for a cylinder (see `shape_protos`).
 const CYLINDER_SIDES: usize = 32;
 
+/// Most points a mesh's convex hull is built from (see `hull_points`).
+const HULL_POINTS: usize = 256;
+
+/// The points whose convex hull stands for a mesh: all its vertices when there are at most
+/// [`HULL_POINTS`], else its support points in that many evenly spread (Fibonacci) directions.
+/// Why: rapier's convex polyhedra find support points and bounding boxes by scanning every
+/// vertex, each contact every step; the hull of a 5,120-triangle scan (2,562 vertices) made the
+/// grasp search's physics check several times slower than a ball's. The sampled hull lies inside
+/// the true one, within r·(1 − cos θ/2) of it (r the mesh's radius, θ ≈ 0.22 rad the directions'
+/// spacing: 0.2 mm for a 7 cm stone).
+fn hull_points(vertices: &[Point3<f64>]) -> Vec<V3> {
+    let all = || {
+        vertices
+            .iter()
+            .map(|p| V3::new(p.x as f32, p.y as f32, p.z as f32))
+    };
+    if vertices.len() <= HULL_POINTS {
+        return all().collect();
+    }
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    let mut picked: Vec<usize> = (0..HULL_POINTS)
+        .map(|i| {
+            let z = 1.0 - 2.0 * (i as f64 + 0.5) / HULL_POINTS as f64;
+            let r = (1.0 - z * z).sqrt();
+            let d = Vector3::new(
+                r * (golden * i as f64).cos(),
+                r * (golden * i as f64).sin(),
+                z,
+            );
+            (0..vertices.len())
+                .max_by(|&a, &b| {
+                    vertices[a]
+                        .coords
+                        .dot(&d)
+                        .total_cmp(&vertices[b].coords.dot(&d))
+                })
+                .unwrap_or(0)
+        })
+        .collect();
+    picked.sort_unstable();
+    picked.dedup();
+    let pts: Vec<V3> = all().collect();
+    picked.into_iter().map(|i| pts[i]).collect()
+}
+
 fn shape_protos(
     shape: &Shape,
     origin: &Isometry3<f64>,
@@ -143,13 +188,15 @@ fn shape_protos(
             triangles,
             ..
         } => {
-            let pts: Vec<V3> = vertices
-                .iter()
-                .map(|p| V3::new(p.x as f32, p.y as f32, p.z as f32))
-                .collect();
             let shape = match decomposition {
-                Decomposition::Hull => SharedShape::convex_hull(&pts),
-                Decomposition::Vhacd => Some(SharedShape::convex_decomposition(&pts, triangles)),
+                Decomposition::Hull => SharedShape::convex_hull(&hull_points(vertices)),
+                Decomposition::Vhacd => {
+                    let pts: Vec<V3> = vertices
+                        .iter()
+                        .map(|p| V3::new(p.x as f32, p.y as f32, p.z as f32))
+                        .collect();
+                    Some(SharedShape::convex_decomposition(&pts, triangles))
+                }
             };
             shape.map(|s| vec![(s, pose)]).unwrap_or_default()
         }

@@ -115,20 +115,25 @@ pub fn hand_primitives(model: &RobotModel, q: &[f64], palm: LinkId, out: &mut Ve
 }
 
 /// Signed distance (m) between a posed primitive (in palm frame, placed by `object_t_palm`)
-/// and the object, with the primitive's closest probe point in the object frame.
+/// and the object, with the primitive's closest probe point in the object frame; when that
+/// distance is not below `below` it may be reported as `f64::INFINITY` (callers that compare it
+/// with a threshold, or with a best so far, pass that: the answer to their question is the same,
+/// and on meshes most probes then cost a bounding-box test instead of a BVH search).
 pub fn primitive_distance(
     field: &ObjectField,
     object_t_palm: &Isometry3<f64>,
     prim_pose: &Isometry3<f64>,
     probes: &(Vec<Point3<f64>>, f64),
+    below: f64,
 ) -> (f64, Point3<f64>) {
     let t = object_t_palm * prim_pose;
     let mut best = (f64::INFINITY, Point3::origin());
     for p in &probes.0 {
         let w = t * p;
-        // Only a probe nearer than the best so far matters (the margin keeps a tie within
-        // rounding exact): the same minimum as `sdf` on every probe, for less on meshes.
-        let d = field.sdf_below(&w, best.0 + probes.1 + 1e-9) - probes.1;
+        // Only a probe nearer than the best so far (and than `below`) matters; the margin keeps
+        // a tie within rounding exact.
+        let bound = best.0.min(below) + probes.1 + 1e-9;
+        let d = field.sdf_below(&w, bound) - probes.1;
         if d < best.0 {
             best = (d, w);
         }

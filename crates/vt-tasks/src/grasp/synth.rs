@@ -354,18 +354,28 @@ impl<'a> Ctx<'a> {
     }
 
     /// Distances of the primitives `idx` (after re-posing at `q`) to the object and the table.
+    /// An object distance not below `below` may be reported as `f64::INFINITY`: callers that
+    /// only compare it with a threshold pass that threshold (meshes then skip most probes;
+    /// every comparison comes out as with the exact distance), the others `f64::INFINITY`.
     fn distances(
         &mut self,
         q: &[f64],
         idx: &[usize],
         palm: &Isometry3<f64>,
+        below: f64,
     ) -> (f64, f64, usize, Point3<f64>) {
         let mut prims = Vec::new();
         hand_primitives(self.model, q, self.hand.palm, &mut prims);
         let mut best_obj = (f64::INFINITY, 0, Point3::origin());
         let mut best_table = f64::INFINITY;
         for &i in idx {
-            let (d, w) = primitive_distance(&self.field, palm, &prims[i].pose, &self.probes[i]);
+            let (d, w) = primitive_distance(
+                &self.field,
+                palm,
+                &prims[i].pose,
+                &self.probes[i],
+                best_obj.0.min(below),
+            );
             if d < best_obj.0 {
                 best_obj = (d, i, w);
             }
@@ -392,14 +402,14 @@ impl<'a> Ctx<'a> {
         for k in 1..=steps {
             let c = k as f64 / steps as f64;
             self.set_closure(part, c, p, variant, q);
-            let (d_obj, d_tab, _, _) = self.distances(q, &idx, palm);
+            let (d_obj, d_tab, _, _) = self.distances(q, &idx, palm, 0.0);
             if d_obj <= 0.0 || d_tab <= 0.0 {
                 // Bisect between prev and c.
                 let (mut lo, mut hi) = (prev, c);
                 for _ in 0..14 {
                     let mid = 0.5 * (lo + hi);
                     self.set_closure(part, mid, p, variant, q);
-                    let (dob, dt, _, _) = self.distances(q, &idx, palm);
+                    let (dob, dt, _, _) = self.distances(q, &idx, palm, 0.0);
                     if dob <= 0.0 || dt <= 0.0 {
                         hi = mid;
                     } else {
@@ -407,7 +417,7 @@ impl<'a> Ctx<'a> {
                     }
                 }
                 self.set_closure(part, lo, p, variant, q);
-                let (dob, _dt, i, w) = self.distances(q, &idx, palm);
+                let (dob, _dt, i, w) = self.distances(q, &idx, palm, f64::INFINITY);
                 if dob < 1e-3 {
                     let point = self.field.project(&w);
                     let normal = -self.field.normal(&point);
@@ -637,7 +647,7 @@ impl<'a> Ctx<'a> {
                 for (id, v) in joints.iter().zip(via) {
                     qq[id.0] = v * c;
                 }
-                let (d_obj, d_tab, _, _) = self.distances(&qq, &idx, palm);
+                let (d_obj, d_tab, _, _) = self.distances(&qq, &idx, palm, 0.003);
                 d_obj > 0.003 && d_tab > 0.003
             });
             if !clear {
@@ -662,7 +672,7 @@ impl<'a> Ctx<'a> {
         let (cx, cy) = (self.com.x + p.x - g.x, self.com.y + p.y - g.y);
         let at = move |z: f64| Isometry3::from_parts(Translation3::new(cx, cy, z), rot);
         let clear = |ctx: &mut Self, z: f64, q: &[f64]| {
-            let (d, t, _, _) = ctx.distances(q, &all, &at(z));
+            let (d, t, _, _) = ctx.distances(q, &all, &at(z), p.gap);
             d >= p.gap && t >= 0.0
         };
         if !clear(self, zhi, &q) {
@@ -694,7 +704,7 @@ impl<'a> Ctx<'a> {
         let palm_idx: Vec<usize> = (0..self.prims.len())
             .filter(|&i| self.prims[i].link == self.hand.palm)
             .collect();
-        let (dp, _, _, _) = self.distances(&q, &palm_idx, &palm);
+        let (dp, _, _, _) = self.distances(&q, &palm_idx, &palm, 1e-3);
         if dp < 1e-3 {
             let mut prims = Vec::new();
             hand_primitives(self.model, &q, self.hand.palm, &mut prims);
@@ -1018,7 +1028,7 @@ fn finish(ctx: &mut Ctx, object: &ObjectSpec, best: Candidate, evaluated: usize)
         .collect();
     // Deepest penetration of any hand primitive at the grasp.
     let all: Vec<usize> = (0..ctx.prims.len()).collect();
-    let (d, _, _, _) = ctx.distances(&best.q, &all, &best.palm);
+    let (d, _, _, _) = ctx.distances(&best.q, &all, &best.palm, f64::INFINITY);
     // Re-score the chosen grasp with the recorded metric.
     let final_metric = ctx.cfg.quality.build();
     let qc: Vec<crate::quality::GraspContact> = best
