@@ -172,11 +172,21 @@ fn compare(name: &str, v: Vec<Point3<f64>>, t: Vec<[u32; 3]>, half_extent: f64, 
             (got - want).abs() < 1e-12,
             "{name}: at {p:?} parry {got} vs loop {want}"
         );
+        // The bounded query: the same value below the bound, nothing wrong above it.
+        let bound = rng.gen_range(-0.01..0.03);
+        let below = signed_distance_below(&shape, &p, bound);
+        assert!(
+            below == got || (below == f64::INFINITY && got >= bound),
+            "{name}: at {p:?} bounded {below} vs {got} (bound {bound})"
+        );
+        skipped += (below == f64::INFINITY) as usize;
     }
     assert!(
         inside > 50,
         "{name}: the sample must reach inside ({inside})"
     );
+    // Only a closed, oriented mesh may skip (the saving must happen where it is safe).
+    assert_eq!(skipped > 0, oriented, "{name}: {skipped} skipped");
 }
 
 #[test]
