@@ -87,21 +87,15 @@ impl MeshIndex {
         let (volume, com) =
             trimesh_signed_volume_and_center_of_mass(mesh.vertices(), mesh.indices());
         let (centroid, unit_inertia) = if oriented && volume > 0.0 && volume.is_finite() {
-            let mut sum = [[0.0; 3]; 3];
+            let mut sum = Matrix3::zeros();
             for t in mesh.indices() {
                 let [a, b, c] = t.map(|i| mesh.vertices()[i as usize]);
                 let vol = Tetrahedron::new(com, a, b, c).signed_volume();
                 let i = tetrahedron_unit_inertia_tensor_wrt_point(com, com, a, b, c);
-                for (k, col) in [i.x_axis, i.y_axis, i.z_axis].iter().enumerate() {
-                    for r in 0..3 {
-                        sum[r][k] += col[r] * vol;
-                    }
-                }
+                let cols = [i.x_axis, i.y_axis, i.z_axis];
+                sum += Matrix3::from_fn(|r, k| cols[k][r]) * vol;
             }
-            (
-                Point3::new(com.x, com.y, com.z),
-                Matrix3::from_fn(|r, k| sum[r][k] / volume),
-            )
+            (Point3::new(com.x, com.y, com.z), sum / volume)
         } else {
             let (lo, hi) = crate::model::bounds(vertices);
             (
