@@ -13,12 +13,16 @@ use vt_tasks::{grasp_path, GraspScene, SceneConfig};
 /// Arguments of `vt-magic render`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Object name (assets/objects/<name>.toml) or a TOML path (not with `--run`).
+    /// Object name (assets/objects/<name>.toml), or a path to an object TOML, a mesh or an
+    /// object URDF (a generated object's file is written beside `--out`); not with `--run`.
     #[arg(long, required_unless_present = "run", conflicts_with = "run")]
     pub object: Option<String>,
     /// A trained run directory: draw the learned policy's final grasp.
     #[arg(long)]
     pub run: Option<PathBuf>,
+    /// How a mesh or URDF object is made (give the same as to `grasps synth`).
+    #[command(flatten)]
+    pub mesh: super::MeshArgs,
     /// The PNG to write (atomically).
     #[arg(long)]
     pub out: PathBuf,
@@ -36,8 +40,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         return render_run(dir, &args);
     }
     let cfg = SceneConfig::default();
-    let object = args.object.clone().unwrap_or_default();
-    let scene = GraspScene::new(&cfg, &object, None)?;
+    let object = vt_tasks::resolve_object(
+        args.object.as_deref().unwrap_or_default(),
+        &args.mesh.options(),
+    )?;
+    if let Some(dir) = args.out.parent() {
+        super::write_generated_objects(std::slice::from_ref(&object), dir)?;
+    }
+    let scene = GraspScene::for_object(&cfg, object, None)?;
     let grasp = ReferenceGrasp::load(grasp_path(&scene.object.name))?;
     let model = &scene.spec.robot;
     let table = scene.spec.table.clone();

@@ -14,9 +14,13 @@ pub struct Args {
     /// The method (`vt-magic`).
     #[arg(long, default_value = "vt-magic")]
     pub method: String,
-    /// Object name (assets/objects/<name>.toml) or a TOML path.
+    /// Object name (assets/objects/<name>.toml), or a path to an object TOML, a mesh or an
+    /// object URDF (its generated object file is written into the run directory).
     #[arg(long, default_value = "ball")]
     pub object: String,
+    /// How a mesh or URDF object is made (give the same as to `grasps synth`).
+    #[command(flatten)]
+    pub mesh: super::MeshArgs,
     /// The run's seed (network initialisation, exploration, training placements).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -59,6 +63,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         };
         c.method = Method::parse(&args.method)?;
         c.object = args.object.clone();
+        c.object_options = args.mesh.options();
         c.seed = args.seed;
         if let Some(s) = args.steps {
             c.grasp_training.env_steps = s;

@@ -25,7 +25,10 @@ mod scene;
 pub mod train;
 pub mod scripted;
 
-pub use assets::{asset_path, default_urdf, object_path, PAPER_OBJECTS};
+pub use assets::{
+    asset_path, default_urdf, object_path, resolve_object, write_generated_object,
+    MeshObjectOptions, DEFAULT_DENSITY, DEFAULT_FRICTION, MAX_OBJECT_SIZE, PAPER_OBJECTS,
+};
 pub use bench::{bench_sim, grasp_ball, BenchSimReport, HeldBall, StabilityReport};
 pub use action::{ActionMap, Commander};
 pub use approach::{

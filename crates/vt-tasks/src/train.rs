@@ -197,8 +197,12 @@ impl Default for GraspTraining {
 pub struct TrainConfig {
     /// The method [vt-magic].
     pub method: Method,
-    /// The object: a name under `assets/objects/` or a TOML path [ball].
+    /// The object: a name under `assets/objects/`, an object TOML, a mesh (`.obj`, `.stl`) or
+    /// a single-body URDF [ball].
     pub object: String,
+    /// How a mesh or URDF object is made (mass, scale, friction, decomposition) [none: the
+    /// file's own values or the documented defaults; must be empty for names and TOMLs].
+    pub object_options: crate::MeshObjectOptions,
     /// The run's seed [0].
     pub seed: u64,
     /// The scene [`SceneConfig::default`].
@@ -218,6 +222,7 @@ impl Default for TrainConfig {
         TrainConfig {
             method: Method::VtMagic,
             object: "ball".into(),
+            object_options: crate::MeshObjectOptions::default(),
             seed: 0,
             scene: SceneConfig::default(),
             approach: ApproachConfig::default(),
@@ -405,7 +410,8 @@ impl Setup {
     /// Loads the scene and the reference grasp of `cfg.object` (a missing grasp file is a
     /// one-line error naming it and the command that makes it).
     pub fn new(cfg: &TrainConfig) -> Result<Self> {
-        let scene = GraspScene::new(&cfg.scene, &cfg.object, None)?;
+        let object = crate::resolve_object(&cfg.object, &cfg.object_options)?;
+        let scene = GraspScene::for_object(&cfg.scene, object, None)?;
         let path = grasp_path(&scene.object.name);
         if !path.exists() {
             return Err(TaskError::Config {
@@ -656,6 +662,8 @@ pub fn train(
         write_atomic(&run.config(), cfg.to_toml().as_bytes())?;
     }
     let setup = Setup::new(cfg)?;
+    // A mesh or URDF object: its generated object file beside the run, to see and edit.
+    crate::write_generated_object(&setup.scene.object, dir)?;
     // 1. Approach.
     let (approach, approach_success, approach_steps, approach_wall) =
         train_approach(&run, cfg, &setup, resume, progress)?;
