@@ -39,6 +39,8 @@ enum Command {
     Train(cmd::train::Args),
     /// Evaluate a trained run: success rate, shake test, the paper's tables.
     Eval(cmd::eval::Args),
+    /// The learned pipeline on its defaults: evaluate the shipped policies (or `--train`).
+    Demo(cmd::demo::Args),
 }
 
 fn main() {
@@ -61,6 +63,7 @@ fn main() {
         Command::Render(a) => cmd::render::run(a),
         Command::Train(a) => cmd::train::run(a),
         Command::Eval(a) => cmd::eval::run(a),
+        Command::Demo(a) => cmd::demo::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {}", one_line(&e));

@@ -142,12 +142,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } else {
         eprintln!(
             "{} {} steps in {:.0} s -> {} (approach held-aside success {:.0}%){}",
-            if report.interrupted { "interrupted at" } else { "trained" },
+            if report.interrupted {
+                "interrupted at"
+            } else {
+                "trained"
+            },
             report.env_steps,
             report.wall_s,
             report.run.display(),
             report.approach_success * 100.0,
-            if report.interrupted { "; continue with --resume" } else { "" }
+            if report.interrupted {
+                "; continue with --resume"
+            } else {
+                ""
+            }
         );
     }
     Ok(())

@@ -6,7 +6,7 @@
 //! Why safetensors: it is the format vt-nets and dfdx use for network weights, f32 round-trips
 //! bit-exactly, and the tensors can be inspected with standard tools.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use rand_chacha::ChaCha8Rng;
@@ -161,9 +161,8 @@ impl Checkpoint {
                     .map_err(|e| ck_err(path, k, format!("{e:?}")))
             })
             .collect::<Result<_>>()?;
-        let meta: HashMap<String, String> = self.meta.clone().into_iter().collect();
-        let data = safetensors::tensor::serialize(views, &Some(meta))
-            .map_err(|e| ck_err(path, "(file)", format!("{e:?}")))?;
+        let data = vt_nets::serialize_safetensors(views, &self.meta)
+            .map_err(|e| ck_err(path, "(file)", e))?;
         write_atomic(path, &data)
     }
 

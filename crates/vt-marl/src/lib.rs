@@ -59,8 +59,8 @@ pub use buffer::{gae, ReplayBuffer, RolloutBuffer};
 pub use check::{check_env, check_parallel_env, CheckReport};
 pub use checkpoint::{write_atomic, Checkpoint};
 pub use env::{
-    action_buffers, obs_buffers, AgentSpec, BoxSpace, DummyEnv, DummyParallelEnv, Env, EnvSpec,
-    ParallelEnv, ParallelEnvSpec, ParallelStep, SingleAgent, Step, validate_action,
+    action_buffers, obs_buffers, validate_action, AgentSpec, BoxSpace, DummyEnv, DummyParallelEnv,
+    Env, EnvSpec, ParallelEnv, ParallelEnvSpec, ParallelStep, SingleAgent, Step,
 };
 pub use error::{MarlError, Result};
 pub use maddpg::{CriticInput, Ddpg, Maddpg, MaddpgConfig, Transition};

@@ -78,6 +78,11 @@ pub struct MaddpgConfig {
     /// Global gradient-norm clip for actor and critic, 0 = off (default: 0.5; openai/maddpg
     /// `grad_norm_clipping=0.5`, applied there per variable, here jointly as PyTorch does).
     pub max_grad_norm: f32,
+    /// Weight of the actor's pre-activation regulariser `c·mean(z²)`, z = atanh(a) the
+    /// actor's output before its tanh head, added to the actor loss (default: 0; openai/maddpg
+    /// `p_reg * 1e-3`). Why: a saturated tanh passes no gradient, and an actor pushed to ±1 by
+    /// an untrained critic stays there; the regulariser pulls z back.
+    pub actor_reg: f32,
     /// Exploration noise (default: Gaussian σ = 0.1, no decay).
     pub noise: NoiseConfig,
     /// Centralised (MADDPG) or local (independent DDPG) critics (default: Centralised).
@@ -113,6 +118,7 @@ impl Default for MaddpgConfig {
             hidden: vec![64, 64],
             activation: Activation::Relu,
             max_grad_norm: 0.5,
+            actor_reg: 0.0,
             noise: NoiseConfig::default(),
             critic: CriticInput::Centralised,
             twin_critics: false,
@@ -189,6 +195,9 @@ impl MaddpgConfig {
                 ),
                 "must be > 0",
             ));
+        }
+        if !(self.actor_reg >= 0.0) {
+            return Err(bad_config(c, "actor_reg", self.actor_reg, "must be >= 0"));
         }
         if !(self.max_grad_norm >= 0.0) {
             return Err(bad_config(
@@ -796,6 +805,15 @@ impl UpdateCtx<'_> {
             for r in 0..b {
                 w.g_mu[r * ad..(r + 1) * ad]
                     .copy_from_slice(&w.g_in[r * d + col..r * d + col + ad]);
+            }
+            if cfg.actor_reg > 0.0 {
+                // d/da of c·mean(z²) with z = atanh(a): 2cz / ((1 − a²)·b·ad); the tanh head's
+                // backward multiplies by 1 − a² again, leaving 2cz on z.
+                let k = 2.0 * cfg.actor_reg / (b * ad) as f32;
+                for (g, &a) in w.g_mu.iter_mut().zip(&w.mu) {
+                    let a = a.clamp(-1.0 + 1e-6, 1.0 - 1e-6);
+                    *g += k * a.atanh() / (1.0 - a * a);
+                }
             }
             ag.actor.backward(&w.g_mu, Some(&mut ag.actor_grad), None)?;
             ag.actor_opt.step(ag.actor.params_mut(), &ag.actor_grad)?;

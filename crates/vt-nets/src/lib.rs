@@ -84,7 +84,7 @@ pub use gaussian::{GaussianPolicy, GaussianPolicyConfig};
 pub use kernels::Activation;
 pub use mlp::{ActorConfig, Mlp, MlpConfig, ValueConfig, WeightInit};
 pub use network::Network;
-pub use params::{ParamSpec, Params};
+pub use params::{serialize_safetensors, ParamSpec, Params};
 pub use tape::{
     batch_from_slice, concat_cols, taped, weighted_sum, Batch, Grads, Taped, TapedBatch,
 };

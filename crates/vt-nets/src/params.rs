@@ -5,7 +5,7 @@ use crate::error::{NetError, Result};
 use crate::float::Float;
 use dfdx::tensor::{Cpu, Gradients, Tensor, TensorFromVec};
 use rand::Rng;
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -182,7 +182,7 @@ impl<E: Float> Params<E> {
             }
             bufs.push((s.name.clone(), s.shape.clone(), bytes));
         }
-        let mut meta = HashMap::new();
+        let mut meta = BTreeMap::new();
         meta.insert("format".to_string(), FORMAT.to_string());
         meta.insert("kind".to_string(), kind.to_string());
         meta.insert("checksum".to_string(), format!("{:016x}", checksum(&bufs)));
@@ -197,9 +197,9 @@ impl<E: Float> Params<E> {
                 path: PathBuf::new(),
                 reason: format!("{e:?}"),
             })?;
-        safetensors::serialize(views, &Some(meta)).map_err(|e| NetError::Checkpoint {
+        serialize_safetensors(views, &meta).map_err(|reason| NetError::Checkpoint {
             path: PathBuf::new(),
-            reason: format!("{e:?}"),
+            reason,
         })
     }
 
@@ -444,4 +444,39 @@ pub(crate) fn orthogonal<R: Rng>(rows: usize, cols: usize, gain: f64, rng: &mut 
         }
     }
     w
+}
+
+/// Serialises `tensors` with the metadata `meta` as safetensors bytes whose header is the same
+/// for the same content: safetensors writes its metadata map in `HashMap` order, which differs
+/// from process to process, so equal checkpoints would differ byte for byte; the header is
+/// rewritten with its keys sorted (same length, padded with spaces as the format allows). The
+/// one serialiser of the workspace (vt-marl's checkpoints use it too).
+pub fn serialize_safetensors(
+    tensors: Vec<(String, safetensors::tensor::TensorView<'_>)>,
+    meta: &BTreeMap<String, String>,
+) -> std::result::Result<Vec<u8>, String> {
+    let hm: HashMap<String, String> = meta.clone().into_iter().collect();
+    let mut bytes = safetensors::serialize(tensors, &Some(hm)).map_err(|e| format!("{e:?}"))?;
+    let n = u64::from_le_bytes(bytes[..8].try_into().map_err(|_| "short header")?) as usize;
+    let header: serde_json::Value =
+        serde_json::from_slice(&bytes[8..8 + n]).map_err(|e| format!("header: {e}"))?;
+    let mut sorted = serde_json::to_vec(&sort_keys(header)).map_err(|e| format!("header: {e}"))?;
+    if sorted.len() > n {
+        return Err(format!("canonical header {} > {n} bytes", sorted.len()));
+    }
+    sorted.resize(n, b' ');
+    bytes[8..8 + n].copy_from_slice(&sorted);
+    Ok(bytes)
+}
+
+/// `v` with every object's keys in sorted order (whatever map serde_json was built with).
+fn sort_keys(v: serde_json::Value) -> serde_json::Value {
+    match v {
+        serde_json::Value::Object(m) => {
+            let sorted: BTreeMap<String, serde_json::Value> =
+                m.into_iter().map(|(k, v)| (k, sort_keys(v))).collect();
+            serde_json::Value::Object(sorted.into_iter().collect())
+        }
+        other => other,
+    }
 }

@@ -18,14 +18,28 @@ fn main() -> anyhow::Result<()> {
     // starts at the scene's initial pose).
     let acfg = ApproachConfig::default();
     let eval = eval_config_for(&scene, &EvalConfig::default());
+    // POLICY=1 (with RUN) plays the run's grasp actors (deterministic, plus NOISE) instead of
+    // the constant actions.
+    let mut grasp_actors: Vec<Box<dyn vt_nets::Network>> = Vec::new();
     let approach: Box<dyn Actor> = match std::env::var("RUN") {
         Ok(dir) => {
             let (_, _, actors) = vt_tasks::train::load_run(std::path::Path::new(&dir))?;
+            if std::env::var("POLICY").is_ok() {
+                grasp_actors = actors.grasp;
+            }
             Box::new(NetActor(actors.approach))
         }
         Err(_) => Box::new(Still),
     };
-    let mut env = GraspEnv::new(RapierSim::new(scene.spec.clone())?, &scene.hand, &grasp, eval.probe(), acfg, approach, GraspConfig::default())?;
+    let mut env = GraspEnv::new(
+        RapierSim::new(scene.spec.clone())?,
+        &scene.hand,
+        &grasp,
+        eval.probe(),
+        acfg,
+        approach,
+        GraspConfig::default(),
+    )?;
     let spec = env.spec().clone();
     let mut obs = vt_marl::obs_buffers(&spec);
     let mut acts = vt_marl::action_buffers(&spec);
@@ -34,17 +48,50 @@ fn main() -> anyhow::Result<()> {
     println!("approach ok {}", env.approach_succeeded());
     let model = scene.spec.robot.clone();
     // NOISE=σ adds the training rollouts' AR(1) noise (ρ = 0.9) to every action.
-    let sigma: f32 = std::env::var("NOISE").ok().and_then(|s| s.parse().ok()).unwrap_or(0.0);
+    let sigma: f32 = std::env::var("NOISE")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0.0);
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
     let mut noise = vec![vec![0.0f32; 6]; 7];
     for t in 0..300 {
         for (i, a) in acts.iter_mut().enumerate() {
             for (k, v) in a.iter_mut().enumerate() {
-                let z: f32 = rand_distr::Distribution::sample(&rand_distr::StandardNormal, &mut rng);
+                let z: f32 =
+                    rand_distr::Distribution::sample(&rand_distr::StandardNormal, &mut rng);
                 // As the rollouts: i.i.d. for the arm and wrist, AR(1) ρ = 0.9 for the fingers.
-                noise[i][k] = if i < 2 { sigma * z } else { 0.9 * noise[i][k] + 0.436 * sigma * z };
+                noise[i][k] = if i < 2 {
+                    sigma * z
+                } else {
+                    0.9 * noise[i][k] + 0.436 * sigma * z
+                };
                 *v = (if i >= 2 { finger } else { 0.0 }) + noise[i][k];
             }
+        }
+        if !grasp_actors.is_empty() {
+            for i in 0..7 {
+                grasp_actors[i].act(&obs[i], &mut acts[i])?;
+                for (v, x) in acts[i].iter_mut().zip(&noise[i]) {
+                    *v = (*v + x).clamp(-1.0, 1.0);
+                }
+            }
+        }
+        if t % 10 == 0 {
+            println!(
+                "   acts arm {:?} thumb {:?} index {:?}",
+                acts[0]
+                    .iter()
+                    .map(|v| (v * 100.0).round() / 100.0)
+                    .collect::<Vec<_>>(),
+                acts[2]
+                    .iter()
+                    .map(|v| (v * 100.0).round() / 100.0)
+                    .collect::<Vec<_>>(),
+                acts[3]
+                    .iter()
+                    .map(|v| (v * 100.0).round() / 100.0)
+                    .collect::<Vec<_>>()
+            );
         }
         acts[0][1] = arm_y; // ARTy: world z
         let s = env.step(&acts, &mut obs, &mut rew)?;
@@ -53,8 +100,16 @@ fn main() -> anyhow::Result<()> {
             let o = ep.obs.object_pose.translation.vector;
             let mut c = Vec::new();
             env.sim().contacts(&mut c);
-            let touch: Vec<String> = c.iter().filter(|c| c.other != Body::Table).map(|c| format!("{}:{:.1}", model.links[c.link.0].name, c.normal_force)).collect();
-            let table: Vec<String> = c.iter().filter(|c| c.other == Body::Table).map(|c| format!("{}", model.links[c.link.0].name)).collect();
+            let touch: Vec<String> = c
+                .iter()
+                .filter(|c| c.other != Body::Table)
+                .map(|c| format!("{}:{:.1}", model.links[c.link.0].name, c.normal_force))
+                .collect();
+            let table: Vec<String> = c
+                .iter()
+                .filter(|c| c.other == Body::Table)
+                .map(|c| model.links[c.link.0].name.to_string())
+                .collect();
             let e = env.observer().grasp_point_error(&ep.obs);
             println!("t {t} obj ({:.3},{:.3},{:.3}) gp_err ({:.3},{:.3},{:.3}) rew {:?} q_arm {:?} obj:{:?} table:{:?}", o.x, o.y, o.z, e.x, e.y, e.z, rew.iter().map(|r| (r*100.0).round()/100.0).collect::<Vec<_>>(), ep.obs.q[..6].iter().map(|v| (v*1000.0).round()/1000.0).collect::<Vec<_>>(), touch, table);
         }

@@ -231,9 +231,7 @@ impl Commander {
                         (hinge_step_rad, hinge_lead_rad)
                     };
                     let t = self.state[s.dof] + a * step;
-                    let t = t
-                        .clamp(q[s.dof] - lead, q[s.dof] + lead)
-                        .clamp(s.lo, s.hi);
+                    let t = t.clamp(q[s.dof] - lead, q[s.dof] + lead).clamp(s.lo, s.hi);
                     self.state[s.dof] = t;
                     t
                 }

@@ -173,7 +173,12 @@ pub struct ApproachEnv<S: Simulator> {
 
 impl<S: Simulator> ApproachEnv<S> {
     /// The env on `sim` (a world of the grasp scene) for `grasp`.
-    pub fn new(sim: S, hand: &HandLayout, grasp: &ReferenceGrasp, cfg: ApproachConfig) -> Result<Self> {
+    pub fn new(
+        sim: S,
+        hand: &HandLayout,
+        grasp: &ReferenceGrasp,
+        cfg: ApproachConfig,
+    ) -> Result<Self> {
         cfg.validate()?;
         let model = sim.model().clone();
         let targets = GraspTargets::new(&model, hand, grasp, cfg.pregrasp_height_m)?;
@@ -233,7 +238,14 @@ pub fn approach_commander(
     hand: &HandLayout,
     cfg: &ApproachConfig,
 ) -> Result<Commander> {
-    Commander::new(model, hand, &Part::ALL, |p, k| cfg.map(p, k), |_| None, |_| None)
+    Commander::new(
+        model,
+        hand,
+        &Part::ALL,
+        |p, k| cfg.map(p, k),
+        |_| None,
+        |_| None,
+    )
 }
 
 /// An observation buffer of the wrong length, as vt-marl's error.

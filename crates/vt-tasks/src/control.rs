@@ -146,7 +146,12 @@ pub struct HandEpisode {
 impl HandEpisode {
     /// Buffers for `hand` on a robot with `num_dofs` joints; `control_steps` physics steps per
     /// control step; heights measured with `probe`.
-    pub fn new(hand: &HandLayout, num_dofs: usize, control_steps: usize, probe: ObjectProbe) -> Self {
+    pub fn new(
+        hand: &HandLayout,
+        num_dofs: usize,
+        control_steps: usize,
+        probe: ObjectProbe,
+    ) -> Self {
         let tips = std::array::from_fn(|i| hand.fingers[i].tip);
         HandEpisode {
             obs: Observation {

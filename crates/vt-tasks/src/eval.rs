@@ -209,7 +209,16 @@ pub fn run_trial<S: Simulator + ?Sized, P: GraspPolicy + ?Sized>(
     ep.reset(sim, seed)?;
     let mut max_rise: f64 = 0.0;
     let mut held = 0.0;
-    let outcome = trial_body(sim, hand, &mut ep, policy, cfg, seed, &mut max_rise, &mut held);
+    let outcome = trial_body(
+        sim,
+        hand,
+        &mut ep,
+        policy,
+        cfg,
+        seed,
+        &mut max_rise,
+        &mut held,
+    );
     let handed_over = match outcome {
         Ok(h) => h,
         Err((why, detail)) => {
@@ -237,7 +246,16 @@ pub fn run_trial<S: Simulator + ?Sized, P: GraspPolicy + ?Sized>(
     let (Some((shake_cfg, axis)), Some(link)) = (shake, shake_link) else {
         return Ok((trial, None));
     };
-    let s = shake_grasp(sim, &mut ep, policy, cfg, shake_cfg, axis, link, handed_over);
+    let s = shake_grasp(
+        sim,
+        &mut ep,
+        policy,
+        cfg,
+        shake_cfg,
+        axis,
+        link,
+        handed_over,
+    );
     sim.clear_external_forces();
     Ok((trial, Some(ShakeResult { seed, ..s })))
 }

@@ -18,7 +18,7 @@
 //!   `truncated` at the step limit.
 
 use crate::action::{ActionMap, Commander};
-use crate::approach::{check_obs, env_err, ApproachConfig, ApproachDriver, Actor};
+use crate::approach::{check_obs, env_err, Actor, ApproachConfig, ApproachDriver};
 use crate::control::{Failure, HandEpisode, ObjectProbe};
 use crate::grasp::ReferenceGrasp;
 use crate::hand::{HandLayout, Part};
@@ -216,7 +216,13 @@ pub fn grasp_commander(
     cfg: &GraspConfig,
 ) -> Result<Commander> {
     let names: Vec<String> = model.dof_names().iter().map(|s| s.to_string()).collect();
-    let via_of = |dof: usize| grasp.via.iter().find(|(n, _)| *n == names[dof]).map(|v| v.1);
+    let via_of = |dof: usize| {
+        grasp
+            .via
+            .iter()
+            .find(|(n, _)| *n == names[dof])
+            .map(|v| v.1)
+    };
     let mut via: Vec<Option<f64>> = vec![None; model.num_dofs()];
     for p in Part::FINGERS {
         let joints = hand.joints(p);
@@ -409,7 +415,10 @@ impl<S: Simulator> ParallelEnv for GraspEnv<S> {
         }
         self.next_seed = seed.wrapping_add(1);
         self.ep.reset(&mut self.sim, seed).map_err(env_err)?;
-        let approach = self.approach.run(&mut self.sim, &mut self.ep).map_err(env_err)?;
+        let approach = self
+            .approach
+            .run(&mut self.sim, &mut self.ep)
+            .map_err(env_err)?;
         self.approach_ok = matches!(approach, Ok(true));
         self.observer.reset(&self.ep.obs, seed);
         self.commander.reset(&self.ep.obs.q, &self.ep.commands);
@@ -492,7 +501,10 @@ impl<S: Simulator> ParallelEnv for GraspEnv<S> {
             self.outcome = GraspOutcome::KnockedAway;
         }
         if terminated && self.cfg.terminal_value {
-            let k = terminal_factor(self.cfg.terminal_gamma, self.cfg.max_steps.saturating_sub(self.t));
+            let k = terminal_factor(
+                self.cfg.terminal_gamma,
+                self.cfg.max_steps.saturating_sub(self.t),
+            );
             for r in rewards.iter_mut() {
                 *r += *r * k as f32;
             }

@@ -144,8 +144,8 @@ pub fn play_episode<S: Simulator>(
     env.reset(Some(seed), &mut obs)?;
     log.approach_ok = env.approach_succeeded();
     env.state(&mut state);
-    for i in 0..n {
-        log.obs[i].extend_from_slice(&obs[i]);
+    for (log_obs, o) in log.obs.iter_mut().zip(&obs) {
+        log_obs.extend_from_slice(o);
     }
     log.states.extend_from_slice(&state);
     let mut t = 0;

@@ -3,9 +3,9 @@
 //! that knows there is a hand (see [`hand`]).
 #![warn(missing_docs)]
 
-mod assets;
 mod action;
 mod approach;
+mod assets;
 mod bench;
 mod control;
 mod error;
@@ -22,25 +22,25 @@ mod policy;
 pub mod quality;
 mod runner;
 mod scene;
-pub mod train;
 pub mod scripted;
+pub mod train;
 
-pub use assets::{
-    asset_path, default_urdf, object_path, resolve_object, write_generated_object,
-    MeshObjectOptions, DEFAULT_DENSITY, DEFAULT_FRICTION, MAX_OBJECT_SIZE, PAPER_OBJECTS,
-};
-pub use bench::{bench_sim, grasp_ball, BenchSimReport, HeldBall, StabilityReport};
 pub use action::{ActionMap, Commander};
 pub use approach::{
     approach_commander, approach_reward, evaluate_approach, Actor, ApproachConfig, ApproachDriver,
     ApproachEnv, ApproachReport, NetActor, PregraspCounter,
 };
-pub use policy::{LearnedPolicy, Phase};
-pub use grasp_env::{grasp_commander, GraspConfig, GraspEnv, GraspOutcome};
+pub use assets::{
+    asset_path, default_urdf, object_path, resolve_object, write_generated_object,
+    MeshObjectOptions, DEFAULT_DENSITY, DEFAULT_FRICTION, MAX_OBJECT_SIZE, PAPER_OBJECTS,
+};
+pub use bench::{bench_sim, grasp_ball, BenchSimReport, HeldBall, StabilityReport};
 pub use control::{Failure, HandEpisode, HoldLimits, HoldTracker, ObjectProbe, Observation};
 pub use error::{Result, TaskError};
+pub use grasp_env::{grasp_commander, GraspConfig, GraspEnv, GraspOutcome};
 pub use hand::{Finger, HandLayout, Part};
 pub use io::write_atomic;
+pub use policy::{LearnedPolicy, Phase};
 pub use runner::{
     eval_config_for, eval_scripted, grasp_path, object_com, object_points, select_by_physics,
     EvalReport, PhysicsCheck,

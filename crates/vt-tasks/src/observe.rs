@@ -291,10 +291,7 @@ impl GraspObserver {
             .map(|p| {
                 if p.is_finger() {
                     let adj: usize = p.adjacent().iter().map(|a| joints[*a as usize].len()).sum();
-                    (
-                        joints[*p as usize].len() + adj + 4,
-                        Tactile::PER_FINGER + 1,
-                    )
+                    (joints[*p as usize].len() + adj + 4, Tactile::PER_FINGER + 1)
                 } else {
                     (n + 7, 0)
                 }

@@ -56,8 +56,7 @@ pub fn line_chart(out: &Path, title: &str, x_label: &str, panels: &[Panel<'_>]) 
         let (x0, x1) = min_max(xs).unwrap_or((0.0, 1.0));
         for (area, p) in areas.iter().zip(panels) {
             let (y0, y1) = p.y_range.unwrap_or_else(|| {
-                min_max(p.series.iter().flat_map(|s| s.1.iter().map(|q| q.1)))
-                    .unwrap_or((0.0, 1.0))
+                min_max(p.series.iter().flat_map(|s| s.1.iter().map(|q| q.1))).unwrap_or((0.0, 1.0))
             });
             let pad = ((y1 - y0) * 0.05).max(1e-6);
             let mut chart = ChartBuilder::on(area)

@@ -139,7 +139,9 @@ pub struct GraspTraining {
     /// delay: with both at 1e-3 and no delay the actors followed untrained critics and
     /// knocked the ball away in 35 of the first 40 episodes after learning began), batch 256,
     /// replay = the budget, learning after 5 000 steps, an update round every 8 env steps
-    /// (what the update cost allows: see `vt-magic bench-train`), gradient-norm clip 1].
+    /// (what the update cost allows: see `vt-magic bench-train`), gradient-norm clip 1,
+    /// openai/maddpg's pre-activation regulariser 1e-3 (without it every actor saturated at
+    /// ±1 within 100 k steps: the thumb closed fully above the ball)].
     pub maddpg: MaddpgConfig,
     /// Exploration noise [`Exploration::default`].
     pub exploration: Exploration,
@@ -177,6 +179,7 @@ impl Default for GraspTraining {
                 update_every: 8,
                 gradient_steps: 1,
                 max_grad_norm: 1.0,
+                actor_reg: 1e-3,
                 ..MaddpgConfig::default()
             },
             exploration: Exploration::default(),
@@ -247,10 +250,7 @@ impl TrainConfig {
             return Err(bad("envs", "0 must be > 0".into()));
         }
         if g.checkpoint_every == 0 || g.log_every == 0 {
-            return Err(bad(
-                "checkpoint_every/log_every",
-                "must be > 0".into(),
-            ));
+            return Err(bad("checkpoint_every/log_every", "must be > 0".into()));
         }
         let a = &self.approach_training;
         if a.select_every == 0 || a.select_seeds == 0 {
@@ -442,18 +442,29 @@ fn approach_learner(cfg: &TrainConfig, spec: &vt_marl::EnvSpec) -> Result<Npg> {
     Ok(Npg::new(npg, spec)?)
 }
 
+/// Per agent: its actor, and its critics (one for MADDPG, two for MATD3).
+type AgentNetworks = (Vec<Box<dyn Network>>, Vec<Vec<Box<dyn Network>>>);
+
 /// Observation/action layout of the grasp phase, from a built env.
-fn grasp_networks(
-    cfg: &TrainConfig,
-    spec: &vt_marl::ParallelEnvSpec,
-) -> Result<(Vec<Box<dyn Network>>, Vec<Vec<Box<dyn Network>>>)> {
+fn grasp_networks(cfg: &TrainConfig, spec: &vt_marl::ParallelEnvSpec) -> Result<AgentNetworks> {
     let g = &cfg.grasp_training;
-    let cin = spec.state_dim + spec.agents.iter().map(|a| a.action_space.dim()).sum::<usize>();
+    let cin = spec.state_dim
+        + spec
+            .agents
+            .iter()
+            .map(|a| a.action_space.dim())
+            .sum::<usize>();
     let base = cfg.seed.wrapping_mul(1_000_003);
     let mut actors = Vec::new();
     let mut critics = Vec::new();
     for (i, ag) in spec.agents.iter().enumerate() {
-        actors.push(actor_network(cfg, i, ag.obs_dim, ag.action_space.dim(), base + i as u64)?);
+        actors.push(actor_network(
+            cfg,
+            i,
+            ag.obs_dim,
+            ag.action_space.dim(),
+            base + i as u64,
+        )?);
         let n_critics = if g.maddpg.twin_critics { 2 } else { 1 };
         let mut cs: Vec<Box<dyn Network>> = Vec::new();
         for k in 0..n_critics {
@@ -551,7 +562,12 @@ impl Actors {
 
     /// Fresh networks of the shapes `cfg` gives for `setup`.
     pub fn build(cfg: &TrainConfig, setup: &Setup) -> Result<Self> {
-        let env = ApproachEnv::new(setup.sim()?, &setup.scene.hand, &setup.grasp, cfg.approach.clone())?;
+        let env = ApproachEnv::new(
+            setup.sim()?,
+            &setup.scene.hand,
+            &setup.grasp,
+            cfg.approach.clone(),
+        )?;
         let npg = approach_learner(cfg, vt_marl::Env::spec(&env))?;
         let genv = grasp_env(cfg, setup, Box::new(NetActor(npg.policy().box_clone())))?;
         let spec = vt_marl::ParallelEnv::spec(&genv).clone();
@@ -581,7 +597,11 @@ impl Actors {
     }
 }
 
-fn grasp_env(cfg: &TrainConfig, setup: &Setup, approach: Box<dyn Actor>) -> Result<GraspEnv<RapierSim>> {
+fn grasp_env(
+    cfg: &TrainConfig,
+    setup: &Setup,
+    approach: Box<dyn Actor>,
+) -> Result<GraspEnv<RapierSim>> {
     Ok(GraspEnv::new(
         setup.sim()?,
         &setup.scene.hand,
@@ -690,8 +710,13 @@ fn train_approach(
     let mut envs = Vec::new();
     for _ in 0..cfg.grasp_training.envs {
         envs.push(
-            ApproachEnv::new(setup.sim()?, &setup.scene.hand, &setup.grasp, cfg.approach.clone())?
-                .forbid_seeds(EVAL_SEEDS),
+            ApproachEnv::new(
+                setup.sim()?,
+                &setup.scene.hand,
+                &setup.grasp,
+                cfg.approach.clone(),
+            )?
+            .forbid_seeds(EVAL_SEEDS),
         );
     }
     let spec = vt_marl::Env::spec(&envs[0]).clone();
@@ -763,10 +788,20 @@ fn train_approach(
                     wall0 + t0.elapsed().as_secs_f64(),
                     Learner::env_steps(&npg),
                     r.success_rate,
-                    if done { "done" } else if better { "best" } else { "" }
+                    if done {
+                        "done"
+                    } else if better {
+                        "best"
+                    } else {
+                        ""
+                    }
                 ),
             )?;
-            progress(Progress::Approach(it + 1, a.iterations, Some(r.success_rate)));
+            progress(Progress::Approach(
+                it + 1,
+                a.iterations,
+                Some(r.success_rate),
+            ));
             if done {
                 break;
             }
@@ -831,11 +866,10 @@ fn train_grasp(
     let (mut rollout_s, mut update_s) = (0.0, 0.0);
     let mut next_log = (learner.env_steps() / g.log_every + 1) * g.log_every;
     let mut next_ckpt = (learner.env_steps() / g.checkpoint_every + 1) * g.checkpoint_every;
-    let mut next_eval = if g.eval_every == 0 {
-        u64::MAX
-    } else {
-        (learner.env_steps() / g.eval_every + 1) * g.eval_every
-    };
+    let mut next_eval = learner
+        .env_steps()
+        .checked_div(g.eval_every)
+        .map_or(u64::MAX, |k| (k + 1) * g.eval_every);
     let mut last_eval: Option<f64> = None;
     let mut interrupted = false;
     let mut eval_sim = setup.sim()?;
@@ -845,14 +879,18 @@ fn train_grasp(
             break;
         }
         let k0 = learner.episodes();
-        let seeds: Vec<u64> = (0..n as u64).map(|k| train_seed(cfg.seed, k0 + k)).collect();
+        let seeds: Vec<u64> = (0..n as u64)
+            .map(|k| train_seed(cfg.seed, k0 + k))
+            .collect();
         let std = g.exploration.std(learner.env_steps(), g.env_steps);
         let t = std::time::Instant::now();
         play_round(&mut envs, &learner, &seeds, std, &g.exploration, &mut logs)?;
         rollout_s += t.elapsed().as_secs_f64();
         let t = std::time::Instant::now();
         for l in &logs {
-            feeder.feed(&mut learner, l)?;
+            if let Some(st) = feeder.feed(&mut learner, l)? {
+                window.stats(&st);
+            }
             window.add(l);
         }
         update_s += t.elapsed().as_secs_f64();
@@ -872,16 +910,36 @@ fn train_grasp(
             let mut pol = actors.policy(cfg, setup)?;
             let mut ok = 0;
             for s in 0..g.eval_trials as u64 {
-                let (r, _) = run_trial(&mut eval_sim, &setup.scene.hand, &mut pol, &setup.eval, 2000 + s, None)?;
+                let (r, _) = run_trial(
+                    &mut eval_sim,
+                    &setup.scene.hand,
+                    &mut pol,
+                    &setup.eval,
+                    2000 + s,
+                    None,
+                )?;
                 ok += r.success as usize;
             }
             last_eval = Some(ok as f64 / g.eval_trials.max(1) as f64);
         }
         if steps >= next_log {
             next_log += g.log_every;
-            csv_append(&run.metrics(), &header, &window.row(steps, wall0 + t0.elapsed().as_secs_f64(), learner.episodes(), last_eval))?;
+            csv_append(
+                &run.metrics(),
+                &header,
+                &window.row(
+                    steps,
+                    wall0 + t0.elapsed().as_secs_f64(),
+                    learner.episodes(),
+                    last_eval,
+                ),
+            )?;
             window = Window::default();
-            crate::plot::learning_curve(&run.metrics(), &run.curve(), &format!("{} on {}", cfg.method.name(), cfg.object))?;
+            crate::plot::learning_curve(
+                &run.metrics(),
+                &run.curve(),
+                &format!("{} on {}", cfg.method.name(), cfg.object),
+            )?;
         }
         if steps >= next_ckpt {
             next_ckpt += g.checkpoint_every;
@@ -889,7 +947,11 @@ fn train_grasp(
         }
     }
     checkpoint(run, cfg, &learner, approach.as_ref())?;
-    crate::plot::learning_curve(&run.metrics(), &run.curve(), &format!("{} on {}", cfg.method.name(), cfg.object))?;
+    crate::plot::learning_curve(
+        &run.metrics(),
+        &run.curve(),
+        &format!("{} on {}", cfg.method.name(), cfg.object),
+    )?;
     let actors = Actors {
         approach,
         grasp: (0..7).map(|i| learner.actor(i).box_clone()).collect(),
@@ -910,7 +972,12 @@ fn train_grasp(
     ))
 }
 
-fn checkpoint(run: &RunDir, cfg: &TrainConfig, learner: &Maddpg, approach: &dyn Network) -> Result<()> {
+fn checkpoint(
+    run: &RunDir,
+    cfg: &TrainConfig,
+    learner: &Maddpg,
+    approach: &dyn Network,
+) -> Result<()> {
     learner.save(&run.grasp_learner(), true)?;
     Actors {
         approach: approach.box_clone(),
@@ -924,7 +991,7 @@ fn metrics_header() -> String {
     for p in crate::Part::ALL {
         h += &format!(",return_{}", p.name());
     }
-    h += ",success,knocked_away,time_limit,faults,approach_ok,eval_success";
+    h += ",success,knocked_away,time_limit,faults,approach_ok,eval_success,critic_loss,actor_loss";
     h
 }
 
@@ -938,6 +1005,10 @@ struct Window {
     time_limit: usize,
     faults: usize,
     approach_ok: usize,
+    /// Sums of the update diagnostics since the last row, and their count.
+    critic_loss: f64,
+    actor_loss: f64,
+    updates: usize,
 }
 
 impl Window {
@@ -954,6 +1025,16 @@ impl Window {
             _ => {}
         }
         self.approach_ok += l.approach_ok as usize;
+    }
+    fn stats(&mut self, st: &vt_marl::UpdateStats) {
+        for (k, v) in &st.values {
+            match *k {
+                "critic_loss" => self.critic_loss += *v as f64,
+                "actor_loss" => self.actor_loss += *v as f64,
+                _ => {}
+            }
+        }
+        self.updates += 1;
     }
     fn team_return(&self) -> f64 {
         self.returns.iter().sum::<f64>() / 7.0 / self.episodes.max(1) as f64
@@ -976,6 +1057,8 @@ impl Window {
             self.approach_ok,
             eval.map_or(String::new(), |v| format!("{v:.3}"))
         );
+        let u = self.updates.max(1) as f64;
+        r += &format!(",{:.4},{:.4}", self.critic_loss / u, self.actor_loss / u);
         r
     }
 }

@@ -144,7 +144,8 @@ fn the_lift_is_measured_at_the_centre_of_mass() {
     let (r, _) = run_trial(&mut sim, &hand, &mut p, &at_com, 0, None).unwrap();
     assert!(!r.success, "{r:?}");
     assert!(
-        r.failure.as_deref().unwrap_or("").contains("lifted only"),
+        r.failure == Some(Failure::NotLifted)
+            && r.detail.as_deref().unwrap_or("").contains("lifted only"),
         "{r:?}"
     );
     assert!(r.max_rise_m < 0.05, "{r:?}");
@@ -162,10 +163,7 @@ fn an_object_leaning_on_the_table_is_not_held() {
     };
     let (r, _) = run_trial(&mut sim, &hand, &mut p, &leaning, 0, None).unwrap();
     assert!(!r.success, "{r:?}");
-    assert!(
-        r.failure.as_deref().unwrap_or("").contains("on the table"),
-        "{r:?}"
-    );
+    assert!(r.failure == Some(Failure::OnTable), "{r:?}");
     assert!(r.max_rise_m >= 0.10, "{r:?}");
 }
 
@@ -175,10 +173,7 @@ fn a_drop_during_the_hold_fails() {
     let mut p = policy(&hand, 0.17);
     let (r, _) = run_trial(&mut sim, &hand, &mut p, &cfg(), 0, None).unwrap();
     assert!(!r.success);
-    assert!(
-        r.failure.as_deref().unwrap_or("").contains("dropped"),
-        "{r:?}"
-    );
+    assert!(r.failure == Some(Failure::Dropped), "{r:?}");
 }
 
 #[test]
@@ -186,16 +181,15 @@ fn a_short_lift_fails_and_a_policy_error_fails_the_trial_only() {
     let (mut sim, hand) = world(None);
     let mut p = policy(&hand, 0.10);
     let (r, _) = run_trial(&mut sim, &hand, &mut p, &cfg(), 0, None).unwrap();
-    assert!(
-        !r.success && r.failure.as_deref().unwrap().contains("lifted only"),
-        "{r:?}"
-    );
+    assert!(!r.success && r.failure == Some(Failure::NotLifted), "{r:?}");
     assert!(r.max_rise_m < 0.10 && r.max_rise_m > 0.03, "{r:?}");
     let mut bad = policy(&hand, 0.17);
     bad.fail_reset = true;
     let (r, _) = run_trial(&mut sim, &hand, &mut bad, &cfg(), 0, None).unwrap();
     assert!(
-        !r.success && r.failure.as_deref().unwrap().contains("cannot reach"),
+        !r.success
+            && r.failure == Some(Failure::PolicyError)
+            && r.detail.as_deref().unwrap_or("").contains("cannot reach"),
         "{r:?}"
     );
 }

@@ -117,13 +117,19 @@ fn rewards_match_hand_computed_values() {
     assert!((g.finger_reward(0.02) - 0.25).abs() < 1e-12);
     assert_eq!(g.finger_reward(0.04), 0.0);
     assert_eq!(g.finger_reward(0.5), 0.0);
-    assert!(g.finger_reward(0.01) > g.finger_reward(0.011), "closer is better");
+    assert!(
+        g.finger_reward(0.01) > g.finger_reward(0.011),
+        "closer is better"
+    );
     // Eq. 7: −α5 h² + α6 h + α7 = −50·0.01 + 12·0.1 + 0.1 at h = 0.1.
     assert!((g.lift_reward(0.1) - 0.8).abs() < 1e-12);
     assert!(g.lift_reward(0.12) > g.lift_reward(0.1) && g.lift_reward(0.12) > g.lift_reward(0.14));
     // Eq. 6: −α3 (d + w·rot) + R_l.
     let r = g.arm_reward(0.02, 0.2, 0.0);
-    assert!((r - (-10.0 * (0.02 + 0.05 * 0.2) + 0.1)).abs() < 1e-12, "{r}");
+    assert!(
+        (r - (-10.0 * (0.02 + 0.05 * 0.2) + 0.1)).abs() < 1e-12,
+        "{r}"
+    );
 }
 
 fn contact(link: LinkId, other: Body, f: f32) -> Contact {
@@ -161,7 +167,11 @@ fn tactile_activates_exactly_at_the_first_object_contact() {
     assert!(t.active);
     assert_eq!(t.activation_time, 1.25);
     assert!(t.activation_q.iter().all(|&q| q == 0.2));
-    assert_eq!(t.finger(1), [2.0, 0.0, 0.0, 2.0], "distal, middle, proximal, sum");
+    assert_eq!(
+        t.finger(1),
+        [2.0, 0.0, 0.0, 2.0],
+        "distal, middle, proximal, sum"
+    );
     // Losing contact keeps it active; the readings follow the contacts.
     ep.obs.contacts.clear();
     ep.obs.q.fill(0.3);
@@ -251,7 +261,10 @@ fn training_is_deterministic_and_resumes_bit_for_bit() {
     assert!(ra.env_steps >= 600 && !ra.interrupted);
     let rb = train(&b, &cfg, false, &never, &mut |_| {}).unwrap();
     assert_eq!(ra.env_steps, rb.env_steps);
-    assert_eq!(read(&a.join("policy.safetensors")), read(&b.join("policy.safetensors")));
+    assert_eq!(
+        read(&a.join("policy.safetensors")),
+        read(&b.join("policy.safetensors"))
+    );
     assert_eq!(metrics_without_wall(&a), metrics_without_wall(&b));
     // Interrupted after ~300 steps (Ctrl-C is seen at the next round), then resumed.
     let stop = AtomicBool::new(false);
@@ -315,18 +328,22 @@ fn bad_inputs_are_typed_errors_naming_the_file_and_field() {
     let e = train(&tmp.path().join("run"), &cfg, false, &never, &mut |_| {})
         .unwrap_err()
         .to_string();
-    assert!(e.contains("cube_without_grasp") && e.contains("grasps synth"), "{e}");
+    assert!(
+        e.contains("cube_without_grasp") && e.contains("grasps synth"),
+        "{e}"
+    );
     // A run directory is not overwritten, and --resume needs the same config.
     let dir = tmp.path().join("run2");
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("config.toml"), tiny().to_toml()).unwrap();
-    let e = train(&dir, &tiny(), false, &never, &mut |_| {}).unwrap_err().to_string();
+    let e = train(&dir, &tiny(), false, &never, &mut |_| {})
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("already holds a run"), "{e}");
-    let other = TrainConfig {
-        seed: 9,
-        ..tiny()
-    };
-    let e = train(&dir, &other, true, &never, &mut |_| {}).unwrap_err().to_string();
+    let other = TrainConfig { seed: 9, ..tiny() };
+    let e = train(&dir, &other, true, &never, &mut |_| {})
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("config.toml") && e.contains("differs"), "{e}");
 }
 
@@ -345,7 +362,10 @@ fn a_policy_file_of_another_shape_is_a_typed_error_naming_the_tensor() {
         Err(e) => e.to_string(),
         Ok(_) => panic!("loaded a policy of another shape"),
     };
-    assert!(e.contains("policy.safetensors") && e.contains("agent0"), "{e}");
+    assert!(
+        e.contains("policy.safetensors") && e.contains("agent0"),
+        "{e}"
+    );
     // A truncated file.
     let p = dir.join("policy.safetensors");
     let bytes = read(&p);
