@@ -54,6 +54,9 @@ fn main() -> anyhow::Result<()> {
         .unwrap_or(0.0);
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
     let mut noise = vec![vec![0.0f32; 6]; 7];
+    // CLOSE_AT=t / LIFT_AT=t: the fingers' action is −1 (open) and the lift's 0 before step t.
+    let at = |k: &str| std::env::var(k).ok().and_then(|s| s.parse::<usize>().ok()).unwrap_or(0);
+    let (close_at, lift_at) = (at("CLOSE_AT"), at("LIFT_AT"));
     for t in 0..300 {
         for (i, a) in acts.iter_mut().enumerate() {
             for (k, v) in a.iter_mut().enumerate() {
@@ -65,7 +68,8 @@ fn main() -> anyhow::Result<()> {
                 } else {
                     0.9 * noise[i][k] + 0.436 * sigma * z
                 };
-                *v = (if i >= 2 { finger } else { 0.0 }) + noise[i][k];
+                let f = if t >= close_at { finger } else { -1.0 };
+                *v = (if i >= 2 { f } else { 0.0 }) + noise[i][k];
             }
         }
         if !grasp_actors.is_empty() {
@@ -93,7 +97,7 @@ fn main() -> anyhow::Result<()> {
                     .collect::<Vec<_>>()
             );
         }
-        acts[0][1] = arm_y; // ARTy: world z
+        acts[0][1] = if t >= lift_at { arm_y } else { 0.0 }; // ARTy: world z
         let s = env.step(&acts, &mut obs, &mut rew)?;
         let ep = env.episode();
         if t % 10 == 0 || s.done() {

@@ -31,20 +31,52 @@ pub enum ActionMap {
     /// `target = lo + (a + 1)/2 · (hi − lo)` over the joint's range (the paper's "actions in
     /// [−1, 1] map to the joint range").
     Absolute,
-    /// `target = open + max(a, 0) · (reference + squeeze − open)` — through the reference
-    /// grasp's via posture where the finger has one (`[via]` in the grasp file: open → via for
-    /// a in (0, 0.5], via → reference + squeeze for a in (0.5, 1], as the scripted executor
-    /// closes; straight closings of the thumb run into large objects). a ≤ 0 the extended finger
-    /// (every finger joint 0, the pre-grasp), a = +1 the reference grasp closed further by
-    /// `squeeze_rad` on the flexion joints ([`HandLayout::is_flexion`], in their direction of
-    /// closure) — the overshoot the position servos (kp 1 N·m/rad) turn into grip torque, as
-    /// in the scripted executor. Why the negative half is "open": an untrained actor outputs
-    /// ≈ 0, and half-closed fingers arriving from the pre-grasp swept the ball off the table in
-    /// 72 % of the first 50 training episodes. Per joint, so a finger may close some joints
-    /// before others (the thumb's via postures are then the policy's to find).
+    /// The finger's path from open to closed, followed by the closure progress `u`: open → via
+    /// (where the grasp file has a `[via]` posture; straight closings of the thumb run into
+    /// large objects) → the reference grasp at `u` = [`CLOSURE_AT_REFERENCE`] → the reference
+    /// closed further by `squeeze_rad` on the flexion joints ([`HandLayout::is_flexion`], in
+    /// their direction of closure) at `u` = 1: the overshoot the position servos (kp
+    /// 1 N·m/rad) turn into grip torque, as in the scripted executor. Every finger reaches its
+    /// reference (first-contact) posture at the same `u`, so that fingers closed together meet
+    /// the object together (measured: with the squeeze spread over the whole path the fingers
+    /// reached the ball long before the thumb on its via path, and pushed it away).
+    ///
+    /// The action sets the goal `u = max(a, 0)`: a ≤ 0 the extended finger (every finger joint
+    /// 0, the pre-grasp). Why the negative half is "open": an untrained actor outputs ≈ 0, and
+    /// half-closed fingers arriving from the pre-grasp swept the ball off the table in 72 % of
+    /// the first 50 training episodes. Per joint, so a finger may close some joints before
+    /// others.
+    ///
+    /// The progress follows the goal at a bounded rate, by at most `step` per control step, so
+    /// that the fingers close along the path over `1/step` control steps as the scripted
+    /// executor's do (measured: targets that jumped flicked the ball out of the hand, and
+    /// joints slewed one by one skipped the thumb's via).
     Closure {
         /// Extra closure of the flexion joints at a = +1 (rad).
         squeeze_rad: f32,
+        /// Largest change of the closure progress per control step (fraction of the path).
+        step: f32,
+    },
+    /// `goal = reference + a · range` around the episode's reference posture (the arm posture
+    /// that puts the palm at the reference grasp's palm pose on the object where it lies,
+    /// [`crate::reference_posture`]); the target slews toward the goal by at most one step per
+    /// control step. For the hand's lift slide ([`HandLayout::lift`]) the positive half reaches
+    /// `lift_range_m` above the reference (a ≤ 0: `slide_range_m` below). Why: the paper's
+    /// grasp phase starts at the pre-grasp, where the reference grasp is known; a target relative
+    /// to it makes a = 0 "at the grasp" and leaves the policy the corrections, the timing of the
+    /// closing and the lift, instead of a 6-D path (measured: with [`ActionMap::Delta`] arms the
+    /// first 100k-step runs never reached the grasp pose, their hinges rotated away from it).
+    Reference {
+        /// Reach of a slide's goal around its reference (m).
+        slide_range_m: f32,
+        /// Reach of a hinge's goal around its reference (rad).
+        hinge_range_rad: f32,
+        /// Reach of the lift slide's goal above its reference at a = +1 (m).
+        lift_range_m: f32,
+        /// Largest step of a slide's target per control step (m).
+        slide_step_m: f32,
+        /// Largest step of a hinge's target per control step (rad).
+        hinge_step_rad: f32,
     },
     /// The target stays at the joint's position at the episode start; the action is ignored
     /// (the approach phase's arm rotation, paper: "limited to three-dimensional translation").
@@ -72,6 +104,16 @@ impl ActionMap {
         hinge_lead_rad: 0.1,
     };
 
+    /// The default `Reference` of the arm: ±3 cm and ±0.1 rad of correction, the lift up to
+    /// 20 cm above the grasp, steps 4 mm and 0.01 rad per 10 ms control step (0.4 m/s, 1 rad/s).
+    pub const ARM_REFERENCE: ActionMap = ActionMap::Reference {
+        slide_range_m: 0.03,
+        hinge_range_rad: 0.1,
+        lift_range_m: 0.2,
+        slide_step_m: 0.004,
+        hinge_step_rad: 0.01,
+    };
+
     fn validate(&self, what: &str) -> Result<()> {
         let bad = |field: &str, v: f32| TaskError::Invalid {
             what: format!("{what}.{field}"),
@@ -95,9 +137,30 @@ impl ActionMap {
                     }
                 }
             }
-            ActionMap::Closure { squeeze_rad } => {
-                if !(squeeze_rad.is_finite() && squeeze_rad >= 0.0) {
-                    return Err(bad("squeeze_rad", squeeze_rad));
+            ActionMap::Reference {
+                slide_range_m,
+                hinge_range_rad,
+                lift_range_m,
+                slide_step_m,
+                hinge_step_rad,
+            } => {
+                for (f, v) in [
+                    ("slide_range_m", slide_range_m),
+                    ("hinge_range_rad", hinge_range_rad),
+                    ("lift_range_m", lift_range_m),
+                    ("slide_step_m", slide_step_m),
+                    ("hinge_step_rad", hinge_step_rad),
+                ] {
+                    if !(v.is_finite() && v >= 0.0) {
+                        return Err(bad(f, v));
+                    }
+                }
+            }
+            ActionMap::Closure { squeeze_rad, step } => {
+                for (f, v) in [("squeeze_rad", squeeze_rad), ("step", step)] {
+                    if !(v.is_finite() && v >= 0.0) {
+                        return Err(bad(f, v));
+                    }
                 }
             }
             ActionMap::Absolute | ActionMap::Fixed => {}
@@ -112,12 +175,35 @@ struct JointMap {
     dof: usize,
     map: ActionMap,
     slide: bool,
+    /// The hand's lift slide.
+    lift: bool,
     lo: f32,
     hi: f32,
-    /// Closure: open and closed (reference + squeeze) targets, and the via on the way.
+    /// Closure: open, reference and closed (reference + squeeze) targets, and the via on the
+    /// way.
     open: f32,
+    reference: f32,
     closed: f32,
     via: Option<f32>,
+}
+
+/// The closure progress at which every finger is at its reference grasp posture
+/// ([`ActionMap::Closure`]); the squeeze takes the rest of the path.
+pub const CLOSURE_AT_REFERENCE: f32 = 0.8;
+
+impl JointMap {
+    /// The closure target at progress `u` ∈ [0, 1].
+    fn closure(&self, u: f32) -> f32 {
+        let r = CLOSURE_AT_REFERENCE;
+        if u >= r {
+            return self.reference + (u - r) / (1.0 - r) * (self.closed - self.reference);
+        }
+        match self.via {
+            None => self.open + u / r * (self.reference - self.open),
+            Some(v) if u <= 0.5 * r => self.open + 2.0 * u / r * (v - self.open),
+            Some(v) => v + (2.0 * u / r - 1.0) * (self.reference - v),
+        }
+    }
 }
 
 /// Turns agents' actions into the 30 joint commands; holds the integrated targets of `Delta`
@@ -126,8 +212,11 @@ struct JointMap {
 pub struct Commander {
     /// Per action slot (agents' actions concatenated in agent order): its joint mapping.
     slots: Vec<JointMap>,
-    /// Integrated targets (Delta) / start positions (Fixed), per DoF.
+    /// Integrated targets (Delta, Reference) / start positions (Fixed) / closure progress
+    /// (Closure), per DoF.
     state: Vec<f32>,
+    /// The episode's reference posture (Reference), per DoF.
+    reference: Vec<f32>,
 }
 
 impl Commander {
@@ -153,7 +242,9 @@ impl Commander {
                 let (lo, hi) = (lo as f32, hi as f32);
                 let r = reference(j.0).unwrap_or(0.0) as f32;
                 let closed = match map {
-                    ActionMap::Closure { squeeze_rad } if hand.is_flexion(*j) && r.abs() > 0.05 => {
+                    ActionMap::Closure { squeeze_rad, .. }
+                        if hand.is_flexion(*j) && r.abs() > 0.05 =>
+                    {
                         (r + squeeze_rad * r.signum()).clamp(lo, hi)
                     }
                     _ => r,
@@ -162,9 +253,11 @@ impl Commander {
                     dof: j.0,
                     map,
                     slide: model.dof(*j).kind == JointKind::Prismatic,
+                    lift: *j == hand.lift,
                     lo,
                     hi,
                     open: 0.0f32.clamp(lo, hi),
+                    reference: r.clamp(lo, hi),
                     closed,
                     via: via(j.0).map(|v| (v as f32).clamp(lo, hi)),
                 });
@@ -173,6 +266,7 @@ impl Commander {
         Ok(Commander {
             slots,
             state: vec![0.0; model.num_dofs()],
+            reference: vec![0.0; model.num_dofs()],
         })
     }
 
@@ -186,14 +280,27 @@ impl Commander {
         self.slots.is_empty()
     }
 
-    /// Starts an episode from the commands `commands` (Delta targets) and joint positions `q`
-    /// (Fixed holds).
+    /// Starts an episode from the commands `commands` (Delta and Reference targets) and joint
+    /// positions `q` (Fixed holds). The reference posture is `commands` until
+    /// [`Commander::set_reference`].
     pub fn reset(&mut self, q: &[f32], commands: &[f32]) {
         for s in &self.slots {
             self.state[s.dof] = match s.map {
                 ActionMap::Fixed => q[s.dof],
+                // The phases start with the fingers open (the pre-grasp).
+                ActionMap::Closure { .. } => 0.0,
                 _ => commands[s.dof],
             };
+            self.reference[s.dof] = commands[s.dof];
+        }
+    }
+
+    /// Sets the episode's reference posture (one value per DoF) of the `Reference` slots.
+    pub fn set_reference(&mut self, posture: &[f32]) {
+        for s in &self.slots {
+            if let (ActionMap::Reference { .. }, Some(&v)) = (s.map, posture.get(s.dof)) {
+                self.reference[s.dof] = v.clamp(s.lo, s.hi);
+            }
         }
     }
 
@@ -210,15 +317,35 @@ impl Commander {
             let a = a.clamp(-1.0, 1.0);
             commands[s.dof] = match s.map {
                 ActionMap::Absolute => s.lo + 0.5 * (a + 1.0) * (s.hi - s.lo),
-                ActionMap::Closure { .. } => {
-                    let u = a.max(0.0);
-                    match s.via {
-                        None => s.open + u * (s.closed - s.open),
-                        Some(v) if u <= 0.5 => s.open + 2.0 * u * (v - s.open),
-                        Some(v) => v + (2.0 * u - 1.0) * (s.closed - v),
-                    }
+                ActionMap::Closure { step, .. } => {
+                    let p = self.state[s.dof];
+                    let u = p + (a.max(0.0) - p).clamp(-step, step);
+                    self.state[s.dof] = u;
+                    s.closure(u)
                 }
                 ActionMap::Fixed => self.state[s.dof],
+                ActionMap::Reference {
+                    slide_range_m,
+                    hinge_range_rad,
+                    lift_range_m,
+                    slide_step_m,
+                    hinge_step_rad,
+                } => {
+                    let (range, step) = if s.slide {
+                        (slide_range_m, slide_step_m)
+                    } else {
+                        (hinge_range_rad, hinge_step_rad)
+                    };
+                    let range = if s.lift && a > 0.0 {
+                        lift_range_m
+                    } else {
+                        range
+                    };
+                    let goal = (self.reference[s.dof] + a * range).clamp(s.lo, s.hi);
+                    let t = self.state[s.dof] + (goal - self.state[s.dof]).clamp(-step, step);
+                    self.state[s.dof] = t;
+                    t
+                }
                 ActionMap::Delta {
                     slide_step_m,
                     hinge_step_rad,

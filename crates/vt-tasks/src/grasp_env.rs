@@ -78,11 +78,13 @@ pub struct GraspConfig {
     /// The episode terminates (failure) when the object's centre of mass has moved this far
     /// horizontally from where it rested (m) [0.12: knocked away].
     pub knocked_away_m: f64,
-    /// The arm's six joints [`ActionMap::ARM_DELTA`].
+    /// The arm's six joints [`ActionMap::ARM_REFERENCE`].
     pub arm: ActionMap,
-    /// The wrist [`ActionMap::DELTA`].
+    /// The wrist [`ActionMap::ARM_REFERENCE`] (the inverse kinematics of the reference posture
+    /// moves it too).
     pub wrist: ActionMap,
-    /// The fingers [`ActionMap::Closure`] with a 0.5 rad squeeze (the scripted executor's).
+    /// The fingers [`ActionMap::Closure`] with a 0.5 rad squeeze (the scripted executor's),
+    /// closed over 60 control steps (0.6 s; the scripted executor's close in 1.2 s).
     pub fingers: ActionMap,
     /// Observation scales [`ObsScales::default`].
     pub scales: ObsScales,
@@ -109,9 +111,12 @@ impl Default for GraspConfig {
             terminal_value: true,
             terminal_gamma: 0.98,
             knocked_away_m: 0.12,
-            arm: ActionMap::ARM_DELTA,
-            wrist: ActionMap::DELTA,
-            fingers: ActionMap::Closure { squeeze_rad: 0.5 },
+            arm: ActionMap::ARM_REFERENCE,
+            wrist: ActionMap::ARM_REFERENCE,
+            fingers: ActionMap::Closure {
+                squeeze_rad: 0.5,
+                step: 1.0 / 120.0,
+            },
             scales: ObsScales::default(),
             tactile: true,
         }
@@ -243,6 +248,26 @@ pub fn grasp_commander(
     )
 }
 
+/// The episode's reference arm posture (one value per DoF) for [`ActionMap::Reference`]: the
+/// arm and wrist angles that put the palm at the reference grasp's palm pose on the object where
+/// it lies now (inverse kinematics from `obs.q`, [`crate::scripted::reach_palm`], as the
+/// scripted executor reaches), the fingers as they are. Where the pose cannot be reached (the
+/// object knocked out of reach) the current joint positions: the policy then corrects from
+/// where it is.
+pub fn reference_posture(
+    model: &RobotModel,
+    hand: &HandLayout,
+    grasp: &ReferenceGrasp,
+    obs: &crate::Observation,
+) -> Vec<f32> {
+    let palm = obs.object_pose.cast::<f64>() * grasp.palm;
+    let q0: Vec<f64> = obs.q.iter().map(|&v| v as f64).collect();
+    match crate::scripted::reach_palm(model, hand, &grasp.object, &palm, &q0) {
+        Ok(q) => q.iter().map(|&v| v as f32).collect(),
+        Err(_) => obs.q.clone(),
+    }
+}
+
 /// The grasp phase of one scene and reference grasp, with a trained approach actor.
 pub struct GraspEnv<S: Simulator> {
     sim: S,
@@ -262,6 +287,8 @@ pub struct GraspEnv<S: Simulator> {
     outcome: GraspOutcome,
     approach_ok: bool,
     forbidden: std::ops::Range<u64>,
+    hand: HandLayout,
+    grasp: ReferenceGrasp,
 }
 
 impl<S: Simulator> GraspEnv<S> {
@@ -319,6 +346,8 @@ impl<S: Simulator> GraspEnv<S> {
             outcome: GraspOutcome::Running,
             approach_ok: false,
             forbidden: 0..0,
+            hand: hand.clone(),
+            grasp: grasp.clone(),
         })
     }
 
@@ -422,6 +451,8 @@ impl<S: Simulator> ParallelEnv for GraspEnv<S> {
         self.approach_ok = matches!(approach, Ok(true));
         self.observer.reset(&self.ep.obs, seed);
         self.commander.reset(&self.ep.obs.q, &self.ep.commands);
+        let posture = reference_posture(self.sim.model(), &self.hand, &self.grasp, &self.ep.obs);
+        self.commander.set_reference(&posture);
         self.t = 0;
         self.stable = 0;
         self.live = true;

@@ -25,7 +25,7 @@ mod scene;
 pub mod scripted;
 pub mod train;
 
-pub use action::{ActionMap, Commander};
+pub use action::{ActionMap, Commander, CLOSURE_AT_REFERENCE};
 pub use approach::{
     approach_commander, approach_reward, evaluate_approach, Actor, ApproachConfig, ApproachDriver,
     ApproachEnv, ApproachReport, NetActor, PregraspCounter,
@@ -37,7 +37,7 @@ pub use assets::{
 pub use bench::{bench_sim, grasp_ball, BenchSimReport, HeldBall, StabilityReport};
 pub use control::{Failure, HandEpisode, HoldLimits, HoldTracker, ObjectProbe, Observation};
 pub use error::{Result, TaskError};
-pub use grasp_env::{grasp_commander, GraspConfig, GraspEnv, GraspOutcome};
+pub use grasp_env::{grasp_commander, reference_posture, GraspConfig, GraspEnv, GraspOutcome};
 pub use hand::{Finger, HandLayout, Part};
 pub use io::write_atomic;
 pub use policy::{LearnedPolicy, Phase};

@@ -8,7 +8,7 @@ use crate::action::Commander;
 use crate::approach::{Actor, ApproachConfig, ApproachDriver};
 use crate::eval::{GraspPolicy, Observation, Step};
 use crate::grasp::ReferenceGrasp;
-use crate::grasp_env::{grasp_commander, GraspConfig};
+use crate::grasp_env::{grasp_commander, reference_posture, GraspConfig};
 use crate::hand::{HandLayout, Part};
 use crate::observe::{GraspObserver, GraspTargets};
 use crate::{Result, TaskError};
@@ -40,6 +40,9 @@ pub struct LearnedPolicy {
     /// Rise of the object above its rest height, measured like the env (m).
     probe: crate::ObjectProbe,
     com_rest_z: f32,
+    model: RobotModel,
+    hand: HandLayout,
+    grasp: ReferenceGrasp,
 }
 
 impl LearnedPolicy {
@@ -86,6 +89,9 @@ impl LearnedPolicy {
             grasp_steps: 0,
             probe,
             com_rest_z: 0.0,
+            model: model.clone(),
+            hand: hand.clone(),
+            grasp: grasp.clone(),
         })
     }
 
@@ -138,6 +144,8 @@ impl GraspPolicy for LearnedPolicy {
             self.phase = Phase::Grasp;
             self.observer.reset(obs, 0);
             self.commander.reset(&obs.q, commands);
+            let posture = reference_posture(&self.model, &self.hand, &self.grasp, obs);
+            self.commander.set_reference(&posture);
         } else {
             self.observer.update(obs)?;
         }

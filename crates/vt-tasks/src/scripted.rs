@@ -194,26 +194,39 @@ impl ScriptedGrasp {
 
     /// Joint positions putting the palm at `palm` (world) with the fingers as in `q0`.
     fn ik(&self, palm: &Isometry3<f64>, q0: &[f64]) -> Result<Vec<f64>> {
-        let sol = solve_ik(
-            &self.model,
-            self.hand.palm,
-            palm,
-            q0,
-            &self.carrier,
-            &IkOptions::default(),
-        );
-        if sol.position_error > 2e-3 || sol.orientation_error > 0.02 {
-            return Err(TaskError::Invalid {
-                what: format!("reaching the grasp of `{}`", self.grasp.object),
-                message: format!(
-                    "inverse kinematics misses the palm pose by {:.1} mm / {:.3} rad",
-                    sol.position_error * 1e3,
-                    sol.orientation_error
-                ),
-            });
-        }
-        Ok(sol.q)
+        reach_palm(&self.model, &self.hand, &self.grasp.object, palm, q0)
     }
+}
+
+/// Joint positions (one per DoF) that put the palm at `palm` (world frame) by moving the arm
+/// and the wrist from `q0` (inverse kinematics; the fingers keep their `q0` angles). An error
+/// naming the grasp of `object` when the pose is missed by more than 2 mm or 0.02 rad. Shared
+/// by the scripted executor and the learned grasp phase's reference arm posture.
+pub fn reach_palm(
+    model: &RobotModel,
+    hand: &HandLayout,
+    object: &str,
+    palm: &Isometry3<f64>,
+    q0: &[f64],
+) -> Result<Vec<f64>> {
+    let carrier: Vec<JointId> = hand
+        .joints(Part::Arm)
+        .iter()
+        .chain(hand.joints(Part::Wrist))
+        .copied()
+        .collect();
+    let sol = solve_ik(model, hand.palm, palm, q0, &carrier, &IkOptions::default());
+    if sol.position_error > 2e-3 || sol.orientation_error > 0.02 {
+        return Err(TaskError::Invalid {
+            what: format!("reaching the grasp of `{object}`"),
+            message: format!(
+                "inverse kinematics misses the palm pose by {:.1} mm / {:.3} rad",
+                sol.position_error * 1e3,
+                sol.orientation_error
+            ),
+        });
+    }
+    Ok(sol.q)
 }
 
 fn lerp(a: &[f32], b: &[f32], s: f32, out: &mut [f32]) {
