@@ -83,6 +83,11 @@ pub struct MaddpgConfig {
     /// `p_reg * 1e-3`). Why: a saturated tanh passes no gradient, and an actor pushed to ±1 by
     /// an untrained critic stays there; the regulariser pulls z back.
     pub actor_reg: f32,
+    /// Divide the actor's Q term by the minibatch's mean |Q| (default: false; TD3+BC, Fujimoto
+    /// & Gu 2021). Why: Adam makes the actor's step independent of the Q term's scale, so a
+    /// fixed `actor_reg` is negligible where returns are large (grasp returns of ±100 swamped
+    /// 1e-2); normalised, the regulariser weighs the same at any reward scale.
+    pub normalise_q: bool,
     /// Exploration noise (default: Gaussian σ = 0.1, no decay).
     pub noise: NoiseConfig,
     /// Centralised (MADDPG) or local (independent DDPG) critics (default: Centralised).
@@ -119,6 +124,7 @@ impl Default for MaddpgConfig {
             activation: Activation::Relu,
             max_grad_norm: 0.5,
             actor_reg: 0.0,
+            normalise_q: false,
             noise: NoiseConfig::default(),
             critic: CriticInput::Centralised,
             twin_critics: false,
@@ -788,6 +794,10 @@ impl UpdateCtx<'_> {
             w.g.resize(b, -1.0 / b as f32);
             ag.critics[0].forward_train(&x_mu, b, &mut w.q)?;
             out.q_mean = w.q.iter().sum::<f32>() / b as f32;
+            if cfg.normalise_q {
+                let mean_abs = w.q.iter().map(|q| q.abs()).sum::<f32>() / b as f32;
+                w.g.fill(-1.0 / (b as f32 * mean_abs.max(1e-6)));
+            }
             // Only dQ/da is needed: no critic parameter gradient.
             ag.critics[0].backward(&w.g, None, Some(&mut w.g_in))?;
             // Columns of agent i's action inside the critic input.

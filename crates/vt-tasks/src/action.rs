@@ -41,10 +41,13 @@ pub enum ActionMap {
     /// the object together (measured: with the squeeze spread over the whole path the fingers
     /// reached the ball long before the thumb on its via path, and pushed it away).
     ///
-    /// The action sets the goal `u = max(a, 0)`: a ≤ 0 the extended finger (every finger joint
-    /// 0, the pre-grasp). Why the negative half is "open": an untrained actor outputs ≈ 0, and
-    /// half-closed fingers arriving from the pre-grasp swept the ball off the table in 72 % of
-    /// the first 50 training episodes. Per joint, so a finger may close some joints before
+    /// The action sets the goal `u = (a + 1)/2` over the whole path: a = −1 the extended finger
+    /// (every finger joint 0, the pre-grasp), a = 0 (an untrained actor) half-way, a = +0.6
+    /// the reference grasp. Why the whole path: exploration around a = 0 then moves the
+    /// fingertips within reach of their rewards (with `u = max(a, 0)` the first 16 k steps
+    /// never rewarded a finger); the arm's [`ActionMap::Reference`] brings the palm down
+    /// straight, so half-closed fingers do not touch the ball (measured: 3 placements, 3 s at
+    /// u = 0.5 and 0.6, the ball unmoved). Per joint, so a finger may close some joints before
     /// others.
     ///
     /// The progress follows the goal at a bounded rate, by at most `step` per control step, so
@@ -319,7 +322,7 @@ impl Commander {
                 ActionMap::Absolute => s.lo + 0.5 * (a + 1.0) * (s.hi - s.lo),
                 ActionMap::Closure { step, .. } => {
                     let p = self.state[s.dof];
-                    let u = p + (a.max(0.0) - p).clamp(-step, step);
+                    let u = p + (0.5 * (a + 1.0) - p).clamp(-step, step);
                     self.state[s.dof] = u;
                     s.closure(u)
                 }
