@@ -84,13 +84,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         tracing::info!(success = r.success, rise_m = r.max_rise_m, failure = ?r.failure, "trial {}", args.seed);
         let poses: Vec<_> = (0..model.links.len())
             .map(|l| sim.link_pose(vt_sim::LinkId(l)))
-            .collect();
+            .collect::<Result<_, _>>()?;
         grasp_picture(
             model,
             &scene.hand,
             &poses,
             &vt_tasks::picture::Surroundings {
-                object: (&scene.object, sim.object_pose(vt_sim::ObjectId(0))),
+                object: (&scene.object, sim.object_pose(vt_sim::ObjectId(0))?),
                 table: table.as_ref(),
                 view_size: (640, 480),
             },
@@ -118,13 +118,13 @@ fn render_run(dir: &std::path::Path, args: &Args) -> anyhow::Result<()> {
     let model = &setup.scene.spec.robot;
     let poses: Vec<_> = (0..model.links.len())
         .map(|l| sim.link_pose(vt_sim::LinkId(l)))
-        .collect();
+        .collect::<Result<_, _>>()?;
     let img = grasp_picture(
         model,
         &setup.scene.hand,
         &poses,
         &vt_tasks::picture::Surroundings {
-            object: (&setup.scene.object, sim.object_pose(vt_sim::ObjectId(0))),
+            object: (&setup.scene.object, sim.object_pose(vt_sim::ObjectId(0))?),
             table: setup.scene.spec.table.as_ref(),
             view_size: (640, 480),
         },

@@ -87,8 +87,8 @@ impl Agent for RandomAgent {
         &self.space
     }
     fn act(&mut self, obs: &[f32], mode: Mode, action: &mut [f32]) -> Result<()> {
-        crate::error::check_len("obs", self.obs_dim, obs.len())?;
-        crate::error::check_len("action", self.space.dim(), action.len())?;
+        vt_nets::check_len("obs", obs.len(), 1, self.obs_dim)?;
+        vt_nets::check_len("action", action.len(), 1, self.space.dim())?;
         for (i, a) in action.iter_mut().enumerate() {
             let (l, h) = (self.space.low[i], self.space.high[i]);
             *a = match mode {
@@ -170,8 +170,8 @@ impl<A: Agent> MultiAgent for Vec<A> {
         self.len()
     }
     fn act_all(&mut self, obs: &[Vec<f32>], mode: Mode, actions: &mut [Vec<f32>]) -> Result<()> {
-        crate::error::check_len("obs", self.len(), obs.len())?;
-        crate::error::check_len("actions", self.len(), actions.len())?;
+        vt_nets::check_len("obs", obs.len(), 1, self.len())?;
+        vt_nets::check_len("actions", actions.len(), 1, self.len())?;
         for ((a, o), act) in self.iter_mut().zip(obs).zip(actions.iter_mut()) {
             a.act(o, mode, act)?;
         }
@@ -231,28 +231,112 @@ pub fn check_multi_agent<A: MultiAgent + ?Sized>(
     Ok(())
 }
 
-/// Conformance check for a [`Learner`]'s checkpoints: save, load back into the same learner,
-/// save again; the two files must hold identical tensors (bitwise) and metadata, and `env_steps` unchanged (the state written
-/// is the state read). Uses `dir` for the files.
-pub fn check_learner_checkpoint<L: Learner + ?Sized>(learner: &mut L, dir: &Path) -> Result<()> {
-    let (p1, p2) = (
-        dir.join("check_a.safetensors"),
-        dir.join("check_b.safetensors"),
-    );
-    let steps = learner.env_steps();
-    learner.save(&p1, true)?;
-    learner.load(&p1)?;
-    learner.save(&p2, true)?;
+/// Conformance check for a [`Learner`]'s checkpoints, one that a `load` doing nothing (or
+/// too little) fails:
+///
+/// 1. `learner` is saved; `other` — the same kind and shapes but built with a *different* seed
+///    (and so different weights and generators) — is saved too, and the two files must differ
+///    (else the check could not tell a load from a no-op, and says so);
+/// 2. `other` loads the first file and saves again: every tensor (bitwise), every generator
+///    state and counter (metadata) must now equal the first file's, and `env_steps` too (the
+///    stored config, which holds the builder's seed, is not compared);
+/// 3. what must be refused is: a checkpoint of another algorithm (the [`NullLearner`]'s), a
+///    tensor of the wrong length, a file cut short and a file with one flipped data byte —
+///    each a [`MarlError::Checkpoint`] naming the tensor or entry at fault.
+///
+/// Uses `dir` for the files.
+pub fn check_learner_checkpoint<L: Learner + ?Sized, M: Learner + ?Sized>(
+    learner: &L,
+    other: &mut M,
+    dir: &Path,
+) -> Result<()> {
+    use crate::checkpoint::Checkpoint;
     let kind = learner.algo();
-    let (a, b) = (
-        crate::checkpoint::Checkpoint::load(&p1, kind)?,
-        crate::checkpoint::Checkpoint::load(&p2, kind)?,
-    );
-    if !a.same_content(&b) || learner.env_steps() != steps {
-        return Err(MarlError::Conformance {
-            env: kind.into(),
-            problem: "checkpoint changed after a save/load round trip".into(),
-        });
+    let fail = |problem: String| MarlError::Conformance {
+        env: kind.into(),
+        problem,
+    };
+    if other.algo() != kind {
+        return Err(fail(format!(
+            "the second learner is a `{}`, not a `{kind}`",
+            other.algo()
+        )));
+    }
+    let p = |name: &str| dir.join(format!("check_{name}.safetensors"));
+    learner.save(&p("a"), true)?;
+    other.save(&p("fresh"), true)?;
+    let a = Checkpoint::load(&p("a"), kind)?;
+    // The config is the one each learner was built with (its seed included); `load` restores
+    // state, not the builder's settings, so it is not compared.
+    let ignore = ["config"];
+    if a.first_difference(&Checkpoint::load(&p("fresh"), kind)?, &ignore)
+        .is_none()
+    {
+        return Err(fail(
+            "a learner built with another seed saves the same checkpoint: the check cannot tell a load from a no-op".into(),
+        ));
+    }
+    other.load(&p("a"))?;
+    other.save(&p("b"), true)?;
+    if let Some(d) = a.first_difference(&Checkpoint::load(&p("b"), kind)?, &ignore) {
+        return Err(fail(format!(
+            "after loading a checkpoint and saving it again: {d}"
+        )));
+    }
+    if other.env_steps() != learner.env_steps() {
+        return Err(fail(format!(
+            "env_steps {} after loading a checkpoint of {}",
+            other.env_steps(),
+            learner.env_steps()
+        )));
+    }
+    let refused = |what: &str, file: &Path, element: Option<&str>, other: &mut M| -> Result<()> {
+        match other.load(file) {
+            Ok(()) => Err(fail(format!("loaded {what}"))),
+            Err(MarlError::Checkpoint { element: e, .. })
+                if element.is_none_or(|want| e == want) =>
+            {
+                Ok(())
+            }
+            Err(e) => Err(fail(format!("{what}: {e} (expected an error naming {element:?})"))),
+        }
+    };
+    // Another algorithm.
+    NullLearner { steps: 3 }.save(&p("null"), false)?;
+    refused("a checkpoint of another algorithm", &p("null"), Some("kind"), other)?;
+    // A tensor of the wrong length.
+    // (The replay buffer's tensors grow with it; a network's or an optimiser's cannot.)
+    let name = a
+        .tensor_names()
+        .find(|n| !n.starts_with("replay"))
+        .ok_or_else(|| fail("the checkpoint holds no tensor".into()))?
+        .to_string();
+    let mut wrong = a.clone();
+    let mut longer = wrong.get(&name, a.tensor_len(&name))?.to_vec();
+    longer.push(0.0);
+    wrong.put(name.as_str(), &longer);
+    wrong.save(&p("wrong_shape"))?;
+    refused("a tensor one value too long", &p("wrong_shape"), Some(&name), other)?;
+    // Cut short and corrupted files.
+    let bytes = std::fs::read(p("a")).map_err(|source| MarlError::Io {
+        path: p("a"),
+        source,
+    })?;
+    let write = |name: &str, data: &[u8]| {
+        std::fs::write(p(name), data).map_err(|source| MarlError::Io {
+            path: p(name),
+            source,
+        })
+    };
+    write("truncated", &bytes[..bytes.len() - 5])?;
+    refused("a truncated file", &p("truncated"), None, other)?;
+    let mut flipped = bytes.clone();
+    let last = flipped.len() - 1;
+    flipped[last] ^= 0x40;
+    write("flipped", &flipped)?;
+    refused("a file with a flipped data byte", &p("flipped"), None, other)?;
+    for f in ["a", "b", "fresh", "null", "wrong_shape", "truncated", "flipped"] {
+        let _ = std::fs::remove_file(p(f));
     }
     Ok(())
 }

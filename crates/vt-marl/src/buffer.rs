@@ -4,7 +4,7 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::error::{bad_config, check_len, Result};
+use crate::error::{bad_config, Result};
 
 /// A ring buffer of transitions stored as named-by-index f32 fields of fixed widths (e.g. obs,
 /// action, reward, next obs, terminated), all preallocated at construction so pushing and
@@ -66,9 +66,9 @@ impl ReplayBuffer {
     }
     /// Appends one transition; `fields[k]` must have `widths[k]` entries.
     pub fn push(&mut self, fields: &[&[f32]]) -> Result<()> {
-        check_len("replay fields", self.widths.len(), fields.len())?;
+        vt_nets::check_len("replay fields", fields.len(), 1, self.widths.len())?;
         for (k, f) in fields.iter().enumerate() {
-            check_len("replay field", self.widths[k], f.len())?;
+            vt_nets::check_len("replay field", f.len(), 1, self.widths[k])?;
         }
         for (k, f) in fields.iter().enumerate() {
             let w = self.widths[k];
@@ -89,7 +89,7 @@ impl ReplayBuffer {
             });
         }
         let w = self.widths[k];
-        check_len("replay field", w, data.len())?;
+        vt_nets::check_len("replay field", data.len(), 1, w)?;
         self.data[k][self.pos * w..(self.pos + 1) * w].copy_from_slice(data);
         Ok(())
     }
@@ -111,7 +111,7 @@ impl ReplayBuffer {
     /// Copies field `k` of the slots `idx` into `out` (row-major, `idx.len() × widths[k]`).
     pub fn gather(&self, k: usize, idx: &[usize], out: &mut [f32]) -> Result<()> {
         let w = self.widths[k];
-        check_len("replay gather output", idx.len() * w, out.len())?;
+        vt_nets::check_len("replay gather output", out.len(), 1, idx.len() * w)?;
         for (r, &i) in idx.iter().enumerate() {
             out[r * w..(r + 1) * w].copy_from_slice(&self.data[k][i * w..(i + 1) * w]);
         }
@@ -138,13 +138,9 @@ impl ReplayBuffer {
         pos: usize,
         rng: ChaCha8Rng,
     ) -> Result<()> {
-        check_len("replay fields", self.widths.len(), data.len())?;
+        vt_nets::check_len("replay fields", data.len(), 1, self.widths.len())?;
         for (k, d) in data.iter().enumerate() {
-            check_len(
-                "replay field storage",
-                self.widths[k] * self.capacity,
-                d.len(),
-            )?;
+            vt_nets::check_len("replay field storage", d.len(), 1, self.widths[k] * self.capacity)?;
         }
         if len > self.capacity || pos >= self.capacity {
             return Err(bad_config(
@@ -195,7 +191,7 @@ pub fn gae(
         ("gae advantages", advantages.len()),
         ("gae returns", returns.len()),
     ] {
-        check_len(what, n, len)?;
+        vt_nets::check_len(what, len, 1, n)?;
     }
     if n_envs == 0 || n % n_envs != 0 {
         return Err(bad_config(

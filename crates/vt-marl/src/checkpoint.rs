@@ -30,6 +30,31 @@ fn ck_err(path: &Path, element: &str, problem: impl Into<String>) -> MarlError {
     }
 }
 
+/// Prefix of the metadata keys holding each tensor's checksum.
+const CHECKSUM: &str = "checksum.";
+
+/// The error for a file safetensors cannot parse: for a file cut short, the first tensor whose
+/// bytes are missing; otherwise the header.
+fn header_error(path: &Path, data: &[u8], problem: String) -> MarlError {
+    let truncated = (|| {
+        let n = u64::from_le_bytes(data.get(..8)?.try_into().ok()?) as usize;
+        let header: serde_json::Map<String, serde_json::Value> =
+            serde_json::from_slice(data.get(8..8usize.checked_add(n)?)?).ok()?;
+        let body = data.len() - 8 - n;
+        header.iter().find_map(|(name, t)| {
+            let end = t.get("data_offsets")?.get(1)?.as_u64()? as usize;
+            (end > body).then(|| {
+                ck_err(
+                    path,
+                    name,
+                    format!("truncated: its data ends at byte {end} of a {body}-byte body"),
+                )
+            })
+        })
+    })();
+    truncated.unwrap_or_else(|| ck_err(path, "(header)", problem))
+}
+
 impl Checkpoint {
     /// An empty checkpoint for a learner of kind `kind`.
     pub fn new(kind: &str) -> Self {
@@ -46,6 +71,14 @@ impl Checkpoint {
     /// Adds a metadata entry.
     pub fn put_meta(&mut self, key: &str, value: impl ToString) {
         self.meta.insert(key.into(), value.to_string());
+    }
+    /// Stores the learner's config as JSON under `config`. A config that cannot be serialised
+    /// is an error: a checkpoint never stores an empty config in its place.
+    pub fn put_config<T: serde::Serialize>(&mut self, cfg: &T) -> Result<()> {
+        let json = serde_json::to_string(cfg)
+            .map_err(|e| ck_err(&self.path, "config", format!("cannot serialise: {e}")))?;
+        self.put_meta("config", json);
+        Ok(())
     }
     /// Stores a generator's exact state (seed, stream, word position).
     pub fn put_rng(&mut self, key: &str, rng: &ChaCha8Rng) {
@@ -91,6 +124,46 @@ impl Checkpoint {
                         && va.iter().zip(vb).all(|(x, y)| x.to_bits() == y.to_bits())
                 })
     }
+    /// The first difference from `other` (a tensor or metadata entry present in one only, or
+    /// with other values), named; `None` if they hold the same content (see
+    /// [`Checkpoint::same_content`]) apart from the metadata entries in `ignore`.
+    pub fn first_difference(&self, other: &Checkpoint, ignore: &[&str]) -> Option<String> {
+        for (k, v) in &self.tensors {
+            match other.tensors.get(k) {
+                None => return Some(format!("tensor `{k}` is missing from the other")),
+                Some(w) if w.len() != v.len() => {
+                    return Some(format!("tensor `{k}`: length {} vs {}", v.len(), w.len()))
+                }
+                Some(w) => {
+                    if let Some(i) = (0..v.len()).find(|&i| v[i].to_bits() != w[i].to_bits()) {
+                        return Some(format!("tensor `{k}`[{i}]: {} vs {}", v[i], w[i]));
+                    }
+                }
+            }
+        }
+        if let Some(k) = other.tensors.keys().find(|k| !self.tensors.contains_key(*k)) {
+            return Some(format!("tensor `{k}` is missing from the first"));
+        }
+        for (k, v) in self.meta.iter().filter(|(k, _)| !ignore.contains(&k.as_str())) {
+            match other.meta.get(k) {
+                Some(w) if w == v => {}
+                w => return Some(format!("metadata `{k}`: `{v}` vs {w:?}")),
+            }
+        }
+        other
+            .meta
+            .keys()
+            .find(|k| !self.meta.contains_key(*k) && !ignore.contains(&k.as_str()))
+            .map(|k| format!("metadata `{k}` is missing from the first"))
+    }
+    /// A tensor's length (0 if absent).
+    pub fn tensor_len(&self, name: &str) -> usize {
+        self.tensors.get(name).map_or(0, |t| t.len())
+    }
+    /// The names of the tensors.
+    pub fn tensor_names(&self) -> impl Iterator<Item = &str> {
+        self.tensors.keys().map(|k| k.as_str())
+    }
     /// Reads a tensor and checks its length.
     pub fn get(&self, name: &str, expected_len: usize) -> Result<&[f32]> {
         let t = self
@@ -132,7 +205,7 @@ impl Checkpoint {
         let hex = parts.next().ok_or_else(bad)?;
         let stream: u64 = parts.next().and_then(|p| p.parse().ok()).ok_or_else(bad)?;
         let pos: u128 = parts.next().and_then(|p| p.parse().ok()).ok_or_else(bad)?;
-        if hex.len() != 64 {
+        if hex.len() != 64 || !hex.is_ascii() {
             return Err(bad());
         }
         let mut seed = [0u8; 32];
@@ -161,9 +234,18 @@ impl Checkpoint {
                     .map_err(|e| ck_err(path, k, format!("{e:?}")))
             })
             .collect::<Result<_>>()?;
-        let data = vt_nets::serialize_safetensors(views, &self.meta)
-            .map_err(|e| ck_err(path, "(file)", e))?;
-        write_atomic(path, &data)
+        // One checksum per tensor, so that a corrupted byte names its tensor at load.
+        let mut meta = self.meta.clone();
+        for ((name, b), v) in bytes.iter().zip(self.tensors.values()) {
+            let sum = vt_nets::tensor_checksum([(name.as_str(), &[v.len()][..], b.as_slice())]);
+            meta.insert(format!("{CHECKSUM}{name}"), format!("{sum:016x}"));
+        }
+        let data =
+            vt_nets::serialize_safetensors(views, &meta).map_err(|e| ck_err(path, "(file)", e))?;
+        vt_nets::write_atomic(path, &data).map_err(|source| MarlError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
     }
 
     /// Reads a checkpoint and checks it was written by a learner of kind `kind`.
@@ -173,17 +255,19 @@ impl Checkpoint {
             source,
         })?;
         let (_, md) = SafeTensors::read_metadata(&data)
-            .map_err(|e| ck_err(path, "(header)", format!("{e:?}")))?;
+            .map_err(|e| header_error(path, &data, format!("{e:?}")))?;
         let st = SafeTensors::deserialize(&data)
-            .map_err(|e| ck_err(path, "(header)", format!("{e:?}")))?;
+            .map_err(|e| header_error(path, &data, format!("{e:?}")))?;
+        let mut meta: BTreeMap<String, String> =
+            md.metadata().clone().unwrap_or_default().into_iter().collect();
+        let sums: BTreeMap<String, String> = meta
+            .iter()
+            .filter_map(|(k, v)| Some((k.strip_prefix(CHECKSUM)?.to_string(), v.clone())))
+            .collect();
+        meta.retain(|k, _| !k.starts_with(CHECKSUM));
         let mut c = Checkpoint {
             path: path.to_path_buf(),
-            meta: md
-                .metadata()
-                .clone()
-                .unwrap_or_default()
-                .into_iter()
-                .collect(),
+            meta,
             ..Default::default()
         };
         for (name, view) in st.tensors() {
@@ -194,12 +278,34 @@ impl Checkpoint {
                     format!("dtype {:?}, expected F32", view.dtype()),
                 ));
             }
+            let n = view.data().len() / 4;
+            if view.shape() != [n] {
+                return Err(ck_err(
+                    path,
+                    &name,
+                    format!("shape {:?}, expected a flat [{n}]", view.shape()),
+                ));
+            }
+            // Checkpoints written before checksums (none stored) still load.
+            if let Some(want) = sums.get(&name) {
+                let got = vt_nets::tensor_checksum([(name.as_str(), &[n][..], view.data())]);
+                if format!("{got:016x}") != *want {
+                    return Err(ck_err(
+                        path,
+                        &name,
+                        format!("checksum {got:016x} does not match the stored {want}: corrupt data"),
+                    ));
+                }
+            }
             let v: Vec<f32> = view
                 .data()
                 .chunks_exact(4)
                 .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
                 .collect();
             c.tensors.insert(name, v);
+        }
+        if let Some(name) = sums.keys().find(|k| !c.tensors.contains_key(*k)) {
+            return Err(ck_err(path, name, "missing tensor (its checksum is stored)"));
         }
         let found = c.meta("kind")?.to_string();
         if found != kind {
@@ -211,23 +317,4 @@ impl Checkpoint {
         }
         Ok(c)
     }
-}
-
-/// Writes `data` to `path` via a temp file in the same directory and a rename.
-pub fn write_atomic(path: &Path, data: &[u8]) -> Result<()> {
-    let io = |source| MarlError::Io {
-        path: path.to_path_buf(),
-        source,
-    };
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "checkpoint".into());
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    std::fs::write(&tmp, data).map_err(io)?;
-    std::fs::rename(&tmp, path).map_err(io)
 }

@@ -226,7 +226,7 @@ impl<E: Env> ParallelEnv for SingleAgent<E> {
         &self.spec
     }
     fn reset(&mut self, seed: Option<u64>, obs: &mut [Vec<f32>]) -> Result<()> {
-        crate::error::check_len("obs buffers", 1, obs.len())?;
+        vt_nets::check_len("obs buffers", obs.len(), 1, 1)?;
         self.env.reset(seed, &mut obs[0])?;
         self.last_obs.copy_from_slice(&obs[0]);
         Ok(())
@@ -237,9 +237,9 @@ impl<E: Env> ParallelEnv for SingleAgent<E> {
         obs: &mut [Vec<f32>],
         rewards: &mut [f32],
     ) -> Result<ParallelStep> {
-        crate::error::check_len("actions", 1, actions.len())?;
-        crate::error::check_len("obs buffers", 1, obs.len())?;
-        crate::error::check_len("rewards", 1, rewards.len())?;
+        vt_nets::check_len("actions", actions.len(), 1, 1)?;
+        vt_nets::check_len("obs buffers", obs.len(), 1, 1)?;
+        vt_nets::check_len("rewards", rewards.len(), 1, 1)?;
         let s = self.env.step(&actions[0], &mut obs[0])?;
         self.last_obs.copy_from_slice(&obs[0]);
         rewards[0] = s.reward;
@@ -293,7 +293,7 @@ impl Env for DummyEnv {
     }
     fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<()> {
         use rand::{Rng, SeedableRng};
-        crate::error::check_len("obs", 2, obs.len())?;
+        vt_nets::check_len("obs", obs.len(), 1, 2)?;
         if let Some(s) = seed {
             self.rng = rand_chacha::ChaCha8Rng::seed_from_u64(s);
         }
@@ -305,7 +305,7 @@ impl Env for DummyEnv {
     }
     fn step(&mut self, action: &[f32], obs: &mut [f32]) -> Result<Step> {
         validate_action(&self.spec.name, &self.spec.action_space, action)?;
-        crate::error::check_len("obs", 2, obs.len())?;
+        vt_nets::check_len("obs", obs.len(), 1, 2)?;
         if !self.live {
             return Err(MarlError::NeedsReset {
                 env: self.spec.name.clone(),
@@ -376,7 +376,7 @@ impl ParallelEnv for DummyParallelEnv {
     }
     fn reset(&mut self, seed: Option<u64>, obs: &mut [Vec<f32>]) -> Result<()> {
         use rand::{Rng, SeedableRng};
-        crate::error::check_len("obs buffers", self.x.len(), obs.len())?;
+        vt_nets::check_len("obs buffers", obs.len(), 1, self.x.len())?;
         if let Some(s) = seed {
             self.rng = rand_chacha::ChaCha8Rng::seed_from_u64(s);
         }
@@ -395,8 +395,8 @@ impl ParallelEnv for DummyParallelEnv {
         rewards: &mut [f32],
     ) -> Result<ParallelStep> {
         let n = self.x.len();
-        crate::error::check_len("actions", n, actions.len())?;
-        crate::error::check_len("rewards", n, rewards.len())?;
+        vt_nets::check_len("actions", actions.len(), 1, n)?;
+        vt_nets::check_len("rewards", rewards.len(), 1, n)?;
         for (a, spec) in actions.iter().zip(&self.spec.agents) {
             validate_action(&self.spec.name, &spec.action_space, a)?;
         }

@@ -91,7 +91,7 @@ pub enum MarlError {
         problem: String,
     },
     /// A vt-nets network reported an error (shape, layout, unsupported operation, I/O).
-    #[error("network: {0}")]
+    #[error(transparent)]
     Nets(#[from] vt_nets::NetError),
     /// A numerical failure (NaN loss, non-finite gradient) during an update.
     #[error("{algo}: non-finite {what} at update {update}")]
@@ -107,18 +107,6 @@ pub enum MarlError {
 
 /// Shorthand used throughout the crate.
 pub type Result<T, E = MarlError> = std::result::Result<T, E>;
-
-pub(crate) fn check_len(what: &'static str, expected: usize, got: usize) -> Result<()> {
-    if expected == got {
-        Ok(())
-    } else {
-        Err(MarlError::Shape {
-            what,
-            expected,
-            got,
-        })
-    }
-}
 
 pub(crate) fn bad_config(
     config: &'static str,

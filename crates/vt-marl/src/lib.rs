@@ -57,7 +57,7 @@ pub use agent::{
 };
 pub use buffer::{gae, ReplayBuffer, RolloutBuffer};
 pub use check::{check_env, check_parallel_env, CheckReport};
-pub use checkpoint::{write_atomic, Checkpoint};
+pub use checkpoint::Checkpoint;
 pub use env::{
     action_buffers, obs_buffers, validate_action, AgentSpec, BoxSpace, DummyEnv, DummyParallelEnv,
     Env, EnvSpec, ParallelEnv, ParallelEnvSpec, ParallelStep, SingleAgent, Step,

@@ -29,7 +29,7 @@ use crate::agent::{Learner, Mode, MultiAgent, UpdateStats};
 use crate::buffer::ReplayBuffer;
 use crate::checkpoint::Checkpoint;
 use crate::env::{BoxSpace, ParallelEnvSpec};
-use crate::error::{bad_config, check_len, MarlError, Result};
+use crate::error::{bad_config, MarlError, Result};
 use crate::noise::{Noise, NoiseConfig};
 use vt_nets::{Activation, Adam, AdamConfig, MlpConfig, Network};
 
@@ -375,8 +375,8 @@ impl Maddpg {
     ) -> Result<Self> {
         cfg.validate()?;
         let n = spec.agents.len();
-        check_len("actors", n, actors.len())?;
-        check_len("critics", n, critics.len())?;
+        vt_nets::check_len("actors", actors.len(), 1, n)?;
+        vt_nets::check_len("critics", critics.len(), 1, n)?;
         let n_critics = if cfg.twin_critics { 2 } else { 1 };
         let adam = |lr: f32, n: usize| -> Result<Adam> {
             Ok(AdamConfig {
@@ -389,12 +389,12 @@ impl Maddpg {
         let mut agents = Vec::new();
         for (i, (actor, cs)) in actors.into_iter().zip(critics).enumerate() {
             let a = &spec.agents[i];
-            check_len("actor input", a.obs_dim, actor.in_dim())?;
-            check_len("actor output", a.action_space.dim(), actor.out_dim())?;
-            check_len("critics per agent", n_critics, cs.len())?;
+            vt_nets::check_len("actor input", actor.in_dim(), 1, a.obs_dim)?;
+            vt_nets::check_len("actor output", actor.out_dim(), 1, a.action_space.dim())?;
+            vt_nets::check_len("critics per agent", cs.len(), 1, n_critics)?;
             for c in &cs {
-                check_len("critic input", critic_in_dim(&cfg, spec, i), c.in_dim())?;
-                check_len("critic output", 1, c.out_dim())?;
+                vt_nets::check_len("critic input", c.in_dim(), 1, critic_in_dim(&cfg, spec, i))?;
+                vt_nets::check_len("critic output", c.out_dim(), 1, 1)?;
             }
             let actor_opt = adam(cfg.actor_lr, actor.num_params())?;
             let critic_opts = cs
@@ -477,18 +477,14 @@ impl Maddpg {
     /// Stores one team transition and runs the update rounds the cadence calls for.
     pub fn observe(&mut self, t: &Transition<'_>) -> Result<Option<UpdateStats>> {
         let n = self.agents.len();
-        check_len("transition obs", n, t.obs.len())?;
-        check_len("transition actions", n, t.actions.len())?;
-        check_len("transition rewards", n, t.rewards.len())?;
-        check_len("transition next_obs", n, t.next_obs.len())?;
-        check_len("transition state", self.spec.state_dim, t.state.len())?;
-        check_len(
-            "transition next_state",
-            self.spec.state_dim,
-            t.next_state.len(),
-        )?;
+        vt_nets::check_len("transition obs", t.obs.len(), 1, n)?;
+        vt_nets::check_len("transition actions", t.actions.len(), 1, n)?;
+        vt_nets::check_len("transition rewards", t.rewards.len(), 1, n)?;
+        vt_nets::check_len("transition next_obs", t.next_obs.len(), 1, n)?;
+        vt_nets::check_len("transition state", t.state.len(), 1, self.spec.state_dim)?;
+        vt_nets::check_len("transition next_state", t.next_state.len(), 1, self.spec.state_dim)?;
         for (i, a) in self.agents.iter().enumerate() {
-            check_len("transition action", a.act_dim, t.actions[i].len())?;
+            vt_nets::check_len("transition action", t.actions[i].len(), 1, a.act_dim)?;
         }
         let mut unit = std::mem::take(&mut self.s.unit);
         for (i, a) in self.agents.iter().enumerate() {
@@ -624,10 +620,7 @@ impl Maddpg {
 
     fn save_inner(&self, include_replay: bool) -> Result<Checkpoint> {
         let mut c = Checkpoint::new("maddpg");
-        c.put_meta(
-            "config",
-            serde_json::to_string(&self.cfg).unwrap_or_default(),
-        );
+        c.put_config(&self.cfg)?;
         c.put_meta("env_steps", self.env_steps);
         c.put_meta("episodes", self.episodes);
         c.put_meta("updates", self.updates);
@@ -917,15 +910,15 @@ impl MultiAgent for Maddpg {
     }
     fn act_all(&mut self, obs: &[Vec<f32>], mode: Mode, actions: &mut [Vec<f32>]) -> Result<()> {
         let n = self.agents.len();
-        check_len("obs", n, obs.len())?;
-        check_len("actions", n, actions.len())?;
+        vt_nets::check_len("obs", obs.len(), 1, n)?;
+        vt_nets::check_len("actions", actions.len(), 1, n)?;
         let warmup = mode == Mode::Explore
             && self.cfg.random_warmup
             && self.env_steps < self.cfg.learning_starts;
         let mut u = std::mem::take(&mut self.s.unit);
         for (i, a) in self.agents.iter_mut().enumerate() {
-            check_len("agent obs", a.obs_dim, obs[i].len())?;
-            check_len("agent action", a.act_dim, actions[i].len())?;
+            vt_nets::check_len("agent obs", obs[i].len(), 1, a.obs_dim)?;
+            vt_nets::check_len("agent action", actions[i].len(), 1, a.act_dim)?;
             u.resize(a.act_dim, 0.0);
             if warmup {
                 for v in u.iter_mut() {

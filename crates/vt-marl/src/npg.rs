@@ -22,7 +22,7 @@ use crate::agent::{Agent, Learner, Mode, UpdateStats};
 use crate::buffer::{gae, RolloutBuffer};
 use crate::checkpoint::Checkpoint;
 use crate::env::{BoxSpace, Env, EnvSpec};
-use crate::error::{bad_config, check_len, MarlError, Result};
+use crate::error::{bad_config, MarlError, Result};
 use vt_nets::{
     Activation, Adam, AdamConfig, GaussianPolicy, GaussianPolicyConfig, Network, ValueConfig,
 };
@@ -241,10 +241,10 @@ impl Npg {
     ) -> Result<Self> {
         validate(&cfg)?;
         let (od, ad) = (spec.obs_dim, spec.action_space.dim());
-        check_len("policy input", od, policy.in_dim())?;
-        check_len("policy output", ad, policy.out_dim())?;
-        check_len("baseline input", od + 4, baseline.in_dim())?;
-        check_len("baseline output", 1, baseline.out_dim())?;
+        vt_nets::check_len("policy input", policy.in_dim(), 1, od)?;
+        vt_nets::check_len("policy output", policy.out_dim(), 1, ad)?;
+        vt_nets::check_len("baseline input", baseline.in_dim(), 1, od + 4)?;
+        vt_nets::check_len("baseline output", baseline.out_dim(), 1, 1)?;
         let mut policy = policy;
         policy.clamp_log_std();
         Ok(Self {
@@ -571,8 +571,8 @@ impl Agent for Npg {
         &self.spec.action_space
     }
     fn act(&mut self, obs: &[f32], mode: Mode, action: &mut [f32]) -> Result<()> {
-        check_len("obs", self.spec.obs_dim, obs.len())?;
-        check_len("action", self.spec.action_space.dim(), action.len())?;
+        vt_nets::check_len("obs", obs.len(), 1, self.spec.obs_dim)?;
+        vt_nets::check_len("action", action.len(), 1, self.spec.action_space.dim())?;
         if mode == Mode::Explore {
             self.policy.sample(obs, &mut self.rng, action)?;
         } else {
@@ -597,10 +597,7 @@ impl Learner for Npg {
     }
     fn save(&self, path: &Path, _include_replay: bool) -> Result<()> {
         let mut c = Checkpoint::new("npg");
-        c.put_meta(
-            "config",
-            serde_json::to_string(&self.cfg).unwrap_or_default(),
-        );
+        c.put_config(&self.cfg)?;
         let (theta, off) = (
             self.policy.params().as_slice(),
             self.policy.log_std_offset(),

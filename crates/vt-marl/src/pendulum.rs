@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::env::{validate_action, BoxSpace, Env, EnvSpec, Step};
-use crate::error::{bad_config, check_len, MarlError, Result};
+use crate::error::{bad_config, MarlError, Result};
 
 /// Pendulum parameters (defaults are Gymnasium's).
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -115,7 +115,7 @@ impl Env for Pendulum {
         &self.spec
     }
     fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<()> {
-        check_len("obs", 3, obs.len())?;
+        vt_nets::check_len("obs", obs.len(), 1, 3)?;
         if let Some(s) = seed {
             self.rng = ChaCha8Rng::seed_from_u64(s);
         }
@@ -130,7 +130,7 @@ impl Env for Pendulum {
     }
     fn step(&mut self, action: &[f32], obs: &mut [f32]) -> Result<Step> {
         validate_action(&self.spec.name, &self.spec.action_space, action)?;
-        check_len("obs", 3, obs.len())?;
+        vt_nets::check_len("obs", obs.len(), 1, 3)?;
         if !self.live {
             return Err(MarlError::NeedsReset {
                 env: self.spec.name.clone(),

@@ -15,7 +15,7 @@ use crate::agent::{Agent, Learner, Mode, UpdateStats};
 use crate::buffer::RolloutBuffer;
 use crate::checkpoint::Checkpoint;
 use crate::env::{BoxSpace, Env, EnvSpec};
-use crate::error::{bad_config, check_len, MarlError, Result};
+use crate::error::{bad_config, MarlError, Result};
 use crate::normalize::RunningMeanStd;
 use crate::vec_env::VecEnv;
 use vt_nets::{
@@ -219,10 +219,10 @@ impl Ppo {
     ) -> Result<Self> {
         validate(&cfg)?;
         let (od, ad) = (spec.obs_dim, spec.action_space.dim());
-        check_len("policy input", od, policy.in_dim())?;
-        check_len("policy output", ad, policy.out_dim())?;
-        check_len("value input", od, value.in_dim())?;
-        check_len("value output", 1, value.out_dim())?;
+        vt_nets::check_len("policy input", policy.in_dim(), 1, od)?;
+        vt_nets::check_len("policy output", policy.out_dim(), 1, ad)?;
+        vt_nets::check_len("value input", value.in_dim(), 1, od)?;
+        vt_nets::check_len("value output", value.out_dim(), 1, 1)?;
         let adam = AdamConfig {
             lr: cfg.learning_rate as f64,
             eps: cfg.adam_eps as f64,
@@ -283,7 +283,7 @@ impl Ppo {
     /// Collects one rollout of `num_steps` steps from every env copy.
     pub fn collect<E: Env>(&mut self, venv: &mut VecEnv<E>) -> Result<()> {
         let n = self.cfg.num_envs;
-        check_len("vec env copies", n, venv.len())?;
+        vt_nets::check_len("vec env copies", venv.len(), 1, n)?;
         let (od, ad) = (self.spec.obs_dim, self.spec.action_space.dim());
         if !self.started {
             venv.reset(self.cfg.seed.wrapping_mul(1_000_003))?;
@@ -521,8 +521,8 @@ impl Agent for Ppo {
         &self.spec.action_space
     }
     fn act(&mut self, obs: &[f32], mode: Mode, action: &mut [f32]) -> Result<()> {
-        check_len("obs", self.spec.obs_dim, obs.len())?;
-        check_len("action", self.spec.action_space.dim(), action.len())?;
+        vt_nets::check_len("obs", obs.len(), 1, self.spec.obs_dim)?;
+        vt_nets::check_len("action", action.len(), 1, self.spec.action_space.dim())?;
         let mut o = std::mem::take(&mut self.tmp);
         o.resize(obs.len(), 0.0);
         if self.cfg.normalize_obs {
@@ -557,10 +557,7 @@ impl Learner for Ppo {
     }
     fn save(&self, path: &Path, _include_replay: bool) -> Result<()> {
         let mut c = Checkpoint::new("ppo");
-        c.put_meta(
-            "config",
-            serde_json::to_string(&self.cfg).unwrap_or_default(),
-        );
+        c.put_config(&self.cfg)?;
         let (theta, off) = (
             self.policy.params().as_slice(),
             self.policy.log_std_offset(),

@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 use crate::env::{
     validate_action, AgentSpec, BoxSpace, ParallelEnv, ParallelEnvSpec, ParallelStep,
 };
-use crate::error::{bad_config, check_len, MarlError, Result};
+use crate::error::{bad_config, MarlError, Result};
 
 /// Spread-task parameters (defaults from PettingZoo `simple_spread_v3` / MPE).
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -166,9 +166,9 @@ impl ParallelEnv for Spread {
 
     fn reset(&mut self, seed: Option<u64>, obs: &mut [Vec<f32>]) -> Result<()> {
         let n = self.pos.len();
-        check_len("obs buffers", n, obs.len())?;
+        vt_nets::check_len("obs buffers", obs.len(), 1, n)?;
         for o in obs.iter() {
-            check_len("agent obs", self.spec.agents[0].obs_dim, o.len())?;
+            vt_nets::check_len("agent obs", o.len(), 1, self.spec.agents[0].obs_dim)?;
         }
         if let Some(s) = seed {
             self.rng = ChaCha8Rng::seed_from_u64(s);
@@ -193,9 +193,9 @@ impl ParallelEnv for Spread {
         rewards: &mut [f32],
     ) -> Result<ParallelStep> {
         let n = self.pos.len();
-        check_len("actions", n, actions.len())?;
-        check_len("obs buffers", n, obs.len())?;
-        check_len("rewards", n, rewards.len())?;
+        vt_nets::check_len("actions", actions.len(), 1, n)?;
+        vt_nets::check_len("obs buffers", obs.len(), 1, n)?;
+        vt_nets::check_len("rewards", rewards.len(), 1, n)?;
         for (a, s) in actions.iter().zip(&self.spec.agents) {
             validate_action(&self.spec.name, &s.action_space, a)?;
         }

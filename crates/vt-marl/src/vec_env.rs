@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 
 use crate::env::{Env, EnvSpec};
-use crate::error::{bad_config, check_len, Result};
+use crate::error::{bad_config, Result};
 
 struct Slot<E> {
     env: E,
@@ -92,7 +92,7 @@ impl<E: Env> VecEnv<E> {
     /// Steps every copy with its row of `actions` (`len × act_dim`), resetting finished ones.
     pub fn step(&mut self, actions: &[f32]) -> Result<()> {
         let a = self.spec.action_space.dim();
-        check_len("vec actions", self.slots.len() * a, actions.len())?;
+        vt_nets::check_len("vec actions", actions.len(), 1, self.slots.len() * a)?;
         let f = |(s, act): (&mut Slot<E>, &[f32])| -> Result<()> {
             let st = s.env.step(act, &mut s.obs)?;
             s.reward = st.reward;

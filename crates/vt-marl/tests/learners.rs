@@ -314,6 +314,16 @@ fn heterogeneous_agents_and_network_types_share_one_learner() -> anyhow::Result<
                     .collect(),
             );
         }
+        // The same networks under another seed: the checkpoint check's second learner.
+        let mut other = Maddpg::with_networks(
+            MaddpgConfig {
+                seed: cfg.seed + 1,
+                ..cfg.clone()
+            },
+            &spec,
+            actors.clone(),
+            critics.clone(),
+        )?;
         let mut l = Maddpg::with_networks(cfg.clone(), &spec, actors, critics)?;
         let before: Vec<Vec<f32>> = (0..3)
             .map(|i| l.actor(i).params().as_slice().to_vec())
@@ -331,7 +341,7 @@ fn heterogeneous_agents_and_network_types_share_one_learner() -> anyhow::Result<
         assert_eq!(l.actor(2).kind(), "fusion_actor");
         vt_marl::check_multi_agent(&mut l, &spec, 1, 20)?;
         let dir = tempfile::tempdir()?;
-        vt_marl::check_learner_checkpoint(&mut l, dir.path())?;
+        vt_marl::check_learner_checkpoint(&l, &mut other, dir.path())?;
         let mut randoms: Vec<RandomAgent> = spec
             .agents
             .iter()

@@ -83,8 +83,8 @@ pub use fusion::{matched_mlp_config, FusionActor, FusionActorConfig, TactileGate
 pub use gaussian::{GaussianPolicy, GaussianPolicyConfig};
 pub use kernels::Activation;
 pub use mlp::{ActorConfig, Mlp, MlpConfig, ValueConfig, WeightInit};
-pub use network::Network;
-pub use params::{serialize_safetensors, ParamSpec, Params};
+pub use network::{check_len, Network};
+pub use params::{serialize_safetensors, tensor_checksum, write_atomic, ParamSpec, Params};
 pub use tape::{
     batch_from_slice, concat_cols, taped, weighted_sum, Batch, Grads, Taped, TapedBatch,
 };

@@ -130,10 +130,13 @@ impl<E: Float> Clone for Box<dyn Network<E>> {
     }
 }
 
-/// Checks a slice length, as a typed error.
-pub(crate) fn check_len(what: &str, got: usize, rows: usize, cols: usize) -> Result<()> {
+/// The length check of every caller-supplied slice in vt-nets, vt-marl and vt-tasks: `got`
+/// values for a `rows × cols` tensor (a plain vector is `rows = 1`), or a
+/// [`NetError::Shape`](crate::NetError::Shape) naming `what` with both shapes.
+pub fn check_len(what: &str, got: usize, rows: usize, cols: usize) -> Result<()> {
     if got != rows * cols {
-        return Err(crate::error::shape_err(what, &[rows, cols], &[got]));
+        let expected: &[usize] = if rows == 1 { &[cols] } else { &[rows, cols] };
+        return Err(crate::error::shape_err(what, expected, &[got]));
     }
     Ok(())
 }

@@ -280,7 +280,10 @@ impl<E: Float> Params<E> {
     /// Writes a checkpoint atomically (temp file in the same directory, then rename).
     pub fn save(&self, path: &Path, kind: &str) -> Result<()> {
         let bytes = self.to_safetensors(kind)?;
-        write_atomic(path, &bytes)
+        write_atomic(path, &bytes).map_err(|e| NetError::Checkpoint {
+            path: path.to_path_buf(),
+            reason: format!("cannot write: {e}"),
+        })
     }
 
     /// Reads a checkpoint written by [`Params::save`].
@@ -296,12 +299,18 @@ impl<E: Float> Params<E> {
 const FORMAT: &str = "vt-nets/1";
 
 fn checksum(bufs: &[(String, Vec<usize>, Vec<u8>)]) -> u64 {
+    tensor_checksum(bufs.iter().map(|(n, s, d)| (n.as_str(), s.as_slice(), d.as_slice())))
+}
+
+/// The FNV-1a checksum of named tensors (name, shape, little-endian bytes) that checkpoints
+/// store beside their data, so that a flipped byte is a typed error, not silently wrong weights.
+pub fn tensor_checksum<'a>(tensors: impl IntoIterator<Item = (&'a str, &'a [usize], &'a [u8])>) -> u64 {
     let mut h: u64 = 0xcbf29ce484222325;
     let mut eat = |b: u8| {
         h ^= b as u64;
         h = h.wrapping_mul(0x100000001b3);
     };
-    for (name, shape, data) in bufs {
+    for (name, shape, data) in tensors {
         name.bytes().for_each(&mut eat);
         for d in shape {
             d.to_le_bytes().iter().for_each(|b| eat(*b));
@@ -311,26 +320,39 @@ fn checksum(bufs: &[(String, Vec<usize>, Vec<u8>)]) -> u64 {
     h
 }
 
-/// Atomic file write: temp file beside `path`, then rename.
-pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let err = |e: std::io::Error| NetError::Checkpoint {
-        path: path.to_path_buf(),
-        reason: format!("cannot write: {e}"),
-    };
+/// The workspace's one atomic file write (checkpoints, reports, grasp files, metrics): the
+/// bytes go to a temporary file beside `path` (created with its folder if needed), are synced
+/// to disk, and the file is renamed over `path`, so a reader — or a run resumed after a
+/// `kill -9` — sees the old file or the new one, never half of one. A failed write removes its
+/// temporary file. Callers wrap the I/O error in their own typed error with the path.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    use std::io::Write;
+    use std::sync::atomic::{AtomicU64, Ordering};
+    // Distinct temporary names for concurrent writers in one process.
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir)?;
     let name = path
         .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(err)?;
-    std::fs::rename(&tmp, path).map_err(|e| {
+        .map_or("out".into(), |n| n.to_string_lossy().into_owned());
+    let tmp = dir.join(format!(
+        ".{name}.tmp{}-{}",
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    ));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
-        err(e)
-    })
+    }
+    result
 }
 
 /// How a parameter tensor is initialised.

@@ -167,9 +167,9 @@ fn fingers_pressed_on_the_table_read_the_servo_force() {
         sim.step();
         sum += read(&mut sensor, &sim)[3] as f64;
     }
-    sim.joint_positions(&mut q);
+    sim.joint_positions(&mut q).unwrap();
     let mut v = vec![0.0; 4];
-    sim.joint_velocities(&mut v);
+    sim.joint_velocities(&mut v).unwrap();
     assert!(v[0].abs() < 1e-3, "the lift still moves at {} m/s", v[0]);
     let kp = 400.0;
     let want = kp * (q[0] as f64 + 0.02);

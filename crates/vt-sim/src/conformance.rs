@@ -1,8 +1,8 @@
 //! [`check_simulator`]: the behaviour every [`Simulator`] backend must show, as library code so
 //! that each backend's tests (and a user's new backend) run the same checks.
 
-use crate::model::JointId;
-use crate::simulator::{CommandMode, Contact, Simulator};
+use crate::model::{JointId, LinkId};
+use crate::simulator::{CommandMode, Contact, ObjectId, Simulator};
 use crate::{Result, SimError};
 
 /// Runs the conformance checks on a simulator for `steps` steps (≥ 10 recommended):
@@ -13,7 +13,10 @@ use crate::{Result, SimError};
 ///    reported state (joint values, link and object poses, contacts) is finite;
 /// 4. determinism: the same seed and the same commands give bitwise-identical joint
 ///    positions and object poses;
-/// 5. forces on unknown links are rejected.
+/// 5. queries cannot lie: unknown link, joint and object ids (one past the end and
+///    `usize::MAX`) are errors for every query, command and force, never a default pose or
+///    twist; joint-state buffers one too long or one too short are errors, never truncated or
+///    partly written; every known id answers.
 pub fn check_simulator(sim: &mut dyn Simulator, steps: usize) -> Result<()> {
     let backend = sim.name().to_owned();
     let fail = |check: &'static str, message: String| SimError::Conformance {
@@ -47,19 +50,7 @@ pub fn check_simulator(sim: &mut dyn Simulator, steps: usize) -> Result<()> {
     {
         return Err(fail("command values", "accepted a NaN command".into()));
     }
-    if sim
-        .apply_link_force(
-            crate::LinkId(usize::MAX),
-            Default::default(),
-            Default::default(),
-        )
-        .is_ok()
-    {
-        return Err(fail(
-            "forces",
-            "accepted a force on a link that does not exist".into(),
-        ));
-    }
+    check_queries(sim, &fail)?;
 
     let mut q = vec![0.0f32; n];
     let mut contacts: Vec<Contact> = Vec::new();
@@ -85,7 +76,7 @@ pub fn check_simulator(sim: &mut dyn Simulator, steps: usize) -> Result<()> {
                 .collect();
             sim.set_joint_commands(CommandMode::Position, &cmd)?;
             sim.step();
-            sim.joint_positions(q);
+            sim.joint_positions(q)?;
             for (i, (&v, (lo, hi))) in q.iter().zip(&limits).enumerate() {
                 let tol = 1e-3 + 1e-3 * (hi - lo).abs().min(10.0);
                 if !v.is_finite() || (v as f64) < lo - tol || (v as f64) > hi + tol {
@@ -100,7 +91,7 @@ pub fn check_simulator(sim: &mut dyn Simulator, steps: usize) -> Result<()> {
             }
             trace.extend(q.iter().map(|v| v.to_bits()));
             for o in 0..sim.num_objects() {
-                let p = sim.object_pose(crate::ObjectId(o));
+                let p = sim.object_pose(crate::ObjectId(o))?;
                 if !p.translation.vector.iter().all(|v| v.is_finite()) {
                     return Err(fail(
                         "finite",
@@ -111,7 +102,7 @@ pub fn check_simulator(sim: &mut dyn Simulator, steps: usize) -> Result<()> {
                 trace.extend(p.rotation.coords.iter().map(|v| v.to_bits()));
             }
             for l in 0..sim.model().links.len() {
-                let p = sim.link_pose(crate::LinkId(l));
+                let p = sim.link_pose(crate::LinkId(l))?;
                 if !p.translation.vector.iter().all(|v| v.is_finite()) {
                     return Err(fail(
                         "finite",
@@ -141,11 +132,109 @@ pub fn check_simulator(sim: &mut dyn Simulator, steps: usize) -> Result<()> {
         ));
     }
     let b = run(sim, 3, &mut q, &mut contacts)?;
+    check_queries(sim, &fail)?;
     if a != b {
         return Err(fail(
             "determinism",
             "the same seed and commands gave different states".into(),
         ));
+    }
+    Ok(())
+}
+
+/// Check 5: unknown ids and wrong buffer lengths are errors; known ids answer.
+fn check_queries(
+    sim: &mut dyn Simulator,
+    fail: &dyn Fn(&'static str, String) -> SimError,
+) -> Result<()> {
+    let n = sim.model().num_dofs();
+    let links = sim.model().links.len();
+    let objects = sim.num_objects();
+    for id in [links, links + 1, usize::MAX] {
+        let link = LinkId(id);
+        if let Ok(p) = sim.link_pose(link) {
+            return Err(fail(
+                "unknown ids",
+                format!("link_pose(#{id}) of a {links}-link model answered {p:?}"),
+            ));
+        }
+        if let Ok(t) = sim.link_twist(link) {
+            return Err(fail(
+                "unknown ids",
+                format!("link_twist(#{id}) of a {links}-link model answered {t:?}"),
+            ));
+        }
+        if sim
+            .apply_link_force(link, Default::default(), Default::default())
+            .is_ok()
+        {
+            return Err(fail(
+                "unknown ids",
+                format!("accepted a force on link #{id} of a {links}-link model"),
+            ));
+        }
+    }
+    for id in [objects, objects + 1, usize::MAX] {
+        let object = ObjectId(id);
+        if let Ok(p) = sim.object_pose(object) {
+            return Err(fail(
+                "unknown ids",
+                format!("object_pose(#{id}) with {objects} objects answered {p:?}"),
+            ));
+        }
+        if let Ok(t) = sim.object_twist(object) {
+            return Err(fail(
+                "unknown ids",
+                format!("object_twist(#{id}) with {objects} objects answered {t:?}"),
+            ));
+        }
+    }
+    for id in [n, usize::MAX] {
+        if sim
+            .set_joint_command(JointId(id), CommandMode::Position, 0.0)
+            .is_ok()
+        {
+            return Err(fail(
+                "unknown ids",
+                format!("accepted a command for joint #{id} of a {n}-DoF model"),
+            ));
+        }
+    }
+    let mut lengths = vec![n + 1];
+    if n > 0 {
+        lengths.push(n - 1);
+    }
+    for len in lengths {
+        // A sentinel shows whether a refused call wrote anyway.
+        let mut buf = vec![f32::MAX; len];
+        for (what, r) in [
+            ("joint_positions", sim.joint_positions(&mut buf)),
+            ("joint_velocities", sim.joint_velocities(&mut buf)),
+        ] {
+            if r.is_ok() {
+                return Err(fail(
+                    "buffer lengths",
+                    format!("{what} accepted a buffer of {len} for {n} DoFs"),
+                ));
+            }
+        }
+        if buf.iter().any(|&v| v != f32::MAX) {
+            return Err(fail(
+                "buffer lengths",
+                format!("a refused joint-state query wrote into a buffer of {len}"),
+            ));
+        }
+    }
+    let mut buf = vec![0.0; n];
+    sim.joint_positions(&mut buf)?;
+    sim.joint_velocities(&mut buf)?;
+    for l in 0..links {
+        sim.link_pose(LinkId(l))?;
+        sim.link_twist(LinkId(l))?;
+    }
+    for o in 0..objects {
+        sim.object_pose(ObjectId(o))?;
+        sim.object_twist(ObjectId(o))?;
     }
     Ok(())
 }

@@ -10,6 +10,7 @@
 
 use crate::model::{JointId, LinkId, RobotModel};
 use crate::simulator::{CommandMode, Contact, ObjectId, Simulator, Twist};
+use crate::error::{check_id, check_len};
 use crate::{Result, SimError};
 use nalgebra::{Isometry3, Point3, Vector3};
 
@@ -72,21 +73,29 @@ impl ScriptedSim {
         self.hook = Some(hook);
     }
 
-    /// Moves an object (detaching it).
-    pub fn set_object_pose(&mut self, object: ObjectId, pose: Isometry3<f32>) {
+    /// Moves an object (detaching it). Errors: [`SimError::UnknownId`] for an unknown object.
+    pub fn set_object_pose(&mut self, object: ObjectId, pose: Isometry3<f32>) -> Result<()> {
+        check_id("object", object.0, self.objects.len())?;
         self.objects[object.0] = pose;
         self.attached[object.0] = None;
+        Ok(())
     }
 
     /// Attaches an object rigidly to a link at their current relative pose, or detaches it.
-    pub fn attach_object(&mut self, object: ObjectId, link: Option<LinkId>) {
+    /// Errors: [`SimError::UnknownId`] for an unknown object or link.
+    pub fn attach_object(&mut self, object: ObjectId, link: Option<LinkId>) -> Result<()> {
+        check_id("object", object.0, self.objects.len())?;
+        if let Some(l) = link {
+            check_id("link", l.0, self.poses.len())?;
+        }
         self.attached[object.0] =
             link.map(|l| (l, self.poses[l.0].inverse() * self.objects[object.0]));
+        Ok(())
     }
 
-    /// Whether an object is attached, and to which link.
+    /// Whether an object is attached, and to which link (`None` for an unknown object too).
     pub fn attached_to(&self, object: ObjectId) -> Option<LinkId> {
-        self.attached[object.0].map(|(l, _)| l)
+        self.attached.get(object.0).copied().flatten().map(|(l, _)| l)
     }
 
     /// Replaces the contacts reported by [`Simulator::contacts`].
@@ -99,9 +108,9 @@ impl ScriptedSim {
         &self.forces
     }
 
-    /// The current command of a joint.
-    pub fn command(&self, joint: JointId) -> (CommandMode, f32) {
-        (self.modes[joint.0], self.commands[joint.0])
+    /// The current command of a joint (`None` for an unknown joint).
+    pub fn command(&self, joint: JointId) -> Option<(CommandMode, f32)> {
+        Some((*self.modes.get(joint.0)?, self.commands[joint.0]))
     }
 
     fn clamp_and_fk(&mut self) {
@@ -154,25 +163,14 @@ impl Simulator for ScriptedSim {
         Ok(())
     }
     fn set_joint_commands(&mut self, mode: CommandMode, values: &[f32]) -> Result<()> {
-        if values.len() != self.q.len() {
-            return Err(SimError::WrongLength {
-                what: "joint commands",
-                expected: self.q.len(),
-                got: values.len(),
-            });
-        }
+        check_len("joint commands", self.q.len(), values.len())?;
         for (i, v) in values.iter().enumerate() {
             self.set_joint_command(JointId(i), mode, *v)?;
         }
         Ok(())
     }
     fn set_joint_command(&mut self, joint: JointId, mode: CommandMode, value: f32) -> Result<()> {
-        if joint.0 >= self.q.len() {
-            return Err(SimError::UnknownName {
-                kind: "joint",
-                name: format!("#{}", joint.0),
-            });
-        }
+        check_id("joint", joint.0, self.q.len())?;
         if !value.is_finite() {
             return Err(SimError::InvalidValue {
                 what: format!("command of joint `{}`", self.model.dof(joint).name),
@@ -220,31 +218,31 @@ impl Simulator for ScriptedSim {
             self.hook = Some(hook);
         }
     }
-    fn joint_positions(&self, out: &mut [f32]) {
-        let n = out.len().min(self.q.len());
-        out[..n].copy_from_slice(&self.q[..n]);
+    fn joint_positions(&self, out: &mut [f32]) -> Result<()> {
+        check_len("joint positions", self.q.len(), out.len())?;
+        out.copy_from_slice(&self.q);
+        Ok(())
     }
-    fn joint_velocities(&self, out: &mut [f32]) {
-        let n = out.len().min(self.qd.len());
-        out[..n].copy_from_slice(&self.qd[..n]);
+    fn joint_velocities(&self, out: &mut [f32]) -> Result<()> {
+        check_len("joint velocities", self.qd.len(), out.len())?;
+        out.copy_from_slice(&self.qd);
+        Ok(())
     }
-    fn link_pose(&self, link: LinkId) -> Isometry3<f32> {
-        self.poses
-            .get(link.0)
-            .copied()
-            .unwrap_or_else(Isometry3::identity)
+    fn link_pose(&self, link: LinkId) -> Result<Isometry3<f32>> {
+        check_id("link", link.0, self.poses.len())?;
+        Ok(self.poses[link.0])
     }
-    fn link_twist(&self, _link: LinkId) -> Twist {
-        Twist::default()
+    fn link_twist(&self, link: LinkId) -> Result<Twist> {
+        check_id("link", link.0, self.poses.len())?;
+        Ok(Twist::default())
     }
-    fn object_pose(&self, object: ObjectId) -> Isometry3<f32> {
-        self.objects
-            .get(object.0)
-            .copied()
-            .unwrap_or_else(Isometry3::identity)
+    fn object_pose(&self, object: ObjectId) -> Result<Isometry3<f32>> {
+        check_id("object", object.0, self.objects.len())?;
+        Ok(self.objects[object.0])
     }
-    fn object_twist(&self, object: ObjectId) -> Twist {
-        self.object_vel.get(object.0).copied().unwrap_or_default()
+    fn object_twist(&self, object: ObjectId) -> Result<Twist> {
+        check_id("object", object.0, self.object_vel.len())?;
+        Ok(self.object_vel[object.0])
     }
     fn contacts(&self, out: &mut Vec<Contact>) {
         out.clear();
@@ -256,12 +254,7 @@ impl Simulator for ScriptedSim {
         force: Vector3<f32>,
         point: Point3<f32>,
     ) -> Result<()> {
-        if link.0 >= self.model.links.len() {
-            return Err(SimError::UnknownName {
-                kind: "link",
-                name: format!("#{}", link.0),
-            });
-        }
+        check_id("link", link.0, self.model.links.len())?;
         self.forces.push((link, force, point));
         Ok(())
     }

@@ -127,6 +127,16 @@ pub enum SimError {
         /// The name asked for.
         name: String,
     },
+    /// An id given by the caller (link, joint, object) is not in the world.
+    #[error("unknown {kind} #{id} (the world has {count})")]
+    UnknownId {
+        /// "link", "joint", "object".
+        kind: &'static str,
+        /// The id asked for.
+        id: usize,
+        /// How many there are (valid ids are `0..count`).
+        count: usize,
+    },
     /// A slice given by the caller has the wrong length.
     #[error("{what}: expected {expected} values, got {got}")]
     WrongLength {
@@ -167,3 +177,25 @@ pub enum SimError {
 
 /// Shorthand for results in this crate.
 pub type Result<T, E = SimError> = std::result::Result<T, E>;
+
+/// [`SimError::UnknownId`] unless `id < count`.
+pub(crate) fn check_id(kind: &'static str, id: usize, count: usize) -> Result<()> {
+    if id < count {
+        Ok(())
+    } else {
+        Err(SimError::UnknownId { kind, id, count })
+    }
+}
+
+/// [`SimError::WrongLength`] unless a caller's slice has `expected` values.
+pub(crate) fn check_len(what: &'static str, expected: usize, got: usize) -> Result<()> {
+    if expected == got {
+        Ok(())
+    } else {
+        Err(SimError::WrongLength {
+            what,
+            expected,
+            got,
+        })
+    }
+}

@@ -24,6 +24,7 @@ use crate::model::{JointId, JointKind, LinkId, RobotModel, Shape};
 use crate::object::Decomposition;
 use crate::scene::SceneSpec;
 use crate::simulator::{Body, CommandMode, Contact, ObjectId, Simulator, Twist};
+use crate::error::{check_id, check_len};
 use crate::{Result, SimError};
 use nalgebra::{Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
@@ -960,6 +961,19 @@ impl RapierSim {
     }
 
     /// Joint coordinate and velocity of a branch DoF.
+    /// The rapier body of a free object.
+    fn object_body(&self, object: ObjectId) -> Result<&RigidBody> {
+        self.world
+            .objects
+            .get(object.0)
+            .and_then(|h| self.world.phys.bodies.get(*h))
+            .ok_or(SimError::UnknownId {
+                kind: "object",
+                id: object.0,
+                count: self.world.objects.len(),
+            })
+    }
+
     fn branch_joint_state(&self, jh: MultibodyJointHandle, kind: JointKind) -> (f32, f32) {
         match self.world.phys.multibody_joints.get(jh) {
             Some((mb, link_id)) => match mb.link(link_id) {
@@ -1122,14 +1136,7 @@ impl Simulator for RapierSim {
     }
 
     fn set_joint_commands(&mut self, mode: CommandMode, values: &[f32]) -> Result<()> {
-        let n = self.spec.robot.num_dofs();
-        if values.len() != n {
-            return Err(SimError::WrongLength {
-                what: "joint commands",
-                expected: n,
-                got: values.len(),
-            });
-        }
+        check_len("joint commands", self.spec.robot.num_dofs(), values.len())?;
         if let Some((i, v)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(SimError::InvalidValue {
                 what: format!(
@@ -1147,13 +1154,7 @@ impl Simulator for RapierSim {
     }
 
     fn set_joint_command(&mut self, joint: JointId, mode: CommandMode, value: f32) -> Result<()> {
-        let n = self.spec.robot.num_dofs();
-        if joint.0 >= n {
-            return Err(SimError::UnknownName {
-                kind: "joint",
-                name: format!("#{}", joint.0),
-            });
-        }
+        check_id("joint", joint.0, self.spec.robot.num_dofs())?;
         if !value.is_finite() {
             return Err(SimError::InvalidValue {
                 what: format!("command of joint `{}`", self.spec.robot.dof(joint).name),
@@ -1358,33 +1359,42 @@ impl Simulator for RapierSim {
         self.time += dtd;
     }
 
-    fn joint_positions(&self, out: &mut [f32]) {
-        for (d, loc) in self.dof_loc.iter().enumerate().take(out.len()) {
-            out[d] = match *loc {
+    fn joint_positions(&self, out: &mut [f32]) -> Result<()> {
+        check_len("joint positions", self.dof_loc.len(), out.len())?;
+        for (o, loc) in out.iter_mut().zip(&self.dof_loc) {
+            *o = match *loc {
                 DofLoc::Carrier(i) => self.carrier.q[i] as f32,
                 DofLoc::Branch { body, kind, .. } => {
                     self.branch_joint_state(self.world.joints[body], kind).0
                 }
             };
         }
+        Ok(())
     }
 
-    fn joint_velocities(&self, out: &mut [f32]) {
-        for (d, loc) in self.dof_loc.iter().enumerate().take(out.len()) {
-            out[d] = match *loc {
+    fn joint_velocities(&self, out: &mut [f32]) -> Result<()> {
+        check_len("joint velocities", self.dof_loc.len(), out.len())?;
+        for (o, loc) in out.iter_mut().zip(&self.dof_loc) {
+            *o = match *loc {
                 DofLoc::Carrier(i) => self.carrier.qd[i] as f32,
                 DofLoc::Branch { body, kind, .. } => {
                     self.branch_joint_state(self.world.joints[body], kind).1
                 }
             };
         }
+        Ok(())
     }
 
-    fn link_pose(&self, link: LinkId) -> Isometry3<f32> {
-        let iso = match self.link_loc.get(link.0) {
-            Some(LinkLoc::World(o)) => *o,
-            Some(LinkLoc::Carrier(s, o)) => self.carrier.stage_pose(*s) * o,
-            Some(LinkLoc::Base(o)) => {
+    fn link_pose(&self, link: LinkId) -> Result<Isometry3<f32>> {
+        let unknown = || SimError::UnknownId {
+            kind: "link",
+            id: link.0,
+            count: self.link_loc.len(),
+        };
+        let iso = match self.link_loc.get(link.0).ok_or_else(unknown)? {
+            LinkLoc::World(o) => *o,
+            LinkLoc::Carrier(s, o) => self.carrier.stage_pose(*s) * o,
+            LinkLoc::Base(o) => {
                 self.world
                     .phys
                     .bodies
@@ -1392,21 +1402,21 @@ impl Simulator for RapierSim {
                     .map_or(self.carrier.base_pose(), |b| to_iso(b.position()))
                     * o
             }
-            Some(LinkLoc::Branch(b, o)) => {
-                self.world
-                    .phys
+            LinkLoc::Branch(b, o) => {
+                let rb = self
+                    .world
                     .bodies
-                    .get(self.world.bodies[*b])
-                    .map_or(Isometry3::identity(), |rb| to_iso(rb.position()))
-                    * o
+                    .get(*b)
+                    .and_then(|h| self.world.phys.bodies.get(*h))
+                    .ok_or_else(unknown)?;
+                to_iso(rb.position()) * o
             }
-            None => Isometry3::identity(),
         };
-        iso.cast::<f32>()
+        Ok(iso.cast::<f32>())
     }
 
-    fn link_twist(&self, link: LinkId) -> Twist {
-        let origin = self.link_pose(link).translation.vector;
+    fn link_twist(&self, link: LinkId) -> Result<Twist> {
+        let origin = self.link_pose(link)?.translation.vector;
         let (h, stage) = match self.link_loc.get(link.0) {
             Some(LinkLoc::Carrier(s, _)) => (None, Some(*s)),
             Some(LinkLoc::Base(_)) => (Some(self.world.base), None),
@@ -1417,32 +1427,26 @@ impl Simulator for RapierSim {
             let (v, w) = self
                 .carrier
                 .stage_twist(s, &Point3::from(origin.cast::<f64>()));
-            return Twist {
+            return Ok(Twist {
                 linear: v.cast(),
                 angular: w.cast(),
-            };
+            });
         }
-        match h.and_then(|h| self.world.phys.bodies.get(h)) {
+        // A link fixed to the world does not move.
+        Ok(match h.and_then(|h| self.world.phys.bodies.get(h)) {
             Some(rb) => body_twist_at(rb, origin),
             None => Twist::default(),
-        }
+        })
     }
 
-    fn object_pose(&self, object: ObjectId) -> Isometry3<f32> {
-        self.world
-            .objects
-            .get(object.0)
-            .and_then(|h| self.world.phys.bodies.get(*h))
-            .map_or(Isometry3::identity(), |rb| to_iso(rb.position()).cast())
+    fn object_pose(&self, object: ObjectId) -> Result<Isometry3<f32>> {
+        Ok(to_iso(self.object_body(object)?.position()).cast())
     }
 
-    fn object_twist(&self, object: ObjectId) -> Twist {
-        let origin = self.object_pose(object).translation.vector;
-        self.world
-            .objects
-            .get(object.0)
-            .and_then(|h| self.world.phys.bodies.get(*h))
-            .map_or(Twist::default(), |rb| body_twist_at(rb, origin))
+    fn object_twist(&self, object: ObjectId) -> Result<Twist> {
+        let rb = self.object_body(object)?;
+        let origin = to_iso(rb.position()).cast::<f32>().translation.vector;
+        Ok(body_twist_at(rb, origin))
     }
 
     fn contacts(&self, out: &mut Vec<Contact>) {
@@ -1526,12 +1530,7 @@ impl Simulator for RapierSim {
         force: Vector3<f32>,
         point: Point3<f32>,
     ) -> Result<()> {
-        if link.0 >= self.spec.robot.links.len() {
-            return Err(SimError::UnknownName {
-                kind: "link",
-                name: format!("#{}", link.0),
-            });
-        }
+        check_id("link", link.0, self.spec.robot.links.len())?;
         if !(force.iter().chain(point.iter()).all(|v| v.is_finite())) {
             return Err(SimError::InvalidValue {
                 what: format!("force on link `{}`", self.spec.robot.links[link.0].name),

@@ -100,23 +100,34 @@ pub trait Simulator: Send {
     fn step(&mut self);
 
     /// Joint positions (rad or m), one per DoF, written into `out`.
-    fn joint_positions(&self, out: &mut [f32]);
+    ///
+    /// Errors: [`SimError::WrongLength`](crate::SimError::WrongLength) unless `out` has one
+    /// value per DoF (nothing is written then: a short buffer is not silently truncated).
+    fn joint_positions(&self, out: &mut [f32]) -> Result<()>;
 
     /// Joint velocities (rad/s or m/s), one per DoF, written into `out`.
-    fn joint_velocities(&self, out: &mut [f32]);
+    ///
+    /// Errors: as [`joint_positions`](Simulator::joint_positions).
+    fn joint_velocities(&self, out: &mut [f32]) -> Result<()>;
 
     /// World pose of a link's frame. Works for every link of the model, pure frames (e.g. a
     /// fingertip site attached by a fixed joint) included.
-    fn link_pose(&self, link: LinkId) -> Isometry3<f32>;
+    ///
+    /// Errors: [`SimError::UnknownId`](crate::SimError::UnknownId) for a link not in the model
+    /// (never a plausible default such as the identity pose, which would hide the bug).
+    fn link_pose(&self, link: LinkId) -> Result<Isometry3<f32>>;
 
-    /// World twist of a link's frame origin.
-    fn link_twist(&self, link: LinkId) -> Twist;
+    /// World twist of a link's frame origin. Errors: as [`link_pose`](Simulator::link_pose).
+    fn link_twist(&self, link: LinkId) -> Result<Twist>;
 
     /// World pose of an object's frame.
-    fn object_pose(&self, object: ObjectId) -> Isometry3<f32>;
+    ///
+    /// Errors: [`SimError::UnknownId`](crate::SimError::UnknownId) for an object not in the
+    /// scene.
+    fn object_pose(&self, object: ObjectId) -> Result<Isometry3<f32>>;
 
-    /// World twist of an object's frame origin.
-    fn object_twist(&self, object: ObjectId) -> Twist;
+    /// World twist of an object's frame origin. Errors: as [`object_pose`](Simulator::object_pose).
+    fn object_twist(&self, object: ObjectId) -> Result<Twist>;
 
     /// Contacts of robot links with anything else during the last step, appended to `out`
     /// after clearing it (robot–robot contacts are not simulated and never reported).

@@ -23,10 +23,10 @@ fn default_split_is_where_the_fingers_branch() {
 fn free_fall_matches_half_g_t_squared() {
     let scene = lift_hand_scene().with_object(ball(0.1, 0.02), still([1.0, 1.0]));
     let mut sim = RapierSim::new(scene).unwrap();
-    let z0 = sim.object_pose(ObjectId(0)).translation.z as f64;
+    let z0 = sim.object_pose(ObjectId(0)).unwrap().translation.z as f64;
     let t = 0.5;
     run_for(&mut sim, t);
-    let drop = z0 - sim.object_pose(ObjectId(0)).translation.z as f64;
+    let drop = z0 - sim.object_pose(ObjectId(0)).unwrap().translation.z as f64;
     let expected = 0.5 * 9.81 * t * t;
     assert!(
         ((drop - expected) / expected).abs() < 0.01,
@@ -80,7 +80,7 @@ fn pd_servo_tracks_a_step_target() {
     let mut peak = 0.0f32;
     for _ in 0..1000 {
         sim.step();
-        sim.joint_positions(&mut q);
+        sim.joint_positions(&mut q).unwrap();
         peak = peak.max(q[lift.0]);
     }
     assert!((q[lift.0] - 0.05).abs() < 1e-3, "lift at {} m", q[lift.0]);
@@ -91,7 +91,7 @@ fn pd_servo_tracks_a_step_target() {
     assert!((q[f1.0] - 0.8).abs() < 0.03, "finger at {} rad", q[f1.0]);
     // The palm moved with the lift.
     let palm = sim.model().link_id("palm").unwrap();
-    let z = sim.link_pose(palm).translation.z;
+    let z = sim.link_pose(palm).unwrap().translation.z;
     assert!((z - (0.5 - 0.1 + 0.05)).abs() < 2e-3, "palm at z = {z}");
 }
 
@@ -100,12 +100,12 @@ fn external_forces_deflect_the_servo_by_f_over_kp() {
     for link in ["arm", "palm"] {
         let mut sim = RapierSim::new(lift_hand_scene()).unwrap();
         let id = sim.model().link_id(link).unwrap();
-        let at = Point3::from(sim.link_pose(id).translation.vector);
+        let at = Point3::from(sim.link_pose(id).unwrap().translation.vector);
         sim.apply_link_force(id, Vector3::new(0.0, 0.0, 20.0), at)
             .unwrap();
         run_for(&mut sim, 2.0);
         let mut q = vec![0.0; 4];
-        sim.joint_positions(&mut q);
+        sim.joint_positions(&mut q).unwrap();
         let expected = 20.0 / 400.0;
         assert!(
             ((q[0] - expected) / expected).abs() < 0.05,
@@ -114,7 +114,7 @@ fn external_forces_deflect_the_servo_by_f_over_kp() {
         );
         sim.clear_external_forces();
         run_for(&mut sim, 2.0);
-        sim.joint_positions(&mut q);
+        sim.joint_positions(&mut q).unwrap();
         assert!(q[0].abs() < 2e-3, "{link}: back to {} after clearing", q[0]);
     }
 }
@@ -125,12 +125,12 @@ fn gravity_compensation_holds_the_chain() {
     let mut sim = RapierSim::new(scene.clone()).unwrap();
     run_for(&mut sim, 1.5);
     let mut q = vec![0.0; 4];
-    sim.joint_positions(&mut q);
+    sim.joint_positions(&mut q).unwrap();
     assert!(q[0].abs() < 5e-4, "compensated lift sags to {}", q[0]);
     scene.physics.gravity_compensation = false;
     let mut sim = RapierSim::new(scene).unwrap();
     run_for(&mut sim, 1.5);
-    sim.joint_positions(&mut q);
+    sim.joint_positions(&mut q).unwrap();
     let expected = -(1.0 + 0.2 + 0.04) * 9.81 / 400.0;
     assert!(
         ((q[0] as f64 - expected) / expected).abs() < 0.1,
@@ -179,7 +179,7 @@ fn limits_hold_under_maximal_torques() {
             .unwrap();
         for _ in 0..1000 {
             sim.step();
-            sim.joint_positions(&mut q);
+            sim.joint_positions(&mut q).unwrap();
             for (i, (lo, hi)) in lim.iter().enumerate() {
                 let v = q[i] as f64;
                 assert!(
@@ -219,11 +219,11 @@ fn same_seed_same_world_other_seed_other_placement() {
         .with_object(ball(0.05, 0.02), Placement::default());
     let mut sim = RapierSim::new(scene).unwrap();
     sim.reset(11).unwrap();
-    let a = sim.object_pose(ObjectId(0));
+    let a = sim.object_pose(ObjectId(0)).unwrap();
     sim.reset(12).unwrap();
-    let b = sim.object_pose(ObjectId(0));
+    let b = sim.object_pose(ObjectId(0)).unwrap();
     sim.reset(11).unwrap();
-    let c = sim.object_pose(ObjectId(0));
+    let c = sim.object_pose(ObjectId(0)).unwrap();
     assert_eq!(a, c);
     assert_ne!(a, b);
     let d = (a.translation.vector - b.translation.vector).xy().norm();
@@ -290,9 +290,9 @@ fn lying_cylinder_rests_at_its_radius() {
             },
         );
     let mut sim = RapierSim::new(scene).unwrap();
-    let p0 = sim.object_pose(ObjectId(0));
+    let p0 = sim.object_pose(ObjectId(0)).unwrap();
     run_for(&mut sim, 3.0);
-    let p = sim.object_pose(ObjectId(0));
+    let p = sim.object_pose(ObjectId(0)).unwrap();
     assert!(
         (p.translation.vector - p0.translation.vector).norm() < 2e-3,
         "moved from {:?} to {:?}",

@@ -41,7 +41,7 @@ fn main() -> anyhow::Result<()> {
             if (obs.time - pt).abs() < 0.006 {
                 let poses: Vec<_> = (0..model.links.len())
                     .map(|l| sim.link_pose(vt_sim::LinkId(l)))
-                    .collect();
+                    .collect::<Result<_, _>>()?;
                 let img = vt_tasks::picture::grasp_picture(
                     &model,
                     &scene.hand,

@@ -90,7 +90,7 @@ pub fn grasp_ball(scene: &GraspScene) -> Result<HeldBall> {
     let dt = sim.dt();
     let n = sim.model().num_dofs();
     let mut cmd: Vec<f32> = q0.iter().map(|&v| v as f32).collect();
-    let rest_z = sim.object_pose(ObjectId(0)).translation.z as f64;
+    let rest_z = sim.object_pose(ObjectId(0))?.translation.z as f64;
     let steps_for = |t: f32| (t / dt).round() as usize;
     for k in 0..steps_for(0.4) {
         cmd[arty.0] = grasp_arty + 0.05 * (1.0 - k as f32 / steps_for(0.4) as f32);
@@ -108,8 +108,8 @@ pub fn grasp_ball(scene: &GraspScene) -> Result<HeldBall> {
         sim.set_joint_commands(CommandMode::Position, &cmd)?;
         sim.step();
     }
-    let lifted_m = sim.object_pose(ObjectId(0)).translation.z as f64 - rest_z;
-    let rel0 = sim.link_pose(hand.palm).inverse() * sim.object_pose(ObjectId(0));
+    let lifted_m = sim.object_pose(ObjectId(0))?.translation.z as f64 - rest_z;
+    let rel0 = sim.link_pose(hand.palm)?.inverse() * sim.object_pose(ObjectId(0))?;
     Ok(HeldBall {
         sim,
         lifted_m,
@@ -129,11 +129,19 @@ impl HeldBall {
                 st.max_penetration_m = st.max_penetration_m.max(c.penetration as f64);
             }
         }
-        let rel = self.sim.link_pose(self.palm).inverse() * self.sim.object_pose(ObjectId(0));
+        // The ids and the buffer are this world's own; a refused query is a broken state.
+        let (Ok(palm), Ok(object), Ok(())) = (
+            self.sim.link_pose(self.palm),
+            self.sim.object_pose(ObjectId(0)),
+            self.sim.joint_positions(&mut self.q),
+        ) else {
+            st.nan = true;
+            return;
+        };
+        let rel = palm.inverse() * object;
         st.max_drift_m = st
             .max_drift_m
             .max((rel.translation.vector - self.rel0.translation.vector).norm() as f64);
-        self.sim.joint_positions(&mut self.q);
         if !rel.translation.vector.iter().all(|v| v.is_finite())
             || !self.q.iter().all(|v| v.is_finite())
         {

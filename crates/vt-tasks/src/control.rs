@@ -181,7 +181,7 @@ impl HandEpisode {
     /// commands start at the current joint positions (hold still), in `Position` mode.
     pub fn reset<S: Simulator + ?Sized>(&mut self, sim: &mut S, seed: u64) -> Result<()> {
         sim.reset(seed)?;
-        self.observe(sim);
+        self.observe(sim)?;
         self.obs.qd.fill(0.0);
         self.obs.object_rest_z = self.obs.object_pose.translation.z;
         self.com_rest_z = (self.obs.object_pose * self.probe.com).z;
@@ -191,19 +191,22 @@ impl HandEpisode {
         Ok(())
     }
 
-    /// Reads the simulator into [`HandEpisode::obs`].
-    pub fn observe<S: Simulator + ?Sized>(&mut self, sim: &S) {
+    /// Reads the simulator into [`HandEpisode::obs`]. Errors: the simulator's, if it has no
+    /// object, is not the hand this episode was built for (unknown links) or has another number
+    /// of joints.
+    pub fn observe<S: Simulator + ?Sized>(&mut self, sim: &S) -> Result<()> {
         let o = &mut self.obs;
-        sim.joint_positions(&mut o.q);
-        sim.joint_velocities(&mut o.qd);
-        o.object_pose = sim.object_pose(ObjectId(0));
-        o.palm_pose = sim.link_pose(self.palm);
-        o.grasp_point = Point3::from(sim.link_pose(self.grasp_point).translation.vector);
+        sim.joint_positions(&mut o.q)?;
+        sim.joint_velocities(&mut o.qd)?;
+        o.object_pose = sim.object_pose(ObjectId(0))?;
+        o.palm_pose = sim.link_pose(self.palm)?;
+        o.grasp_point = Point3::from(sim.link_pose(self.grasp_point)?.translation.vector);
         for (t, id) in o.fingertips.iter_mut().zip(&self.tips) {
-            *t = Point3::from(sim.link_pose(*id).translation.vector);
+            *t = Point3::from(sim.link_pose(*id)?.translation.vector);
         }
         sim.contacts(&mut o.contacts);
         o.time = sim.time();
+        Ok(())
     }
 
     /// One control step: applies [`HandEpisode::commands`] in [`HandEpisode::mode`], runs the
@@ -219,7 +222,7 @@ impl HandEpisode {
         for _ in 0..self.control_steps {
             sim.step();
         }
-        self.observe(sim);
+        self.observe(sim).map_err(|_| Failure::SimError)?;
         if !self.finite() {
             return Err(Failure::NonFiniteState);
         }

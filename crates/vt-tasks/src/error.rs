@@ -44,6 +44,16 @@ pub enum TaskError {
         /// What is wrong.
         message: String,
     },
+    /// A grasping policy failed a conformance check ([`crate::check_grasp_policy`]).
+    #[error("policy `{policy}` fails conformance check `{check}`: {message}")]
+    Conformance {
+        /// The policy's name.
+        policy: String,
+        /// The check.
+        check: &'static str,
+        /// What was observed.
+        message: String,
+    },
     /// A value given by the caller is invalid.
     #[error("{what}: {message}")]
     Invalid {

@@ -395,7 +395,13 @@ fn shake_grasp<S: Simulator + ?Sized, P: GraspPolicy + ?Sized>(
             let mut f = Vector3::zeros();
             f[axis] = (sign * shake_cfg.force_n) as f32;
             sim.clear_external_forces();
-            let at = Point3::from(sim.link_pose(link).translation.vector);
+            let at = match sim.link_pose(link) {
+                Ok(pose) => Point3::from(pose.translation.vector),
+                Err(_) => {
+                    fell = true;
+                    break;
+                }
+            };
             if sim.apply_link_force(link, f, at).is_err() {
                 fell = true;
                 break;

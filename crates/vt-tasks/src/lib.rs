@@ -7,6 +7,7 @@ mod action;
 mod approach;
 mod assets;
 mod bench;
+mod conformance;
 mod control;
 mod error;
 pub mod eval;
@@ -35,6 +36,7 @@ pub use assets::{
     MeshObjectOptions, DEFAULT_DENSITY, DEFAULT_FRICTION, MAX_OBJECT_SIZE, PAPER_OBJECTS,
 };
 pub use bench::{bench_sim, grasp_ball, BenchSimReport, HeldBall, StabilityReport};
+pub use conformance::{check_grasp_policy, DummyGraspPolicy};
 pub use control::{Failure, HandEpisode, HoldLimits, HoldTracker, ObjectProbe, Observation};
 pub use error::{Result, TaskError};
 pub use grasp_env::{grasp_commander, reference_posture, GraspConfig, GraspEnv, GraspOutcome};

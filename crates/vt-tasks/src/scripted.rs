@@ -248,6 +248,8 @@ impl GraspPolicy for ScriptedGrasp {
     }
 
     fn reset(&mut self, obs: &Observation, _seed: u64) -> Result<()> {
+        let n = self.model.num_dofs();
+        vt_nets::check_len("scripted grasp: observed joints", obs.q.len(), 1, n)?;
         let object = obs.object_pose.cast::<f64>();
         let palm = object * self.grasp.palm;
         let pre = Isometry3::from_parts(
@@ -284,6 +286,10 @@ impl GraspPolicy for ScriptedGrasp {
     }
 
     fn act(&mut self, obs: &Observation, cmd: &mut [f32]) -> Result<Step> {
+        // Before a reset the trajectory is empty: no length matches it.
+        let n = self.at_grasp.len();
+        vt_nets::check_len("scripted grasp: observed joints", obs.q.len(), 1, n)?;
+        vt_nets::check_len("scripted grasp: commands", cmd.len(), 1, n)?;
         let c = &self.cfg;
         let t = obs.time;
         let t_pre = c.approach_s;

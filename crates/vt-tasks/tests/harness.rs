@@ -64,24 +64,24 @@ fn world_with(drop_at: Option<f64>, swing: bool) -> (ScriptedSim, HandLayout) {
     let dropped = Arc::new(Mutex::new(false));
     sim.set_hook(Box::new(move |s: &mut ScriptedSim| {
         let mut q = vec![0.0; s.model().num_dofs()];
-        s.joint_positions(&mut q);
+        s.joint_positions(&mut q).unwrap();
         if drop_at.is_some_and(|t| s.time() >= t) && !*dropped.lock().unwrap() {
             *dropped.lock().unwrap() = true;
-            s.attach_object(ObjectId(0), None);
-            s.set_object_pose(ObjectId(0), Isometry3::translation(0.0, 0.0, -1.0));
+            s.attach_object(ObjectId(0), None).unwrap();
+            s.set_object_pose(ObjectId(0), Isometry3::translation(0.0, 0.0, -1.0)).unwrap();
             s.set_contacts(vec![]);
         }
         if q[ffj2] > 0.5 && s.attached_to(ObjectId(0)).is_none() && !*dropped.lock().unwrap() {
             if swing {
-                let mut pose = s.object_pose(ObjectId(0));
+                let mut pose = s.object_pose(ObjectId(0)).unwrap();
                 pose.rotation = nalgebra::UnitQuaternion::from_axis_angle(
                     &Vector3::y_axis(),
                     std::f32::consts::FRAC_PI_2,
                 );
-                s.set_object_pose(ObjectId(0), pose);
+                s.set_object_pose(ObjectId(0), pose).unwrap();
             }
-            s.attach_object(ObjectId(0), Some(palm));
-            let p = s.object_pose(ObjectId(0)).translation.vector;
+            s.attach_object(ObjectId(0), Some(palm)).unwrap();
+            let p = s.object_pose(ObjectId(0)).unwrap().translation.vector;
             s.set_contacts(vec![Contact {
                 link: palm,
                 other: Body::Object(ObjectId(0)),
