@@ -299,12 +299,17 @@ impl<E: Float> Params<E> {
 const FORMAT: &str = "vt-nets/1";
 
 fn checksum(bufs: &[(String, Vec<usize>, Vec<u8>)]) -> u64 {
-    tensor_checksum(bufs.iter().map(|(n, s, d)| (n.as_str(), s.as_slice(), d.as_slice())))
+    tensor_checksum(
+        bufs.iter()
+            .map(|(n, s, d)| (n.as_str(), s.as_slice(), d.as_slice())),
+    )
 }
 
 /// The FNV-1a checksum of named tensors (name, shape, little-endian bytes) that checkpoints
 /// store beside their data, so that a flipped byte is a typed error, not silently wrong weights.
-pub fn tensor_checksum<'a>(tensors: impl IntoIterator<Item = (&'a str, &'a [usize], &'a [u8])>) -> u64 {
+pub fn tensor_checksum<'a>(
+    tensors: impl IntoIterator<Item = (&'a str, &'a [usize], &'a [u8])>,
+) -> u64 {
     let mut h: u64 = 0xcbf29ce484222325;
     let mut eat = |b: u8| {
         h ^= b as u64;
@@ -477,6 +482,16 @@ pub fn serialize_safetensors(
     tensors: Vec<(String, safetensors::tensor::TensorView<'_>)>,
     meta: &BTreeMap<String, String>,
 ) -> std::result::Result<Vec<u8>, String> {
+    if tensors.is_empty() {
+        // safetensors 0.3 writes `{},"__metadata__":{…}}` for a file without tensors (a
+        // header nobody can read): write that header ourselves.
+        let mut header = serde_json::to_vec(&serde_json::json!({ "__metadata__": meta }))
+            .map_err(|e| format!("header: {e}"))?;
+        header.resize(header.len().div_ceil(8) * 8, b' ');
+        let mut bytes = (header.len() as u64).to_le_bytes().to_vec();
+        bytes.extend_from_slice(&header);
+        return Ok(bytes);
+    }
     let hm: HashMap<String, String> = meta.clone().into_iter().collect();
     let mut bytes = safetensors::serialize(tensors, &Some(hm)).map_err(|e| format!("{e:?}"))?;
     let n = u64::from_le_bytes(bytes[..8].try_into().map_err(|_| "short header")?) as usize;

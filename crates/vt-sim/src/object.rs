@@ -307,6 +307,15 @@ impl ObjectSpec {
                 ))
             }
         }
+        // Finite inputs can still overflow: sizes of 1e308 have an infinite volume (a NaN
+        // share of the total mass), part masses of 1e308 an infinite sum.
+        let total: f64 = parts.iter().map(|p| p.mass).sum();
+        if !(total.is_finite() && total > 0.0) || parts.iter().any(|p| !p.mass.is_finite()) {
+            return Err(bad(
+                "mass".into(),
+                format!("the parts' masses sum to {total} kg: must be finite and positive"),
+            ));
+        }
         for (spec, part) in file.parts.iter_mut().zip(&parts) {
             if let Shape::Mesh { path, .. } = &part.shape {
                 spec.file = Some(path.clone());

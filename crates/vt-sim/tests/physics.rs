@@ -257,7 +257,17 @@ fn bad_commands_are_typed_errors() {
     let e = sim
         .apply_link_force(LinkId(99), Vector3::zeros(), Point3::origin())
         .unwrap_err();
-    assert!(matches!(e, SimError::UnknownName { .. }));
+    assert!(
+        matches!(
+            e,
+            SimError::UnknownId {
+                kind: "link",
+                id: 99,
+                ..
+            }
+        ),
+        "{e}"
+    );
     let mut scene = lift_hand_scene();
     scene.articulation.base_link = Some("nope".into());
     assert!(matches!(

@@ -14,13 +14,17 @@ use vt_sim::{CommandMode, Simulator};
 pub struct DummyGraspPolicy {
     /// Control steps before [`Step::Handover`] (default: 10).
     pub handover_after: usize,
+    /// The robot's DoF count: observations and command buffers of another length are errors.
+    pub num_dofs: usize,
     steps: usize,
 }
 
-impl Default for DummyGraspPolicy {
-    fn default() -> Self {
+impl DummyGraspPolicy {
+    /// A dummy for a robot of `num_dofs` joints, handing over after 10 control steps.
+    pub fn new(num_dofs: usize) -> Self {
         DummyGraspPolicy {
             handover_after: 10,
+            num_dofs,
             steps: 0,
         }
     }
@@ -30,12 +34,24 @@ impl GraspPolicy for DummyGraspPolicy {
     fn name(&self) -> &str {
         "dummy"
     }
-    fn reset(&mut self, _obs: &Observation, _seed: u64) -> Result<()> {
+    fn reset(&mut self, obs: &Observation, _seed: u64) -> Result<()> {
+        vt_nets::check_len(
+            "dummy policy: observed joints",
+            obs.q.len(),
+            1,
+            self.num_dofs,
+        )?;
         self.steps = 0;
         Ok(())
     }
     fn act(&mut self, obs: &Observation, commands: &mut [f32]) -> Result<Step> {
-        vt_nets::check_len("dummy policy commands", commands.len(), 1, obs.q.len())?;
+        vt_nets::check_len(
+            "dummy policy: observed joints",
+            obs.q.len(),
+            1,
+            self.num_dofs,
+        )?;
+        vt_nets::check_len("dummy policy: commands", commands.len(), 1, self.num_dofs)?;
         commands.copy_from_slice(&obs.q);
         self.steps += 1;
         Ok(if self.steps > self.handover_after {
@@ -109,13 +125,25 @@ pub fn check_grasp_policy<P: GraspPolicy + ?Sized, S: Simulator + ?Sized>(
     ep.reset(sim, seed)?;
     policy.reset(&ep.obs, seed)?;
     let mut calls: Vec<(String, Observation, usize)> = vec![
-        (format!("a buffer of {} commands", n + 1), ep.obs.clone(), n + 1),
-        (format!("a buffer of {} commands", n.saturating_sub(1)), ep.obs.clone(), n.saturating_sub(1)),
+        (
+            format!("a buffer of {} commands", n + 1),
+            ep.obs.clone(),
+            n + 1,
+        ),
+        (
+            format!("a buffer of {} commands", n.saturating_sub(1)),
+            ep.obs.clone(),
+            n.saturating_sub(1),
+        ),
     ];
     let mut short = ep.obs.clone();
     short.q.pop();
     short.qd.pop();
-    calls.push((format!("an observation of {} joints", short.q.len()), short, n));
+    calls.push((
+        format!("an observation of {} joints", short.q.len()),
+        short,
+        n,
+    ));
     for (what, obs, len) in &calls {
         let mut cmd = vec![0.0; *len];
         match catch_unwind(AssertUnwindSafe(|| policy.act(obs, &mut cmd))) {

@@ -389,10 +389,28 @@ impl RunDir {
     pub fn curve(&self) -> PathBuf {
         self.0.join("curve.png")
     }
-    /// The actors.
+    /// The selected actors: those of the best periodic held-aside evaluation (ties: the
+    /// later), or the latest until the first evaluation. What `eval`, `render` and `demo` load.
     pub fn policy(&self) -> PathBuf {
         self.0.join("policy.safetensors")
     }
+    /// The latest actors (every checkpoint).
+    pub fn policy_last(&self) -> PathBuf {
+        self.0.join("policy_last.safetensors")
+    }
+    /// Which evaluation selected `policy.safetensors` ([`Selected`]).
+    pub fn selected(&self) -> PathBuf {
+        self.0.join("selected.json")
+    }
+}
+
+/// The record of the grasp phase's policy selection (`selected.json`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Selected {
+    /// Env steps at the selecting evaluation.
+    pub env_steps: u64,
+    /// Its held-aside success.
+    pub eval_success: f64,
 }
 
 /// Everything built from a config for one object: the scene, its reference grasp, the
@@ -871,6 +889,24 @@ fn train_grasp(
         .checked_div(g.eval_every)
         .map_or(u64::MAX, |k| (k + 1) * g.eval_every);
     let mut last_eval: Option<f64> = None;
+    // Policy selection (as in the approach phase): DDPG's iterates swing — measured on the
+    // ball, held-aside success 0.8 at 70 k steps, 0.3 at 90 k — so the run keeps the best.
+    let mut best_eval = -1.0;
+    if resume {
+        if let Ok(text) = std::fs::read_to_string(run.selected()) {
+            let sel: Selected = serde_json::from_str(&text).map_err(|e| TaskError::Config {
+                path: run.selected(),
+                element: "(file)".into(),
+                message: e.to_string(),
+            })?;
+            best_eval = sel.eval_success;
+        }
+    } else if run.selected().exists() {
+        std::fs::remove_file(run.selected()).map_err(|source| TaskError::Io {
+            path: run.selected(),
+            source,
+        })?;
+    }
     let mut interrupted = false;
     let mut eval_sim = setup.sim()?;
     while learner.env_steps() < g.env_steps {
@@ -920,7 +956,21 @@ fn train_grasp(
                 )?;
                 ok += r.success as usize;
             }
-            last_eval = Some(ok as f64 / g.eval_trials.max(1) as f64);
+            let x = ok as f64 / g.eval_trials.max(1) as f64;
+            last_eval = Some(x);
+            if x >= best_eval {
+                best_eval = x;
+                actors.save(&run.policy(), cfg)?;
+                let sel = Selected {
+                    env_steps: steps,
+                    eval_success: x,
+                };
+                let json = serde_json::to_string(&sel).map_err(|e| TaskError::Invalid {
+                    what: "selected.json".into(),
+                    message: e.to_string(),
+                })?;
+                write_atomic(&run.selected(), json.as_bytes())?;
+            }
         }
         if steps >= next_log {
             next_log += g.log_every;
@@ -943,10 +993,10 @@ fn train_grasp(
         }
         if steps >= next_ckpt {
             next_ckpt += g.checkpoint_every;
-            checkpoint(run, cfg, &learner, approach.as_ref())?;
+            checkpoint(run, cfg, &learner, approach.as_ref(), best_eval < 0.0)?;
         }
     }
-    checkpoint(run, cfg, &learner, approach.as_ref())?;
+    checkpoint(run, cfg, &learner, approach.as_ref(), best_eval < 0.0)?;
     crate::plot::learning_curve(
         &run.metrics(),
         &run.curve(),
@@ -972,18 +1022,25 @@ fn train_grasp(
     ))
 }
 
+/// Saves the learner and the latest actors; also as the run's policy while no evaluation has
+/// selected one (`unselected`).
 fn checkpoint(
     run: &RunDir,
     cfg: &TrainConfig,
     learner: &Maddpg,
     approach: &dyn Network,
+    unselected: bool,
 ) -> Result<()> {
     learner.save(&run.grasp_learner(), true)?;
-    Actors {
+    let actors = Actors {
         approach: approach.box_clone(),
         grasp: (0..7).map(|i| learner.actor(i).box_clone()).collect(),
+    };
+    actors.save(&run.policy_last(), cfg)?;
+    if unselected {
+        actors.save(&run.policy(), cfg)?;
     }
-    .save(&run.policy(), cfg)
+    Ok(())
 }
 
 fn metrics_header() -> String {
