@@ -110,7 +110,11 @@ fn all_files_load(dir: &Path) -> u64 {
             "curve.png" => {
                 let b = std::fs::read(&path).unwrap();
                 assert!(b.starts_with(b"\x89PNG\r\n\x1a\n"), "curve.png");
-                assert_eq!(&b[b.len() - 8..b.len() - 4], b"IEND", "curve.png is cut short");
+                assert_eq!(
+                    &b[b.len() - 8..b.len() - 4],
+                    b"IEND",
+                    "curve.png is cut short"
+                );
             }
             // A write the kill interrupted leaves its temporary (never read by anything).
             n if n.starts_with('.') && n.contains(".tmp") => {}
@@ -131,9 +135,16 @@ fn a_run_killed_with_sigkill_resumes_where_its_checkpoint_was() {
     std::fs::write(&cfg, config()).unwrap();
     let out = tmp.path().join("run");
     let out_s = out.to_str().unwrap();
-    let mut child = train(&["--object", "ball", "--config", cfg.to_str().unwrap(), "--out", out_s])
-        .spawn()
-        .unwrap();
+    let mut child = train(&[
+        "--object",
+        "ball",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        out_s,
+    ])
+    .spawn()
+    .unwrap();
     // Kill as soon as the first grasp checkpoint exists (mid-grasp training).
     let ckpt = out.join("grasp.safetensors");
     loop {
@@ -151,7 +162,11 @@ fn a_run_killed_with_sigkill_resumes_where_its_checkpoint_was() {
 
     let at_kill = all_files_load(&out);
     let before = std::fs::read_to_string(out.join("metrics.csv")).unwrap_or_default();
-    let before_rows = if before.is_empty() { vec![] } else { rows(&before) };
+    let before_rows = if before.is_empty() {
+        vec![]
+    } else {
+        rows(&before)
+    };
     // At most one checkpoint interval lost: the rows run past the checkpoint by less than one
     // more checkpoint boundary.
     let last = before_rows.last().copied().unwrap_or(0);
@@ -173,7 +188,12 @@ fn a_run_killed_with_sigkill_resumes_where_its_checkpoint_was() {
     // The rows up to the checkpoint are kept as they were, byte for byte.
     let kept: Vec<&str> = before
         .lines()
-        .filter(|l| l.split(',').next().and_then(|c| c.parse::<u64>().ok()).is_none_or(|s| s <= at_kill))
+        .filter(|l| {
+            l.split(',')
+                .next()
+                .and_then(|c| c.parse::<u64>().ok())
+                .is_none_or(|s| s <= at_kill)
+        })
         .collect();
     let resumed: Vec<&str> = after.lines().collect();
     assert_eq!(&resumed[..kept.len()], &kept[..], "the kept rows changed");

@@ -21,8 +21,10 @@ fn run<S: Strategy>(
         failure_persistence: None,
         ..Config::default()
     };
-    let mut runner =
-        TestRunner::new_with_rng(config, TestRng::from_seed(RngAlgorithm::ChaCha, &[seed; 32]));
+    let mut runner = TestRunner::new_with_rng(
+        config,
+        TestRng::from_seed(RngAlgorithm::ChaCha, &[seed; 32]),
+    );
     if let Err(e) = runner.run(&strategy, test) {
         panic!("{e}");
     }
@@ -30,9 +32,27 @@ fn run<S: Strategy>(
 
 /// Numbers that break naive loaders.
 const NUMBERS: &[&str] = &[
-    "nan", "NaN", "inf", "-inf", "1e308", "-1e308", "1e999", "-0", "0", "-1", "1e-320",
-    "99999999999999999999", "-99999999999999999999", "18446744073709551616", "4294967296",
-    "0x10", "1.5.3", "", "+", "1e", "--1",
+    "nan",
+    "NaN",
+    "inf",
+    "-inf",
+    "1e308",
+    "-1e308",
+    "1e999",
+    "-0",
+    "0",
+    "-1",
+    "1e-320",
+    "99999999999999999999",
+    "-99999999999999999999",
+    "18446744073709551616",
+    "4294967296",
+    "0x10",
+    "1.5.3",
+    "",
+    "+",
+    "1e",
+    "--1",
 ];
 
 /// One edit of a text file.
@@ -56,7 +76,11 @@ fn edit() -> impl Strategy<Value = Edit> {
     prop_oneof![
         (any::<usize>(), 0usize..60).prop_map(|(s, l)| Edit::Delete(s, l)),
         (any::<usize>(), 0usize..60).prop_map(|(s, l)| Edit::Duplicate(s, l)),
-        (any::<usize>(), 0usize..20, "[<>/=\"'\\[\\]{}#,. a-z0-9\\-\n]{0,12}")
+        (
+            any::<usize>(),
+            0usize..20,
+            "[<>/=\"'\\[\\]{}#,. a-z0-9\\-\n]{0,12}"
+        )
             .prop_map(|(s, l, j)| Edit::Junk(s, l, j)),
         (any::<usize>(), 0..NUMBERS.len()).prop_map(|(k, n)| Edit::Number(k, n)),
         (any::<usize>(), any::<usize>()).prop_map(|(k, n)| Edit::Number(k, n % NUMBERS.len())),
@@ -127,7 +151,9 @@ fn number_spans(t: &str) -> Vec<(usize, usize)> {
     let mut out = Vec::new();
     let mut i = 0;
     while i < b.len() {
-        if b[i].is_ascii_digit() || (b[i] == b'-' && b.get(i + 1).is_some_and(|c| c.is_ascii_digit())) {
+        if b[i].is_ascii_digit()
+            || (b[i] == b'-' && b.get(i + 1).is_some_and(|c| c.is_ascii_digit()))
+        {
             let s = i;
             i += 1;
             while i < b.len() && (b[i].is_ascii_digit() || b"._eE-+".contains(&b[i])) {
@@ -146,8 +172,12 @@ fn edits() -> impl Strategy<Value = Vec<Edit>> {
 }
 
 fn asset(rel: &str) -> String {
-    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets").join(rel))
-        .unwrap()
+    std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("assets")
+            .join(rel),
+    )
+    .unwrap()
 }
 
 #[test]
@@ -260,7 +290,10 @@ fn byte_edits() -> impl Strategy<Value = Vec<ByteEdit>> {
     let one = prop_oneof![
         any::<usize>().prop_map(ByteEdit::Truncate),
         (any::<usize>(), 1u8..=255).prop_map(|(i, b)| ByteEdit::Flip(i, b)),
-        (0usize..64, prop_oneof![Just(0u64), Just(u64::MAX), Just(1 << 40), any::<u64>()])
+        (
+            0usize..64,
+            prop_oneof![Just(0u64), Just(u64::MAX), Just(1 << 40), any::<u64>()]
+        )
             .prop_map(|(i, v)| ByteEdit::Word(i, v)),
         edits().prop_map(ByteEdit::Header),
     ];

@@ -298,12 +298,19 @@ pub fn check_learner_checkpoint<L: Learner + ?Sized, M: Learner + ?Sized>(
             {
                 Ok(())
             }
-            Err(e) => Err(fail(format!("{what}: {e} (expected an error naming {element:?})"))),
+            Err(e) => Err(fail(format!(
+                "{what}: {e} (expected an error naming {element:?})"
+            ))),
         }
     };
     // Another algorithm.
     NullLearner { steps: 3 }.save(&p("null"), false)?;
-    refused("a checkpoint of another algorithm", &p("null"), Some("kind"), other)?;
+    refused(
+        "a checkpoint of another algorithm",
+        &p("null"),
+        Some("kind"),
+        other,
+    )?;
     // A tensor of the wrong length.
     // (The replay buffer's tensors grow with it; a network's or an optimiser's cannot.)
     let name = a
@@ -316,7 +323,12 @@ pub fn check_learner_checkpoint<L: Learner + ?Sized, M: Learner + ?Sized>(
     longer.push(0.0);
     wrong.put(name.as_str(), &longer);
     wrong.save(&p("wrong_shape"))?;
-    refused("a tensor one value too long", &p("wrong_shape"), Some(&name), other)?;
+    refused(
+        "a tensor one value too long",
+        &p("wrong_shape"),
+        Some(&name),
+        other,
+    )?;
     // Cut short and corrupted files.
     let bytes = std::fs::read(p("a")).map_err(|source| MarlError::Io {
         path: p("a"),
@@ -334,8 +346,21 @@ pub fn check_learner_checkpoint<L: Learner + ?Sized, M: Learner + ?Sized>(
     let last = flipped.len() - 1;
     flipped[last] ^= 0x40;
     write("flipped", &flipped)?;
-    refused("a file with a flipped data byte", &p("flipped"), None, other)?;
-    for f in ["a", "b", "fresh", "null", "wrong_shape", "truncated", "flipped"] {
+    refused(
+        "a file with a flipped data byte",
+        &p("flipped"),
+        None,
+        other,
+    )?;
+    for f in [
+        "a",
+        "b",
+        "fresh",
+        "null",
+        "wrong_shape",
+        "truncated",
+        "flipped",
+    ] {
         let _ = std::fs::remove_file(p(f));
     }
     Ok(())

@@ -140,7 +140,12 @@ impl ReplayBuffer {
     ) -> Result<()> {
         vt_nets::check_len("replay fields", data.len(), 1, self.widths.len())?;
         for (k, d) in data.iter().enumerate() {
-            vt_nets::check_len("replay field storage", d.len(), 1, self.widths[k] * self.capacity)?;
+            vt_nets::check_len(
+                "replay field storage",
+                d.len(),
+                1,
+                self.widths[k] * self.capacity,
+            )?;
         }
         if len > self.capacity || pos >= self.capacity {
             return Err(bad_config(

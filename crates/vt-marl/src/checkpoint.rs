@@ -141,10 +141,18 @@ impl Checkpoint {
                 }
             }
         }
-        if let Some(k) = other.tensors.keys().find(|k| !self.tensors.contains_key(*k)) {
+        if let Some(k) = other
+            .tensors
+            .keys()
+            .find(|k| !self.tensors.contains_key(*k))
+        {
             return Some(format!("tensor `{k}` is missing from the first"));
         }
-        for (k, v) in self.meta.iter().filter(|(k, _)| !ignore.contains(&k.as_str())) {
+        for (k, v) in self
+            .meta
+            .iter()
+            .filter(|(k, _)| !ignore.contains(&k.as_str()))
+        {
             match other.meta.get(k) {
                 Some(w) if w == v => {}
                 w => return Some(format!("metadata `{k}`: `{v}` vs {w:?}")),
@@ -258,8 +266,12 @@ impl Checkpoint {
             .map_err(|e| header_error(path, &data, format!("{e:?}")))?;
         let st = SafeTensors::deserialize(&data)
             .map_err(|e| header_error(path, &data, format!("{e:?}")))?;
-        let mut meta: BTreeMap<String, String> =
-            md.metadata().clone().unwrap_or_default().into_iter().collect();
+        let mut meta: BTreeMap<String, String> = md
+            .metadata()
+            .clone()
+            .unwrap_or_default()
+            .into_iter()
+            .collect();
         let sums: BTreeMap<String, String> = meta
             .iter()
             .filter_map(|(k, v)| Some((k.strip_prefix(CHECKSUM)?.to_string(), v.clone())))
@@ -293,7 +305,9 @@ impl Checkpoint {
                     return Err(ck_err(
                         path,
                         &name,
-                        format!("checksum {got:016x} does not match the stored {want}: corrupt data"),
+                        format!(
+                            "checksum {got:016x} does not match the stored {want}: corrupt data"
+                        ),
                     ));
                 }
             }
@@ -305,7 +319,11 @@ impl Checkpoint {
             c.tensors.insert(name, v);
         }
         if let Some(name) = sums.keys().find(|k| !c.tensors.contains_key(*k)) {
-            return Err(ck_err(path, name, "missing tensor (its checksum is stored)"));
+            return Err(ck_err(
+                path,
+                name,
+                "missing tensor (its checksum is stored)",
+            ));
         }
         let found = c.meta("kind")?.to_string();
         if found != kind {

@@ -488,7 +488,12 @@ impl Maddpg {
         vt_nets::check_len("transition rewards", t.rewards.len(), 1, n)?;
         vt_nets::check_len("transition next_obs", t.next_obs.len(), 1, n)?;
         vt_nets::check_len("transition state", t.state.len(), 1, self.spec.state_dim)?;
-        vt_nets::check_len("transition next_state", t.next_state.len(), 1, self.spec.state_dim)?;
+        vt_nets::check_len(
+            "transition next_state",
+            t.next_state.len(),
+            1,
+            self.spec.state_dim,
+        )?;
         for (i, a) in self.agents.iter().enumerate() {
             vt_nets::check_len("transition action", t.actions[i].len(), 1, a.act_dim)?;
         }

@@ -5,8 +5,8 @@
 
 use std::path::Path;
 use vt_marl::{
-    check_learner_checkpoint, Checkpoint, Env, Learner, ParallelEnv, Maddpg, MaddpgConfig, MarlError, Npg,
-    NpgConfig, PendulumConfig, Ppo, PpoConfig, SingleAgent,
+    check_learner_checkpoint, Checkpoint, Env, Learner, Maddpg, MaddpgConfig, MarlError, Npg,
+    NpgConfig, ParallelEnv, PendulumConfig, Ppo, PpoConfig, SingleAgent,
 };
 
 fn pendulum_spec() -> vt_marl::EnvSpec {

@@ -299,12 +299,17 @@ impl<E: Float> Params<E> {
 const FORMAT: &str = "vt-nets/1";
 
 fn checksum(bufs: &[(String, Vec<usize>, Vec<u8>)]) -> u64 {
-    tensor_checksum(bufs.iter().map(|(n, s, d)| (n.as_str(), s.as_slice(), d.as_slice())))
+    tensor_checksum(
+        bufs.iter()
+            .map(|(n, s, d)| (n.as_str(), s.as_slice(), d.as_slice())),
+    )
 }
 
 /// The FNV-1a checksum of named tensors (name, shape, little-endian bytes) that checkpoints
 /// store beside their data, so that a flipped byte is a typed error, not silently wrong weights.
-pub fn tensor_checksum<'a>(tensors: impl IntoIterator<Item = (&'a str, &'a [usize], &'a [u8])>) -> u64 {
+pub fn tensor_checksum<'a>(
+    tensors: impl IntoIterator<Item = (&'a str, &'a [usize], &'a [u8])>,
+) -> u64 {
     let mut h: u64 = 0xcbf29ce484222325;
     let mut eat = |b: u8| {
         h ^= b as u64;

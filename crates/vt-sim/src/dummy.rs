@@ -8,9 +8,9 @@
 //! An optional per-step hook lets a test script the world (e.g. attach the object when the
 //! fingers close).
 
+use crate::error::{check_id, check_len};
 use crate::model::{JointId, LinkId, RobotModel};
 use crate::simulator::{CommandMode, Contact, ObjectId, Simulator, Twist};
-use crate::error::{check_id, check_len};
 use crate::{Result, SimError};
 use nalgebra::{Isometry3, Point3, Vector3};
 
@@ -95,7 +95,11 @@ impl ScriptedSim {
 
     /// Whether an object is attached, and to which link (`None` for an unknown object too).
     pub fn attached_to(&self, object: ObjectId) -> Option<LinkId> {
-        self.attached.get(object.0).copied().flatten().map(|(l, _)| l)
+        self.attached
+            .get(object.0)
+            .copied()
+            .flatten()
+            .map(|(l, _)| l)
     }
 
     /// Replaces the contacts reported by [`Simulator::contacts`].

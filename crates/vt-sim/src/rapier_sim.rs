@@ -20,11 +20,11 @@
 //! Every reset rebuilds the rapier world from cached shapes, so a seed fully determines a run.
 
 use crate::carrier::Carrier;
+use crate::error::{check_id, check_len};
 use crate::model::{JointId, JointKind, LinkId, RobotModel, Shape};
 use crate::object::Decomposition;
 use crate::scene::SceneSpec;
 use crate::simulator::{Body, CommandMode, Contact, ObjectId, Simulator, Twist};
-use crate::error::{check_id, check_len};
 use crate::{Result, SimError};
 use nalgebra::{Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};

@@ -41,7 +41,10 @@ fn assert_queries_refuse(sim: &mut dyn Simulator) {
         Err(SimError::WrongLength { expected, got, .. }) => assert_eq!((expected, got), (n, n - 1)),
         other => panic!("a short buffer: {other:?}"),
     }
-    assert!(short.iter().all(|&v| v == 7.0), "a refused query wrote {short:?}");
+    assert!(
+        short.iter().all(|&v| v == 7.0),
+        "a refused query wrote {short:?}"
+    );
     assert!(sim.joint_velocities(&mut vec![0.0; n + 1]).is_err());
     let msg = sim.link_pose(LinkId(99)).unwrap_err().to_string();
     assert!(msg.contains("link") && msg.contains("#99"), "{msg}");
@@ -112,7 +115,10 @@ impl Simulator for Lying {
     }
     fn link_pose(&self, link: LinkId) -> Result<Isometry3<f32>> {
         match self.1 {
-            Lie::IdentityLink => Ok(self.0.link_pose(link).unwrap_or_else(|_| Isometry3::identity())),
+            Lie::IdentityLink => Ok(self
+                .0
+                .link_pose(link)
+                .unwrap_or_else(|_| Isometry3::identity())),
             _ => self.0.link_pose(link),
         }
     }
@@ -124,9 +130,10 @@ impl Simulator for Lying {
     }
     fn object_pose(&self, object: ObjectId) -> Result<Isometry3<f32>> {
         match self.1 {
-            Lie::IdentityObject => {
-                Ok(self.0.object_pose(object).unwrap_or_else(|_| Isometry3::identity()))
-            }
+            Lie::IdentityObject => Ok(self
+                .0
+                .object_pose(object)
+                .unwrap_or_else(|_| Isometry3::identity())),
             _ => self.0.object_pose(object),
         }
     }
@@ -171,7 +178,9 @@ fn check_simulator_catches_each_lie() {
 #[test]
 fn scripted_helpers_refuse_unknown_ids() {
     let mut sim = scripted();
-    assert!(sim.set_object_pose(ObjectId(3), Isometry3::identity()).is_err());
+    assert!(sim
+        .set_object_pose(ObjectId(3), Isometry3::identity())
+        .is_err());
     assert!(sim.attach_object(ObjectId(0), Some(LinkId(1000))).is_err());
     assert!(sim.attach_object(ObjectId(5), None).is_err());
     assert_eq!(sim.attached_to(ObjectId(5)), None);

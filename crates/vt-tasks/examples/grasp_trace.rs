@@ -56,7 +56,12 @@ fn main() -> anyhow::Result<()> {
     let mut noise = vec![vec![0.0f32; 6]; 7];
     // CLOSE_AT=t / LIFT_AT=t: the fingers' action is −1 (open) and the lift's 0 before step t
     // (FINGER = 1 closes fully, 0.6 to the reference grasp).
-    let at = |k: &str| std::env::var(k).ok().and_then(|s| s.parse::<usize>().ok()).unwrap_or(0);
+    let at = |k: &str| {
+        std::env::var(k)
+            .ok()
+            .and_then(|s| s.parse::<usize>().ok())
+            .unwrap_or(0)
+    };
     let (close_at, lift_at) = (at("CLOSE_AT"), at("LIFT_AT"));
     for t in 0..300 {
         for (i, a) in acts.iter_mut().enumerate() {

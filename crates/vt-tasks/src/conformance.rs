@@ -109,13 +109,25 @@ pub fn check_grasp_policy<P: GraspPolicy + ?Sized, S: Simulator + ?Sized>(
     ep.reset(sim, seed)?;
     policy.reset(&ep.obs, seed)?;
     let mut calls: Vec<(String, Observation, usize)> = vec![
-        (format!("a buffer of {} commands", n + 1), ep.obs.clone(), n + 1),
-        (format!("a buffer of {} commands", n.saturating_sub(1)), ep.obs.clone(), n.saturating_sub(1)),
+        (
+            format!("a buffer of {} commands", n + 1),
+            ep.obs.clone(),
+            n + 1,
+        ),
+        (
+            format!("a buffer of {} commands", n.saturating_sub(1)),
+            ep.obs.clone(),
+            n.saturating_sub(1),
+        ),
     ];
     let mut short = ep.obs.clone();
     short.q.pop();
     short.qd.pop();
-    calls.push((format!("an observation of {} joints", short.q.len()), short, n));
+    calls.push((
+        format!("an observation of {} joints", short.q.len()),
+        short,
+        n,
+    ));
     for (what, obs, len) in &calls {
         let mut cmd = vec![0.0; *len];
         match catch_unwind(AssertUnwindSafe(|| policy.act(obs, &mut cmd))) {

@@ -68,7 +68,8 @@ fn world_with(drop_at: Option<f64>, swing: bool) -> (ScriptedSim, HandLayout) {
         if drop_at.is_some_and(|t| s.time() >= t) && !*dropped.lock().unwrap() {
             *dropped.lock().unwrap() = true;
             s.attach_object(ObjectId(0), None).unwrap();
-            s.set_object_pose(ObjectId(0), Isometry3::translation(0.0, 0.0, -1.0)).unwrap();
+            s.set_object_pose(ObjectId(0), Isometry3::translation(0.0, 0.0, -1.0))
+                .unwrap();
             s.set_contacts(vec![]);
         }
         if q[ffj2] > 0.5 && s.attached_to(ObjectId(0)).is_none() && !*dropped.lock().unwrap() {

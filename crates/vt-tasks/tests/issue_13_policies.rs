@@ -16,7 +16,14 @@ fn ball() -> GraspScene {
 fn the_dummy_and_the_scripted_executor_pass_check_grasp_policy() {
     let scene = ball();
     let mut sim = RapierSim::new(scene.spec.clone()).unwrap();
-    check_grasp_policy(&mut DummyGraspPolicy::default(), &mut sim, &scene.hand, 3, 20).unwrap();
+    check_grasp_policy(
+        &mut DummyGraspPolicy::default(),
+        &mut sim,
+        &scene.hand,
+        3,
+        20,
+    )
+    .unwrap();
     let mut scripted = ScriptedGrasp::new(
         scene.spec.robot.clone(),
         scene.hand.clone(),
@@ -111,7 +118,10 @@ fn caller_mistakes_are_errors_not_panics() {
     let object = scene.object.clone();
     for (cands, seeds) in [
         (vec![], vec![1u64]),
-        (vec![ReferenceGrasp::load(grasp_path("ball")).unwrap()], vec![]),
+        (
+            vec![ReferenceGrasp::load(grasp_path("ball")).unwrap()],
+            vec![],
+        ),
     ] {
         let r = select_by_physics(
             &SceneConfig::default(),
@@ -134,7 +144,10 @@ fn caller_mistakes_are_errors_not_panics() {
     let mut sim = RapierSim::new(scene.spec.clone()).unwrap();
     let mut ep = HandEpisode::new(&scene.hand, 30, 5, ObjectProbe::default());
     ep.reset(&mut sim, 0).unwrap();
-    assert!(scripted.act(&ep.obs, &mut [0.0; 30]).is_err(), "act before reset");
+    assert!(
+        scripted.act(&ep.obs, &mut [0.0; 30]).is_err(),
+        "act before reset"
+    );
     scripted.reset(&ep.obs, 0).unwrap();
     assert!(scripted.act(&ep.obs, &mut [0.0; 29]).is_err());
     assert!(scripted.act(&ep.obs, &mut [0.0; 30]).is_ok());

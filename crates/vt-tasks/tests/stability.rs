@@ -22,7 +22,12 @@ fn ball_grasp_holds_five_seconds_without_penetration_or_drift() {
     );
     assert!(st.max_drift_m <= 0.002, "drift {} m", st.max_drift_m);
     // Still held: well above the table.
-    let z = held.sim.object_pose(vt_sim::ObjectId(0)).unwrap().translation.z as f64;
+    let z = held
+        .sim
+        .object_pose(vt_sim::ObjectId(0))
+        .unwrap()
+        .translation
+        .z as f64;
     assert!(z > cfg.table_top_z + 0.035 + 0.08, "object at z = {z}");
 }
 
