@@ -6,7 +6,7 @@ use crate::kernels::{
     attn_bwd, attn_fwd, gemm, layer_norm_bwd, layer_norm_fwd, linear_bwd, linear_fwd, Activation,
     AttnDims,
 };
-use crate::mlp::{MlpArch, MlpCache, MlpConfig, Pool};
+use crate::mlp::{Flops, MlpArch, MlpCache, MlpConfig, Pool};
 use crate::network::{check_len, Network};
 
 use crate::params::{Init, Params, ParamsBuilder};
@@ -128,6 +128,55 @@ impl FusionActorConfig {
             };
         let tokens = 2 * (self.visual_dim + self.tactile_dim) * d;
         tokens + block * (2 * self.self_layers + 2) + self.head().num_params()
+    }
+
+    /// Floating-point operations per sample, counted analytically (see [`Flops`]; the default
+    /// config: forward ≈ 234 k, of which 203 k matrix products; training ≈ 3 × that, ≈ 10.8 ×
+    /// its matched MLP's). Per block with `nq` query and `nk` key/value tokens: products
+    /// `2·nq·D²` (Q) + `4·nk·D²` (K, V) + `4·nq·nk·D` (scores and weighted sums over all
+    /// heads) + `2·nq·D²` (output) + `4·nq·D·F` (FFN); elementwise: biases, residuals, 5 per
+    /// attention score (scale, max, exp, sum, normalise), 8 per layer-norm element, the FFN
+    /// activation. Plus the tokeniser (`2·D` per token) and the head MLP.
+    pub fn flops_per_sample(&self) -> Flops {
+        let (d, f, h) = (self.d_model, self.ffn_hidden, self.heads);
+        let (nv, nt) = (self.visual_dim, self.tactile_dim);
+        let mut fl = Flops::default();
+        fl.add_elementwise(2 * (nv + nt) * d);
+        let mut block = |nq: usize, nk: usize| {
+            for _ in 0..nq {
+                fl.add_matmul(d, d); // Q
+                fl.add_matmul(d, d); // output projection
+            }
+            for _ in 0..nk {
+                fl.add_matmul(d, 2 * d); // K, V
+            }
+            for _ in 0..nq * nk {
+                fl.add_matmul(d, 1); // scores, all heads
+                fl.add_matmul(d, 1); // weighted sums of the values
+            }
+            fl.add_elementwise(5 * h * nq * nk);
+            // Biases (Q, K, V, output), residual, layer norm.
+            fl.add_elementwise(2 * nq * d + 2 * nk * d + nq * d + 8 * nq * d);
+            if f > 0 {
+                for _ in 0..nq {
+                    fl.add_matmul(d, f);
+                    fl.add_matmul(f, d);
+                }
+                fl.add_elementwise(nq * (2 * f + 2 * d + 8 * d));
+            }
+        };
+        for _ in 0..self.self_layers {
+            block(nv, nv);
+            block(nt, nt);
+        }
+        block(nv, nt);
+        block(nt, nv);
+        let head = self.head().flops_per_sample();
+        Flops {
+            forward_matmul: fl.forward_matmul + head.forward_matmul,
+            forward: fl.forward + head.forward,
+            backward: fl.backward + head.backward,
+        }
     }
 
     /// Validates and builds (seeded).
@@ -348,8 +397,19 @@ struct FusionCache<E> {
 struct Scratch<E>(Vec<Vec<E>>);
 
 impl<E: Float> Scratch<E> {
+    /// The pooled buffer that fits `n` best: the smallest with capacity ≥ n, else the largest
+    /// (grown). Taking the last one instead reallocated buffers every step (the pool's order
+    /// follows the call sequence, not the sizes), and a reallocated large buffer is fresh
+    /// pages: page faults and zeroing were 5–10 % of a profiled training step.
+    fn take(&mut self, n: usize) -> Vec<E> {
+        let best = (0..self.0.len())
+            .filter(|&k| self.0[k].capacity() >= n)
+            .min_by_key(|&k| self.0[k].capacity())
+            .or_else(|| (0..self.0.len()).max_by_key(|&k| self.0[k].capacity()));
+        best.map(|k| self.0.swap_remove(k)).unwrap_or_default()
+    }
     fn get(&mut self, n: usize) -> Vec<E> {
-        let mut v = self.0.pop().unwrap_or_default();
+        let mut v = self.take(n);
         v.clear();
         v.resize(n, E::zero());
         v
@@ -357,7 +417,7 @@ impl<E: Float> Scratch<E> {
     /// A buffer of length `n` with unspecified (finite, stale) contents, for outputs the kernels
     /// overwrite entirely.
     fn get_dirty(&mut self, n: usize) -> Vec<E> {
-        let mut v = self.0.pop().unwrap_or_default();
+        let mut v = self.take(n);
         v.resize(n, E::zero());
         v
     }
@@ -1008,10 +1068,26 @@ pub struct FusionActor<E: Float = f32> {
     train: Option<Box<TrainState<E>>>,
 }
 
+/// Samples per tile of the tape-free paths (`forward_into`, `forward_train` / `backward`): the
+/// network runs tile by tile, so one tile's activations (~70 kB per buffer for the default
+/// config) stay in L2 between the kernels instead of streaming a whole batch through memory
+/// at every step.
+const TILE: usize = 64;
+
+/// The row ranges `[r0, r1)` of the tiles of a batch.
+fn tiles(batch: usize) -> impl Iterator<Item = (usize, usize)> {
+    (0..batch)
+        .step_by(TILE)
+        .map(move |r0| (r0, (r0 + TILE).min(batch)))
+}
+
 /// What [`FusionActor::forward_train`] keeps for [`FusionActor::backward`].
 #[derive(Debug, Default)]
 struct TrainState<E> {
-    cache: FusionCache<E>,
+    /// One cache per tile of [`TILE`] samples.
+    caches: Vec<FusionCache<E>>,
+    /// Rows of the last `forward_train`.
+    rows: usize,
     scratch: Scratch<E>,
     /// Used when the caller wants no parameter gradient or no input gradient.
     dp: Vec<E>,
@@ -1092,9 +1168,13 @@ impl<E: Float> Network<E> for FusionActor<E> {
             batch,
             self.out_dim(),
         )?;
+        let (i, o) = (self.in_dim(), self.out_dim());
         let mut c = self.pool.take();
-        self.arch.forward(self.params.as_slice(), x, batch, &mut c);
-        out.copy_from_slice(c.head.acts.last().expect("head output"));
+        for (r0, r1) in tiles(batch) {
+            self.arch
+                .forward(self.params.as_slice(), &x[r0 * i..r1 * i], r1 - r0, &mut c);
+            out[r0 * o..r1 * o].copy_from_slice(c.head.acts.last().expect("head output"));
+        }
         self.pool.give(c);
         Ok(())
     }
@@ -1114,10 +1194,17 @@ impl<E: Float> Network<E> for FusionActor<E> {
             batch,
             self.out_dim(),
         )?;
+        let (i, o) = (self.in_dim(), self.out_dim());
         let st = self.train.get_or_insert_with(Box::default);
-        self.arch
-            .forward(self.params.as_slice(), x, batch, &mut st.cache);
-        out.copy_from_slice(st.cache.head.acts.last().expect("head output"));
+        let n = tiles(batch).count();
+        st.caches
+            .resize_with(n.max(st.caches.len()), Default::default);
+        for ((r0, r1), c) in tiles(batch).zip(st.caches.iter_mut()) {
+            self.arch
+                .forward(self.params.as_slice(), &x[r0 * i..r1 * i], r1 - r0, c);
+            out[r0 * o..r1 * o].copy_from_slice(c.head.acts.last().expect("head output"));
+        }
+        st.rows = batch;
         st.ran = true;
         Ok(())
     }
@@ -1129,7 +1216,7 @@ impl<E: Float> Network<E> for FusionActor<E> {
                 reason: "no forward_train yet".into(),
             });
         };
-        let rows = st.cache.rows;
+        let rows = st.rows;
         crate::network::check_backward("fusion_actor", 1, rows, self.arch.out_dim(), dy.len())?;
         if let Some(g) = &grad {
             check_len("FusionActor::backward grad", g.len(), 1, n)?;
@@ -1138,7 +1225,7 @@ impl<E: Float> Network<E> for FusionActor<E> {
             check_len("FusionActor::backward dx", d.len(), rows, i)?;
         }
         let TrainState {
-            cache,
+            caches,
             scratch,
             dp,
             dx: dx_own,
@@ -1159,8 +1246,17 @@ impl<E: Float> Network<E> for FusionActor<E> {
                 dx_own
             }
         };
-        self.arch
-            .backward(self.params.as_slice(), cache, dy, dp, dx, scratch);
+        let o = self.arch.out_dim();
+        for ((r0, r1), c) in tiles(rows).zip(caches.iter_mut()) {
+            self.arch.backward(
+                self.params.as_slice(),
+                c,
+                &dy[r0 * o..r1 * o],
+                dp,
+                &mut dx[r0 * i..r1 * i],
+                scratch,
+            );
+        }
         Ok(())
     }
 }

@@ -141,7 +141,8 @@ impl Activation {
         match self {
             Activation::Relu => {
                 for v in y {
-                    *v = v.max(E::zero());
+                    // Compare-select (vectorises; NaN → 0 as with `max`).
+                    *v = if *v > E::zero() { *v } else { E::zero() };
                 }
             }
             Activation::Tanh => {
@@ -450,6 +451,99 @@ fn attn_bwd_rows<E: Float>(
     }
 }
 
+/// Transposes rows into lane rows: `dst[c·bn + b] = src[b·w + c]` for samples `b < bn` and
+/// columns `c < n` (tiles of 8 samples: fixed-size inner loops, no per-element index checks).
+#[inline(always)]
+fn rows_to_lanes<E: Float>(src: &[E], w: usize, n: usize, bn: usize, dst: &mut [E]) {
+    const T: usize = 8;
+    let full = bn - bn % T;
+    for b0 in (0..full).step_by(T) {
+        let rows: [&[E]; T] = std::array::from_fn(|k| &src[(b0 + k) * w..(b0 + k) * w + n]);
+        for c in 0..n {
+            let out = &mut dst[c * bn + b0..c * bn + b0 + T];
+            for k in 0..T {
+                out[k] = rows[k][c];
+            }
+        }
+    }
+    for b in full..bn {
+        for c in 0..n {
+            dst[c * bn + b] = src[b * w + c];
+        }
+    }
+}
+
+/// The inverse of [`rows_to_lanes`]: `dst[b·w + c] = src[c·bn + b]`.
+#[inline(always)]
+fn lanes_to_rows<E: Float>(src: &[E], n: usize, bn: usize, dst: &mut [E], w: usize) {
+    const T: usize = 8;
+    let full = bn - bn % T;
+    for b0 in (0..full).step_by(T) {
+        let cols = &src[..n * bn];
+        for k in 0..T {
+            let row = &mut dst[(b0 + k) * w..(b0 + k) * w + n];
+            for (c, x) in row.iter_mut().enumerate() {
+                *x = cols[c * bn + b0 + k];
+            }
+        }
+    }
+    for b in full..bn {
+        for c in 0..n {
+            dst[b * w + c] = src[c * bn + b];
+        }
+    }
+}
+
+/// Row `row` of a matrix of lane rows of width `bn`.
+#[inline(always)]
+fn lane_row<E>(m: &[E], row: usize, bn: usize) -> &[E] {
+    &m[row * bn..(row + 1) * bn]
+}
+
+/// Lanes per register-resident chunk in [`sum_of_products`]: eight SSE registers of f32 (the
+/// workspace builds for baseline x86-64), half the register file.
+const CHUNK: usize = 32;
+
+/// `out[b] = Σ_{t<n} x_t[b]·y_t[b]` over lane rows `(x_t, y_t) = rows(t)` (each at least
+/// `out.len()` long). The sum runs per chunk of [`CHUNK`] lanes in registers (one store per lane
+/// instead of a load and a store per term), in the order t = 0, 1, …: the same values as
+/// `out.fill(0)` followed by `n` axpy passes.
+#[inline(always)]
+fn sum_of_products<'a, E: Float>(
+    out: &mut [E],
+    n: usize,
+    rows: impl Fn(usize) -> (&'a [E], &'a [E]),
+) {
+    let len = out.len();
+    let full = len - len % CHUNK;
+    for (k, o) in out[..full].chunks_exact_mut(CHUNK).enumerate() {
+        let b0 = k * CHUNK;
+        let mut acc = [E::zero(); CHUNK];
+        for t in 0..n {
+            let (x, y) = rows(t);
+            let (x, y) = (&x[b0..b0 + CHUNK], &y[b0..b0 + CHUNK]);
+            for l in 0..CHUNK {
+                acc[l] += x[l] * y[l];
+            }
+        }
+        o.copy_from_slice(&acc);
+    }
+    let tail = &mut out[full..];
+    tail.fill(E::zero());
+    for t in 0..n {
+        let (x, y) = rows(t);
+        for ((o, u), v) in tail.iter_mut().zip(&x[full..len]).zip(&y[full..len]) {
+            *o += *u * *v;
+        }
+    }
+}
+
+/// Samples per tile of the sample-lane attention kernels: a tile's transposed q, k, v and
+/// attention weights (~370 kB for the default self-attention block) fit in L2, and the
+/// backward workspace is one tile's. (The fusion actor also feeds the kernels tiles of at most
+/// this size; see `fusion.rs`.)
+const LANES_TILE: usize = 64;
+
 /// Batches at least this large use the sample-lane attention kernels.
 pub(crate) const LANES_MIN_BATCH: usize = 8;
 
@@ -473,63 +567,74 @@ pub(crate) fn attn_fwd<E: Float>(
         return attn_fwd_rows(a, q, kv, p, o);
     }
     let d = a.width();
+    let (nq, nk) = (a.nq, a.nk);
+    // Per sample: q, k, v transposed, two softmax scalars, o transposed (see attn_fwd_tile).
+    let ts = (nq + 2 * nk) * d + 2 + d;
+    let ps = a.heads * nq * nk;
+    // Every element is written below, so stale contents from a previous call are fine.
+    t.resize(a.batch * ts, E::zero());
+    for b0 in (0..a.batch).step_by(LANES_TILE) {
+        let b1 = (b0 + LANES_TILE).min(a.batch);
+        attn_fwd_tile(
+            AttnDims {
+                batch: b1 - b0,
+                ..a
+            },
+            &q[b0 * nq * d..b1 * nq * d],
+            &kv[b0 * nk * 2 * d..b1 * nk * 2 * d],
+            &mut p[b0 * ps..b1 * ps],
+            &mut o[b0 * nq * d..b1 * nq * d],
+            &mut t[b0 * ts..b1 * ts],
+        );
+    }
+}
+
+/// [`attn_fwd`] on one tile of samples, in the sample-lane layout: `t` (exact size) receives
+/// `[qT (nq·D·B) | kT (nk·D·B) | vT (nk·D·B) | scratch (2·B) | oT (D·B)]`, index
+/// `((token·D + c)·B + b)`, and `p` the weights at `((h·nq + i)·nk + j)·B + b`.
+#[inline(always)]
+fn attn_fwd_tile<E: Float>(a: AttnDims, q: &[E], kv: &[E], p: &mut [E], o: &mut [E], t: &mut [E]) {
+    let d = a.width();
     let (bn, h, dh, nq, nk) = (a.batch, a.heads, a.dh, a.nq, a.nk);
     let scale = E::one() / E::of(dh as f64).sqrt();
-    // t = [qT (nq·D·B) | kT (nk·D·B) | vT (nk·D·B) | scratch (2·B)], index ((token·D + c)·B + b).
     let (nqt, nkt) = (nq * d * bn, nk * d * bn);
-    // Every element is written below, so stale contents from a previous call are fine.
-    t.resize(nqt + 2 * nkt + 2 * bn, E::zero());
     let (qt, rest) = t.split_at_mut(nqt);
     let (kt, rest) = rest.split_at_mut(nkt);
-    let (vt, tmp) = rest.split_at_mut(nkt);
+    let (vt, rest) = rest.split_at_mut(nkt);
+    let (tmp, ot) = rest.split_at_mut(2 * bn);
     // Transposes with the sample index innermost: contiguous writes; the strided reads of one
     // token's rows stay in L1 across the channel loop.
     for i in 0..nq {
-        for c in 0..d {
-            for (b, x) in qt[(i * d + c) * bn..(i * d + c + 1) * bn]
-                .iter_mut()
-                .enumerate()
-            {
-                *x = q[(b * nq + i) * d + c];
-            }
-        }
+        rows_to_lanes(
+            &q[i * d..],
+            nq * d,
+            d,
+            bn,
+            &mut qt[i * d * bn..(i + 1) * d * bn],
+        );
     }
     for j in 0..nk {
-        for c in 0..d {
-            for (b, x) in kt[(j * d + c) * bn..(j * d + c + 1) * bn]
-                .iter_mut()
-                .enumerate()
-            {
-                *x = kv[(b * nk + j) * 2 * d + c];
-            }
-            for (b, x) in vt[(j * d + c) * bn..(j * d + c + 1) * bn]
-                .iter_mut()
-                .enumerate()
-            {
-                *x = kv[(b * nk + j) * 2 * d + d + c];
-            }
-        }
+        let r = j * d * bn..(j + 1) * d * bn;
+        rows_to_lanes(&kv[j * 2 * d..], nk * 2 * d, d, bn, &mut kt[r.clone()]);
+        rows_to_lanes(&kv[j * 2 * d + d..], nk * 2 * d, d, bn, &mut vt[r]);
     }
+    let (qt, kt, vt) = (&*qt, &*kt, &*vt);
     let (mx, sum) = tmp.split_at_mut(bn);
-    let mut ot = vec![E::zero(); d * bn];
     for i in 0..nq {
         for hh in 0..h {
             let pr = &mut p[(hh * nq + i) * nk * bn..(hh * nq + i + 1) * nk * bn];
             for (j, s) in pr.chunks_exact_mut(bn).enumerate() {
-                s.fill(E::zero());
-                for tt in 0..dh {
+                sum_of_products(s, dh, |tt| {
                     let c = hh * dh + tt;
-                    let qv = &qt[(i * d + c) * bn..(i * d + c + 1) * bn];
-                    let kv_ = &kt[(j * d + c) * bn..(j * d + c + 1) * bn];
-                    for ((x, u), v) in s.iter_mut().zip(qv).zip(kv_) {
-                        *x += *u * *v;
-                    }
-                }
+                    (lane_row(qt, i * d + c, bn), lane_row(kt, j * d + c, bn))
+                });
             }
             mx.fill(E::of(f64::NEG_INFINITY));
             for s in pr.chunks_exact(bn) {
                 for (m, x) in mx.iter_mut().zip(s) {
-                    *m = m.max(*x * scale);
+                    // A compare-select, not `max` (whose NaN rule keeps it scalar).
+                    let v = *x * scale;
+                    *m = if v > *m { v } else { *m };
                 }
             }
             sum.fill(E::zero());
@@ -547,23 +652,15 @@ pub(crate) fn attn_fwd<E: Float>(
                     *x *= *z;
                 }
             }
+            let pr = &*pr;
             for tt in 0..dh {
                 let c = hh * dh + tt;
-                let oc = &mut ot[c * bn..(c + 1) * bn];
-                oc.fill(E::zero());
-                for (j, s) in pr.chunks_exact(bn).enumerate() {
-                    let vv = &vt[(j * d + c) * bn..(j * d + c + 1) * bn];
-                    for ((x, w), v) in oc.iter_mut().zip(s).zip(vv) {
-                        *x += *w * *v;
-                    }
-                }
+                sum_of_products(&mut ot[c * bn..(c + 1) * bn], nk, |j| {
+                    (lane_row(pr, j, bn), lane_row(vt, j * d + c, bn))
+                });
             }
         }
-        for b in 0..bn {
-            for c in 0..d {
-                o[(b * nq + i) * d + c] = ot[c * bn + b];
-            }
-        }
+        lanes_to_rows(ot, d, bn, &mut o[i * d..], nq * d);
     }
 }
 
@@ -585,89 +682,111 @@ pub(crate) fn attn_bwd<E: Float>(
         return attn_bwd_rows(a, q, kv, p, d_o, dq, dkv, ws);
     }
     let d = a.width();
+    let (nq, nk) = (a.nq, a.nk);
+    let ts = (nq + 2 * nk) * d + 2 + d;
+    let ps = a.heads * nq * nk;
+    for b0 in (0..a.batch).step_by(LANES_TILE) {
+        let b1 = (b0 + LANES_TILE).min(a.batch);
+        attn_bwd_tile(
+            AttnDims {
+                batch: b1 - b0,
+                ..a
+            },
+            &p[b0 * ps..b1 * ps],
+            &t[b0 * ts..b1 * ts],
+            &d_o[b0 * nq * d..b1 * nq * d],
+            &mut dq[b0 * nq * d..b1 * nq * d],
+            &mut dkv[b0 * nk * 2 * d..b1 * nk * 2 * d],
+            ws,
+        );
+    }
+}
+
+/// [`attn_bwd`] on one tile of samples (the tile [`attn_fwd_tile`] saw).
+#[inline(always)]
+fn attn_bwd_tile<E: Float>(
+    a: AttnDims,
+    p: &[E],
+    t: &[E],
+    d_o: &[E],
+    dq: &mut [E],
+    dkv: &mut [E],
+    ws: &mut Vec<E>,
+) {
+    let d = a.width();
     let (bn, h, dh, nq, nk) = (a.batch, a.heads, a.dh, a.nq, a.nk);
     let scale = E::one() / E::of(dh as f64).sqrt();
     let (nqt, nkt) = (nq * d * bn, nk * d * bn);
     let qt = &t[..nqt];
     let kt = &t[nqt..nqt + nkt];
     let vt = &t[nqt + nkt..nqt + 2 * nkt];
-    // ws = [doT (D·B) | dqT (D·B) | dkT (nk·D·B) | dvT (nk·D·B) | dP (nk·B) | dot (B)]
-    ws.resize(2 * d * bn + 2 * nkt + nk * bn + bn, E::zero());
-    let (dot_, rest) = ws.split_at_mut(d * bn);
-    let (dqt, rest) = rest.split_at_mut(d * bn);
-    let (dkt, rest) = rest.split_at_mut(nkt);
-    let (dvt, rest) = rest.split_at_mut(nkt);
-    // Only the accumulated buffers need zeros; the others are overwritten.
-    dkt.fill(E::zero());
-    dvt.fill(E::zero());
-    let (dp, dotp) = rest.split_at_mut(nk * bn);
+    let np = h * nq * nk * bn;
+    // ws = [doT (nq·D·B) | dS (H·nq·nk·B, laid out as p) | lanes (2·D·B) | dot (B)]; every
+    // element is written before it is read.
+    ws.resize(nqt + np + 2 * d * bn + bn, E::zero());
+    let (dot_, rest) = ws.split_at_mut(nqt);
+    let (ds, rest) = rest.split_at_mut(np);
+    let (ln, dotp) = rest.split_at_mut(2 * d * bn);
     for i in 0..nq {
-        for c in 0..d {
-            for (b, x) in dot_[c * bn..(c + 1) * bn].iter_mut().enumerate() {
-                *x = d_o[(b * nq + i) * d + c];
-            }
-        }
+        rows_to_lanes(
+            &d_o[i * d..],
+            nq * d,
+            d,
+            bn,
+            &mut dot_[i * d * bn..(i + 1) * d * bn],
+        );
+    }
+    let dot_ = &*dot_;
+    for i in 0..nq {
         for hh in 0..h {
-            let pr = &p[(hh * nq + i) * nk * bn..(hh * nq + i + 1) * nk * bn];
-            // dP_j = Σ_t do_t ⊙ v_jt ; dv_jt += P_j ⊙ do_t
-            for (j, (dpj, pj)) in dp.chunks_exact_mut(bn).zip(pr.chunks_exact(bn)).enumerate() {
-                dpj.fill(E::zero());
-                for tt in 0..dh {
+            let r0 = (hh * nq + i) * nk * bn;
+            let pr = &p[r0..r0 + nk * bn];
+            let dsr = &mut ds[r0..r0 + nk * bn];
+            // dP_j = Σ_t do_t ⊙ v_jt
+            for (j, dpj) in dsr.chunks_exact_mut(bn).enumerate() {
+                sum_of_products(dpj, dh, |tt| {
                     let c = hh * dh + tt;
-                    let g = &dot_[c * bn..(c + 1) * bn];
-                    let vv = &vt[(j * d + c) * bn..(j * d + c + 1) * bn];
-                    for ((x, u), v) in dpj.iter_mut().zip(g).zip(vv) {
-                        *x += *u * *v;
-                    }
-                    let dv = &mut dvt[(j * d + c) * bn..(j * d + c + 1) * bn];
-                    for ((x, w), u) in dv.iter_mut().zip(pj).zip(g) {
-                        *x += *w * *u;
-                    }
-                }
+                    (lane_row(dot_, i * d + c, bn), lane_row(vt, j * d + c, bn))
+                });
             }
             // dS_j = P_j ⊙ (dP_j − Σ_j' P_j' ⊙ dP_j') · scale
             dotp.fill(E::zero());
-            for (dpj, pj) in dp.chunks_exact(bn).zip(pr.chunks_exact(bn)) {
+            for (dpj, pj) in dsr.chunks_exact(bn).zip(pr.chunks_exact(bn)) {
                 for ((z, x), w) in dotp.iter_mut().zip(dpj).zip(pj) {
                     *z += *x * *w;
                 }
             }
-            for (dpj, pj) in dp.chunks_exact_mut(bn).zip(pr.chunks_exact(bn)) {
+            for (dpj, pj) in dsr.chunks_exact_mut(bn).zip(pr.chunks_exact(bn)) {
                 for ((x, w), z) in dpj.iter_mut().zip(pj).zip(dotp.iter()) {
                     *x = *w * (*x - *z) * scale;
                 }
             }
-            // dq_t = Σ_j dS_j ⊙ k_jt ; dk_jt += dS_j ⊙ q_t
-            for tt in 0..dh {
-                let c = hh * dh + tt;
-                let dqc = &mut dqt[c * bn..(c + 1) * bn];
-                dqc.fill(E::zero());
-                let qv = &qt[(i * d + c) * bn..(i * d + c + 1) * bn];
-                for (j, dsj) in dp.chunks_exact(bn).enumerate() {
-                    let kv_ = &kt[(j * d + c) * bn..(j * d + c + 1) * bn];
-                    for ((x, g), k) in dqc.iter_mut().zip(dsj).zip(kv_) {
-                        *x += *g * *k;
-                    }
-                    let dk = &mut dkt[(j * d + c) * bn..(j * d + c + 1) * bn];
-                    for ((x, g), u) in dk.iter_mut().zip(dsj).zip(qv) {
-                        *x += *g * *u;
-                    }
-                }
-            }
         }
-        for b in 0..bn {
-            for c in 0..d {
-                dq[(b * nq + i) * d + c] = dqt[c * bn + b];
-            }
+        // dq_t = Σ_j dS_j ⊙ k_jt
+        for c in 0..d {
+            let r0 = (c / dh * nq + i) * nk * bn;
+            let dsr = &ds[r0..r0 + nk * bn];
+            sum_of_products(&mut ln[c * bn..(c + 1) * bn], nk, |j| {
+                (lane_row(dsr, j, bn), lane_row(kt, j * d + c, bn))
+            });
         }
+        lanes_to_rows(&ln[..d * bn], d, bn, &mut dq[i * d..], nq * d);
     }
-    for b in 0..bn {
-        for j in 0..nk {
-            let row = &mut dkv[(b * nk + j) * 2 * d..(b * nk + j + 1) * 2 * d];
-            for c in 0..d {
-                row[c] = dkt[(j * d + c) * bn + b];
-                row[d + c] = dvt[(j * d + c) * bn + b];
-            }
+    // dk_jt = Σ_i dS_ij ⊙ q_it ; dv_jt = Σ_i P_ij ⊙ do_it
+    let ds = &*ds;
+    for j in 0..nk {
+        let (lk, lv) = ln.split_at_mut(d * bn);
+        for c in 0..d {
+            let hh = c / dh;
+            let row = |i: usize| (hh * nq + i) * nk + j;
+            sum_of_products(&mut lk[c * bn..(c + 1) * bn], nq, |i| {
+                (lane_row(ds, row(i), bn), lane_row(qt, i * d + c, bn))
+            });
+            sum_of_products(&mut lv[c * bn..(c + 1) * bn], nq, |i| {
+                (lane_row(p, row(i), bn), lane_row(dot_, i * d + c, bn))
+            });
         }
+        lanes_to_rows(lk, d, bn, &mut dkv[j * 2 * d..], nk * 2 * d);
+        lanes_to_rows(lv, d, bn, &mut dkv[j * 2 * d + d..], nk * 2 * d);
     }
 }

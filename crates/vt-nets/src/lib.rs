@@ -82,7 +82,7 @@ pub use float::Float;
 pub use fusion::{matched_mlp_config, FusionActor, FusionActorConfig, TactileGate};
 pub use gaussian::{GaussianPolicy, GaussianPolicyConfig};
 pub use kernels::Activation;
-pub use mlp::{ActorConfig, Mlp, MlpConfig, ValueConfig, WeightInit};
+pub use mlp::{ActorConfig, Flops, Mlp, MlpConfig, ValueConfig, WeightInit};
 pub use network::{check_len, Network};
 pub use params::{serialize_safetensors, tensor_checksum, write_atomic, ParamSpec, Params};
 pub use tape::{

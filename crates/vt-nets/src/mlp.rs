@@ -86,6 +86,54 @@ impl MlpConfig {
         dims.push(self.out_dim);
         dims.windows(2).map(|w| w[0] * w[1] + w[1]).sum()
     }
+
+    /// Floating-point operations per sample, counted analytically (see [`Flops`]): per layer
+    /// `2·in·out` (product), `out` (bias) and `out` (activation).
+    pub fn flops_per_sample(&self) -> Flops {
+        let mut dims = vec![self.in_dim];
+        dims.extend(&self.hidden);
+        dims.push(self.out_dim);
+        let mut f = Flops::default();
+        for w in dims.windows(2) {
+            f.add_matmul(w[0], w[1]);
+            f.add_elementwise(2 * w[1]);
+        }
+        f
+    }
+}
+
+/// Floating-point operations per sample of one network, counted analytically from its config
+/// (not measured): a multiply–add is 2 FLOPs, an exp or a division 1. The backward pass is
+/// counted as two gradient products per forward product (dX and dW, or dQ and dK, dP and dV in
+/// attention) and twice the forward's elementwise work, so a training step
+/// (`forward_train` + `backward`) is ≈ 3 × `forward`. The point is a floor for timing ratios:
+/// two networks at the same arithmetic efficiency take times in the ratio of their FLOPs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Flops {
+    /// Of the forward pass: matrix products only.
+    pub forward_matmul: usize,
+    /// Of the forward pass: everything (products, biases, activations, softmax, layer norms).
+    pub forward: usize,
+    /// Of the backward pass (gradients w.r.t. parameters and inputs).
+    pub backward: usize,
+}
+
+impl Flops {
+    /// Forward + backward: one training step per sample (without the optimiser).
+    pub fn training(&self) -> usize {
+        self.forward + self.backward
+    }
+    /// Adds an `(·, k) · (k, n)` product for one row.
+    pub(crate) fn add_matmul(&mut self, k: usize, n: usize) {
+        self.forward_matmul += 2 * k * n;
+        self.forward += 2 * k * n;
+        self.backward += 4 * k * n;
+    }
+    /// Adds `n` elementwise operations.
+    pub(crate) fn add_elementwise(&mut self, n: usize) {
+        self.forward += n;
+        self.backward += 2 * n;
+    }
 }
 
 /// The layer structure of an MLP whose parameters live at `offset` in some flat vector.
