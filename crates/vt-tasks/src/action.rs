@@ -117,6 +117,22 @@ impl ActionMap {
         hinge_step_rad: 0.01,
     };
 
+    /// The grasp phase's default for arm and wrist: ±1 cm and ±0.03 rad of correction around
+    /// the reference posture (the inverse kinematics does the reaching), the lift up to 20 cm,
+    /// the same steps as [`ActionMap::ARM_REFERENCE`]. Why small: DDPG's actors saturate, and a
+    /// saturated arm at ±0.03 rad moves the palm ~1.5 cm. Measured on the ball (not a clean
+    /// A/B: the finger actors and the update cadence differed too): ±2 cm / ±0.05 rad with MLP
+    /// fingers, updates every 2 steps, held-aside 0–20 % in 30 k steps and most training
+    /// episodes knocking the ball away; these ranges with fusion fingers, updates every 4
+    /// steps, 64 % of the 50 evaluation placements after 60 k steps.
+    pub const ARM_CORRECTION: ActionMap = ActionMap::Reference {
+        slide_range_m: 0.01,
+        hinge_range_rad: 0.03,
+        lift_range_m: 0.2,
+        slide_step_m: 0.004,
+        hinge_step_rad: 0.01,
+    };
+
     fn validate(&self, what: &str) -> Result<()> {
         let bad = |field: &str, v: f32| TaskError::Invalid {
             what: format!("{what}.{field}"),

@@ -78,13 +78,14 @@ pub struct GraspConfig {
     /// The episode terminates (failure) when the object's centre of mass has moved this far
     /// horizontally from where it rested (m) [0.12: knocked away].
     pub knocked_away_m: f64,
-    /// The arm's six joints [`ActionMap::ARM_REFERENCE`].
+    /// The arm's six joints [`ActionMap::ARM_CORRECTION`: ±1 cm, ±0.03 rad around the reference
+    /// posture, lift up to 20 cm; why there].
     pub arm: ActionMap,
-    /// The wrist [`ActionMap::ARM_REFERENCE`] (the inverse kinematics of the reference posture
+    /// The wrist [`ActionMap::ARM_CORRECTION`] (the inverse kinematics of the reference posture
     /// moves it too).
     pub wrist: ActionMap,
     /// The fingers [`ActionMap::Closure`] with a 0.5 rad squeeze (the scripted executor's),
-    /// closed over 60 control steps (0.6 s; the scripted executor's close in 1.2 s).
+    /// closed over 120 control steps (1.2 s, as the scripted executor's).
     pub fingers: ActionMap,
     /// Observation scales [`ObsScales::default`].
     pub scales: ObsScales,
@@ -111,8 +112,8 @@ impl Default for GraspConfig {
             terminal_value: true,
             terminal_gamma: 0.98,
             knocked_away_m: 0.12,
-            arm: ActionMap::ARM_REFERENCE,
-            wrist: ActionMap::ARM_REFERENCE,
+            arm: ActionMap::ARM_CORRECTION,
+            wrist: ActionMap::ARM_CORRECTION,
             fingers: ActionMap::Closure {
                 squeeze_rad: 0.5,
                 step: 1.0 / 120.0,

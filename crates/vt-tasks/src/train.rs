@@ -129,7 +129,8 @@ pub enum FingerNet {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GraspTraining {
-    /// Env-step budget of the grasp phase [150 000].
+    /// Env-step budget of the grasp phase [120 000; on the ball the held-aside success swung
+    /// 0.1–0.8 between 40 k and 100 k steps, and the run keeps the best evaluated actors].
     pub env_steps: u64,
     /// Env copies played in parallel per round (one world per thread) [2: the machine's
     /// cores].
@@ -138,10 +139,11 @@ pub struct GraspTraining {
     /// critic lr 1e-3 and actor lr 3e-4 with actor updates every 2 critic updates (TD3's
     /// delay: with both at 1e-3 and no delay the actors followed untrained critics and
     /// knocked the ball away in 35 of the first 40 episodes after learning began), batch 256,
-    /// replay = the budget, learning after 5 000 steps, an update round every 8 env steps
-    /// (what the update cost allows: see `vt-magic bench-train`), gradient-norm clip 1,
-    /// openai/maddpg's pre-activation regulariser 1e-3 (without it every actor saturated at
-    /// ±1 within 100 k steps: the thumb closed fully above the ball)].
+    /// replay = the budget, learning after 5 000 steps, an update round every 4 env steps
+    /// (what the update cost allows: ~60 % of the wall time is updates), gradient-norm clip
+    /// 1, openai/maddpg's pre-activation regulariser at 1e-2 (at 0 every actor saturated at
+    /// ±1 within 100 k steps: the thumb closed fully above the ball; 1e-2 with updates every
+    /// 4 steps: 64 % on the ball after 60 k steps)].
     pub maddpg: MaddpgConfig,
     /// Exploration noise [`Exploration::default`].
     pub exploration: Exploration,
@@ -151,21 +153,23 @@ pub struct GraspTraining {
     pub actor_hidden: Vec<usize>,
     /// Hidden widths of the critics (ReLU) [256, 256].
     pub critic_hidden: Vec<usize>,
-    /// Checkpoint every this many env steps (at the next round boundary) [20 000].
+    /// Checkpoint every this many env steps (at the next round boundary) [10 000: at ~25 env
+    /// steps/s, a kill loses at most ~7 minutes].
     pub checkpoint_every: u64,
-    /// Evaluate (harness, no shake) on held-aside placements every this many env steps
-    /// (0 = never) [25 000].
+    /// Evaluate (harness, no shake) on held-aside placements every this many env steps and keep
+    /// the best actors as the run's policy (0 = never: the latest) [10 000].
     pub eval_every: u64,
-    /// Held-aside placements per periodic evaluation (seeds 2000..) [5].
+    /// Held-aside placements per periodic evaluation (seeds 2000..) [20: with 10, the 60 k
+    /// actors' 0.5 held-aside became 0.64 on the 50 evaluation placements].
     pub eval_trials: usize,
-    /// A metrics row every this many env steps [5 000].
+    /// A metrics row every this many env steps [2 000].
     pub log_every: u64,
 }
 
 impl Default for GraspTraining {
     fn default() -> Self {
         GraspTraining {
-            env_steps: 150_000,
+            env_steps: 120_000,
             envs: 2,
             maddpg: MaddpgConfig {
                 gamma: 0.98,
@@ -174,22 +178,22 @@ impl Default for GraspTraining {
                 critic_lr: 1e-3,
                 policy_delay: 2,
                 batch_size: 256,
-                buffer_capacity: 150_000,
+                buffer_capacity: 120_000,
                 learning_starts: 5_000,
-                update_every: 8,
+                update_every: 4,
                 gradient_steps: 1,
                 max_grad_norm: 1.0,
-                actor_reg: 1e-3,
+                actor_reg: 1e-2,
                 ..MaddpgConfig::default()
             },
             exploration: Exploration::default(),
             fingers: FingerNet::Fusion(FusionActorConfig::default()),
             actor_hidden: vec![64, 64],
             critic_hidden: vec![256, 256],
-            checkpoint_every: 20_000,
-            eval_every: 25_000,
-            eval_trials: 5,
-            log_every: 5_000,
+            checkpoint_every: 10_000,
+            eval_every: 10_000,
+            eval_trials: 20,
+            log_every: 2_000,
         }
     }
 }

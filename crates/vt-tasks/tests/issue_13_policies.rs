@@ -63,9 +63,8 @@ impl GraspPolicy for Broken {
         self.calls += 1;
         match self.defect {
             Defect::Panics => {
-                for i in 0..obs.q.len() {
-                    cmd[i] = obs.q[i];
-                }
+                // Slicing without a length check: panics on a short buffer.
+                cmd[..obs.q.len()].copy_from_slice(&obs.q);
             }
             Defect::Truncates => {
                 let n = cmd.len().min(obs.q.len());
