@@ -1,0 +1,57 @@
+#!/usr/bin/env bash
+# Side-by-side peer benchmark (issue 12 item 1): MuJoCo's raw mj_step on AdroitHandRelocate-v1
+# against `vt-magic bench-sim`, 1 and 2 threads, interleaved (ours, theirs, ours, theirs, …) on
+# the same machine in the same run. Creates a throw-away virtual environment, installs the peers
+# from PyPI, prints one JSON object with the medians and the ratios. Not part of `cargo test`.
+#
+#   tools/peers/run.sh [--seconds 5] [--reps 3]
+set -euo pipefail
+SECONDS_PER=5
+REPS=3
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --seconds) SECONDS_PER="$2"; shift 2 ;;
+    --reps) REPS="$2"; shift 2 ;;
+    *) echo "unknown argument $1" >&2; exit 2 ;;
+  esac
+done
+ROOT="$(cd "$(dirname "$0")/../.." && pwd)"
+VENV="${PEERS_VENV:-$(mktemp -d)/venv}"
+if [ ! -x "$VENV/bin/python" ]; then
+  python3 -m venv "$VENV"
+  "$VENV/bin/pip" install -q mujoco gymnasium gymnasium-robotics >&2
+fi
+PY="$VENV/bin/python"
+cargo build --release -q --bin vt-magic --manifest-path "$ROOT/Cargo.toml" >&2
+VTM="$ROOT/target/release/vt-magic"
+ours() { "$VTM" bench-sim --seconds "$SECONDS_PER" --threads "$1" --json 2>/dev/null \
+  | "$PY" -c 'import json,sys; print(json.load(sys.stdin)["physics_steps_per_s"])'; }
+theirs1() { "$PY" "$ROOT/tools/peers/mujoco_step.py" --seconds "$SECONDS_PER" \
+  | "$PY" -c 'import json,sys; print(json.load(sys.stdin)["steps_per_s"])'; }
+# Two threads for MuJoCo: two processes at once, their throughputs summed.
+theirs2() {
+  local a b
+  a=$(mktemp); b=$(mktemp)
+  "$PY" "$ROOT/tools/peers/mujoco_step.py" --seconds "$SECONDS_PER" --seed 0 > "$a" &
+  "$PY" "$ROOT/tools/peers/mujoco_step.py" --seconds "$SECONDS_PER" --seed 1 > "$b" &
+  wait
+  "$PY" -c 'import json,sys; print(sum(json.load(open(f))["steps_per_s"] for f in sys.argv[1:]))' "$a" "$b"
+  rm -f "$a" "$b"
+}
+O1=(); T1=(); O2=(); T2=()
+for _ in $(seq "$REPS"); do
+  O1+=("$(ours 1)"); T1+=("$(theirs1)")
+  O2+=("$(ours 2)"); T2+=("$(theirs2)")
+done
+"$PY" - "${O1[*]}" "${T1[*]}" "${O2[*]}" "${T2[*]}" "$SECONDS_PER" <<'PYEOF'
+import json, statistics, sys, platform, os
+o1, t1, o2, t2 = ([float(x) for x in a.split()] for a in sys.argv[1:5])
+m = statistics.median
+print(json.dumps({
+    "what": "physics steps/s: vt-magic bench-sim (grasp scene, ball held) vs MuJoCo mj_step (AdroitHandRelocate-v1)",
+    "seconds_per_run": float(sys.argv[5]), "machine": platform.processor() or platform.machine(),
+    "cores": os.cpu_count(),
+    "threads_1": {"ours": o1, "mujoco": t1, "ours_median": m(o1), "mujoco_median": m(t1), "ratio": m(o1) / m(t1)},
+    "threads_2": {"ours": o2, "mujoco": t2, "ours_median": m(o2), "mujoco_median": m(t2), "ratio": m(o2) / m(t2)},
+}))
+PYEOF
