@@ -140,7 +140,8 @@ pub struct GraspTraining {
     /// delay: with both at 1e-3 and no delay the actors followed untrained critics and
     /// knocked the ball away in 35 of the first 40 episodes after learning began), batch 256,
     /// replay = the budget, learning after 5 000 steps, an update round every 4 env steps
-    /// (what the update cost allows: ~60 % of the wall time is updates), gradient-norm clip
+    /// (what the update cost allows: `bench-nets` puts a round at ~80 ms on 2 threads, ~20 ms per
+    /// env step, of the 27–40 ms per env step measured in training), gradient-norm clip
     /// 1, openai/maddpg's pre-activation regulariser at 1e-2 (at 0 every actor saturated at
     /// ±1 within 100 k steps: the thumb closed fully above the ball; 1e-2 with updates every
     /// 4 steps: 64 % on the ball after 60 k steps)].
