@@ -63,11 +63,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } else {
         for (name, r) in &report.objects {
             println!(
-                "{name}: {:.0}% ({}/{}) in {:.0} s",
+                "{name}: {:.0}% ({}/{}) in {:.0} s{}",
                 r.success_rate * 100.0,
                 r.successes,
                 r.trials,
-                r.wall_s
+                r.wall_s,
+                r.approach_success_rate
+                    .map(|a| format!("; approach alone {:.0}%", a * 100.0))
+                    .unwrap_or_default()
             );
         }
         println!("\n{}\n{}", report.table1_markdown, report.table2_markdown);

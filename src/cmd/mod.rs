@@ -124,6 +124,9 @@ pub fn report_json(
                 "detail": t.detail,
             }))).collect::<Vec<_>>(),
         });
+        if let Some(a) = r.approach_success_rate {
+            o["approach_success_rate"] = a.into();
+        }
         if shake_on {
             o["shake"] = serde_json::json!(r.shake.iter().map(|s| serde_json::json!({
                 "axis": (["x", "y", "z"])[s.axis],

@@ -80,6 +80,18 @@ pub enum ActionMap {
         slide_step_m: f32,
         /// Largest step of a hinge's target per control step (rad).
         hinge_step_rad: f32,
+        /// Whether the lift raises the whole arm posture toward the one that puts the palm
+        /// `lift_range_m` above the reference grasp (inverse kinematics at the episode start,
+        /// [`Commander::set_lift_posture`], as the scripted executor lifts), rather than the
+        /// lift slide alone [true for the grasp phase; false in files that predate it]. Why:
+        /// the lift slide (Adroit's ARTy) spans 0–0.2 m, and the rubber duck's reference grasp
+        /// puts it at 0.19 m, so the slide alone lifted the duck at most 1–5 cm (measured with
+        /// the open-loop probe, `examples/open_loop_grasp.rs`: 0 of 4 lifts, the ball 3 of 3);
+        /// the arm's other joints can still raise the palm. The lift action's positive part `s`
+        /// moves every `Reference` joint by `s` times its difference to that posture (the
+        /// wrist's too); where the posture cannot be reached, the slide alone lifts.
+        #[serde(default)]
+        lift_ik: bool,
     },
     /// The target stays at the joint's position at the episode start; the action is ignored
     /// (the approach phase's arm rotation, paper: "limited to three-dimensional translation").
@@ -115,6 +127,7 @@ impl ActionMap {
         lift_range_m: 0.2,
         slide_step_m: 0.004,
         hinge_step_rad: 0.01,
+        lift_ik: false,
     };
 
     /// The grasp phase's default for arm and wrist: ±1 cm and ±0.03 rad of correction around
@@ -131,6 +144,7 @@ impl ActionMap {
         lift_range_m: 0.2,
         slide_step_m: 0.004,
         hinge_step_rad: 0.01,
+        lift_ik: true,
     };
 
     fn validate(&self, what: &str) -> Result<()> {
@@ -162,6 +176,7 @@ impl ActionMap {
                 lift_range_m,
                 slide_step_m,
                 hinge_step_rad,
+                lift_ik: _,
             } => {
                 for (f, v) in [
                     ("slide_range_m", slide_range_m),
@@ -236,6 +251,12 @@ pub struct Commander {
     state: Vec<f32>,
     /// The episode's reference posture (Reference), per DoF.
     reference: Vec<f32>,
+    /// Per DoF: how far a `Reference` joint's goal moves at a full lift (lift action +1):
+    /// `lift_range_m` for the lift slide and 0 for the others, or the differences to the
+    /// lifted posture ([`Commander::set_lift_posture`]).
+    lift_delta: Vec<f32>,
+    /// The action slot of the hand's lift slide, if it has one.
+    lift_slot: Option<usize>,
 }
 
 impl Commander {
@@ -282,10 +303,13 @@ impl Commander {
                 });
             }
         }
+        let lift_slot = slots.iter().position(|s| s.lift);
         Ok(Commander {
             slots,
             state: vec![0.0; model.num_dofs()],
             reference: vec![0.0; model.num_dofs()],
+            lift_delta: vec![0.0; model.num_dofs()],
+            lift_slot,
         })
     }
 
@@ -311,6 +335,36 @@ impl Commander {
                 _ => commands[s.dof],
             };
             self.reference[s.dof] = commands[s.dof];
+            self.lift_delta[s.dof] = match s.map {
+                ActionMap::Reference { lift_range_m, .. } if s.lift => lift_range_m,
+                _ => 0.0,
+            };
+        }
+    }
+
+    /// The height (m) to which [`Commander::set_lift_posture`] wants a posture: the lift
+    /// slide's `lift_range_m` when its map lifts by inverse kinematics, else `None`.
+    pub fn ik_lift_height(&self) -> Option<f32> {
+        match self.slots.get(self.lift_slot?)?.map {
+            ActionMap::Reference {
+                lift_range_m,
+                lift_ik: true,
+                ..
+            } => Some(lift_range_m),
+            _ => None,
+        }
+    }
+
+    /// Sets the posture of a full lift (one value per DoF; call after
+    /// [`Commander::set_reference`]): every `Reference` slot whose map has `lift_ik` then moves
+    /// toward it with the lift action's positive part.
+    pub fn set_lift_posture(&mut self, lifted: &[f32]) {
+        for s in &self.slots {
+            if let (ActionMap::Reference { lift_ik: true, .. }, Some(&v)) =
+                (s.map, lifted.get(s.dof))
+            {
+                self.lift_delta[s.dof] = v.clamp(s.lo, s.hi) - self.reference[s.dof];
+            }
         }
     }
 
@@ -328,6 +382,12 @@ impl Commander {
     /// refuses them), given the measured joint positions `q`. DoFs without a slot keep their
     /// command.
     pub fn apply(&mut self, actions: &[f32], q: &[f32], commands: &mut [f32]) {
+        // The lift's progress, for every `Reference` joint.
+        let lift = self
+            .lift_slot
+            .and_then(|k| actions.get(k))
+            .filter(|a| a.is_finite())
+            .map_or(0.0, |a| a.clamp(0.0, 1.0));
         for (s, &a) in self.slots.iter().zip(actions) {
             if !a.is_finite() {
                 commands[s.dof] = a;
@@ -346,21 +406,20 @@ impl Commander {
                 ActionMap::Reference {
                     slide_range_m,
                     hinge_range_rad,
-                    lift_range_m,
+                    lift_range_m: _,
                     slide_step_m,
                     hinge_step_rad,
+                    lift_ik: _,
                 } => {
                     let (range, step) = if s.slide {
                         (slide_range_m, slide_step_m)
                     } else {
                         (hinge_range_rad, hinge_step_rad)
                     };
-                    let range = if s.lift && a > 0.0 {
-                        lift_range_m
-                    } else {
-                        range
-                    };
-                    let goal = (self.reference[s.dof] + a * range).clamp(s.lo, s.hi);
+                    // The lift slide's positive half is the lift itself (`lift_delta`).
+                    let correction = if s.lift && a > 0.0 { 0.0 } else { a * range };
+                    let goal = (self.reference[s.dof] + correction + lift * self.lift_delta[s.dof])
+                        .clamp(s.lo, s.hi);
                     let t = self.state[s.dof] + (goal - self.state[s.dof]).clamp(-step, step);
                     self.state[s.dof] = t;
                     t

@@ -162,6 +162,9 @@ pub struct ObjectReport {
     pub results: Vec<TrialResult>,
     /// Shake results (x, y, z) if the shake test ran.
     pub shake: Vec<ShakeResult>,
+    /// For a learned policy: the fraction of the same placements on which its approach phase
+    /// alone succeeds (T_t > 30; DESIGN.md §4), `None` for the scripted executor.
+    pub approach_success_rate: Option<f64>,
 }
 
 impl EvalConfig {
@@ -491,6 +494,7 @@ pub fn evaluate_object<S: Simulator, P: GraspPolicy + ?Sized>(
         wall_s: t0.elapsed().as_secs_f64(),
         results,
         shake: shakes,
+        approach_success_rate: None,
     })
 }
 

@@ -269,6 +269,37 @@ pub fn reference_posture(
     }
 }
 
+/// Points `commander` at the episode's grasp, from the observation where the grasp phase
+/// starts: its reference posture ([`reference_posture`]) and, where the lift goes by inverse
+/// kinematics ([`Commander::ik_lift_height`]), the posture that raises the palm by the lift
+/// height above the reference grasp (tried at the full height, then at 75 % and 60 % of it, so
+/// that a full lift action reaches the highest reachable of those; where none is, the lift
+/// slide alone lifts). Shared by [`GraspEnv`] and the harness's learned policy.
+pub fn aim_commander(
+    commander: &mut Commander,
+    model: &RobotModel,
+    hand: &HandLayout,
+    grasp: &ReferenceGrasp,
+    obs: &crate::Observation,
+) {
+    let posture = reference_posture(model, hand, grasp, obs);
+    commander.set_reference(&posture);
+    let Some(h) = commander.ik_lift_height() else {
+        return;
+    };
+    let palm = obs.object_pose.cast::<f64>() * grasp.palm;
+    let q0: Vec<f64> = posture.iter().map(|&v| v as f64).collect();
+    for f in [1.0, 0.75, 0.6] {
+        let mut up = palm;
+        up.translation.vector.z += f * h as f64;
+        if let Ok(q) = crate::scripted::reach_palm(model, hand, &grasp.object, &up, &q0) {
+            let q: Vec<f32> = q.iter().map(|&v| v as f32).collect();
+            commander.set_lift_posture(&q);
+            return;
+        }
+    }
+}
+
 /// The grasp phase of one scene and reference grasp, with a trained approach actor.
 pub struct GraspEnv<S: Simulator> {
     sim: S,
@@ -452,8 +483,13 @@ impl<S: Simulator> ParallelEnv for GraspEnv<S> {
         self.approach_ok = matches!(approach, Ok(true));
         self.observer.reset(&self.ep.obs, seed);
         self.commander.reset(&self.ep.obs.q, &self.ep.commands);
-        let posture = reference_posture(self.sim.model(), &self.hand, &self.grasp, &self.ep.obs);
-        self.commander.set_reference(&posture);
+        aim_commander(
+            &mut self.commander,
+            self.sim.model(),
+            &self.hand,
+            &self.grasp,
+            &self.ep.obs,
+        );
         self.t = 0;
         self.stable = 0;
         self.live = true;

@@ -39,7 +39,9 @@ pub use bench::{bench_sim, grasp_ball, BenchSimReport, HeldBall, StabilityReport
 pub use conformance::{check_grasp_policy, DummyGraspPolicy};
 pub use control::{Failure, HandEpisode, HoldLimits, HoldTracker, ObjectProbe, Observation};
 pub use error::{Result, TaskError};
-pub use grasp_env::{grasp_commander, reference_posture, GraspConfig, GraspEnv, GraspOutcome};
+pub use grasp_env::{
+    aim_commander, grasp_commander, reference_posture, GraspConfig, GraspEnv, GraspOutcome,
+};
 pub use hand::{Finger, HandLayout, Part};
 pub use io::write_atomic;
 pub use policy::{LearnedPolicy, Phase};

@@ -8,7 +8,7 @@ use crate::action::Commander;
 use crate::approach::{Actor, ApproachConfig, ApproachDriver};
 use crate::eval::{GraspPolicy, Observation, Step};
 use crate::grasp::ReferenceGrasp;
-use crate::grasp_env::{grasp_commander, reference_posture, GraspConfig};
+use crate::grasp_env::{aim_commander, grasp_commander, GraspConfig};
 use crate::hand::{HandLayout, Part};
 use crate::observe::{GraspObserver, GraspTargets};
 use crate::{Result, TaskError};
@@ -144,8 +144,13 @@ impl GraspPolicy for LearnedPolicy {
             self.phase = Phase::Grasp;
             self.observer.reset(obs, 0);
             self.commander.reset(&obs.q, commands);
-            let posture = reference_posture(&self.model, &self.hand, &self.grasp, obs);
-            self.commander.set_reference(&posture);
+            aim_commander(
+                &mut self.commander,
+                &self.model,
+                &self.hand,
+                &self.grasp,
+                obs,
+            );
         } else {
             self.observer.update(obs)?;
         }

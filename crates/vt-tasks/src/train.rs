@@ -129,8 +129,9 @@ pub enum FingerNet {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GraspTraining {
-    /// Env-step budget of the grasp phase [120 000; on the ball the held-aside success swung
-    /// 0.1–0.8 between 40 k and 100 k steps, and the run keeps the best evaluated actors].
+    /// Env-step budget of the grasp phase [100 000; on the ball (seed 1, 120 k steps) the
+    /// held-aside success was 0 up to 80 k, 1.0 at 90 k and 100 k, 0.15 at 120 k, and the run
+    /// keeps the best evaluated actors; 120 k took 31.9 min on 2 cores, over the 30 min goal].
     pub env_steps: u64,
     /// Env copies played in parallel per round (one world per thread) [2: the machine's
     /// cores].
@@ -170,7 +171,7 @@ pub struct GraspTraining {
 impl Default for GraspTraining {
     fn default() -> Self {
         GraspTraining {
-            env_steps: 120_000,
+            env_steps: 100_000,
             envs: 2,
             maddpg: MaddpgConfig {
                 gamma: 0.98,
@@ -179,7 +180,7 @@ impl Default for GraspTraining {
                 critic_lr: 1e-3,
                 policy_delay: 2,
                 batch_size: 256,
-                buffer_capacity: 120_000,
+                buffer_capacity: 100_000,
                 learning_starts: 5_000,
                 update_every: 4,
                 gradient_steps: 1,
@@ -1002,11 +1003,14 @@ fn train_grasp(
         }
     }
     checkpoint(run, cfg, &learner, approach.as_ref(), best_eval < 0.0)?;
-    crate::plot::learning_curve(
-        &run.metrics(),
-        &run.curve(),
-        &format!("{} on {}", cfg.method.name(), cfg.object),
-    )?;
+    // A run of no grasp steps (`--steps 0`: the approach only) has no rows to plot.
+    if run.metrics().exists() {
+        crate::plot::learning_curve(
+            &run.metrics(),
+            &run.curve(),
+            &format!("{} on {}", cfg.method.name(), cfg.object),
+        )?;
+    }
     let actors = Actors {
         approach,
         grasp: (0..7).map(|i| learner.actor(i).box_clone()).collect(),
@@ -1162,6 +1166,24 @@ pub fn eval_run(
         shake,
         progress,
     )?;
+    // The approach phase alone on the same placements (cheap: no grasp, no hold).
+    let mut driver = ApproachDriver::new(
+        &setup.scene.spec.robot,
+        &setup.scene.hand,
+        &setup.grasp,
+        cfg.approach.clone(),
+        Box::new(NetActor(actors.approach.clone())),
+    )?;
+    let approach = evaluate_approach(
+        &mut sim,
+        &setup.scene.hand,
+        &mut driver,
+        eval.first_seed..eval.first_seed + eval.trials as u64,
+    )?;
+    let r = crate::eval::ObjectReport {
+        approach_success_rate: Some(approach.success_rate),
+        ..r
+    };
     let objects = vec![(setup.scene.object.name.clone(), r)];
     let (t1, t2) = crate::eval::markdown_tables(cfg.method.name(), &objects);
     Ok(crate::EvalReport {

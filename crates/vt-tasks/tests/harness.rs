@@ -237,6 +237,7 @@ fn a_fall_reads_fall_in_table_two() {
         wall_s: 0.0,
         results: vec![],
         shake: vec![],
+        approach_success_rate: None,
     };
     r.shake.push(ShakeResult {
         axis: 0,

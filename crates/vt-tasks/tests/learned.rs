@@ -377,3 +377,60 @@ fn a_policy_file_of_another_shape_is_a_typed_error_naming_the_tensor() {
     };
     assert!(e.contains("policy.safetensors"), "{e}");
 }
+
+/// The grasp phase's lift (issue 10, the duck): with `lift_ik` a full lift action moves every
+/// arm and wrist joint to the lifted posture, not only the lift slide (which saturates at its
+/// 0.2 m limit); without it only the slide moves.
+#[test]
+fn the_ik_lift_moves_the_whole_arm_to_the_lifted_posture() {
+    let (scene, grasp, _) = ball();
+    let model = &scene.spec.robot;
+    let hand = &scene.hand;
+    let n = model.num_dofs();
+    let run = |lift_ik: bool| {
+        let mut cfg = GraspConfig::default();
+        if let ActionMap::Reference { lift_ik: l, .. } = &mut cfg.arm {
+            *l = lift_ik;
+        }
+        if let ActionMap::Reference { lift_ik: l, .. } = &mut cfg.wrist {
+            *l = lift_ik;
+        }
+        let mut c = grasp_commander(model, hand, &grasp, &cfg).unwrap();
+        let q = vec![0.0f32; n];
+        let mut cmd = vec![0.0f32; n];
+        c.reset(&q, &cmd);
+        let mut reference = vec![0.0f32; n];
+        reference[hand.lift.0] = 0.15;
+        c.set_reference(&reference);
+        // The lifted posture: the slide at its limit, one arm hinge and one wrist hinge turned.
+        let mut lifted = reference.clone();
+        lifted[hand.lift.0] = 0.2;
+        let hinge = hand.joints(Part::Arm)[4];
+        let wrist = hand.joints(Part::Wrist)[1];
+        lifted[hinge.0] = 0.3;
+        lifted[wrist.0] = -0.2;
+        assert_eq!(c.ik_lift_height(), lift_ik.then_some(0.2));
+        c.set_lift_posture(&lifted);
+        let k = hand
+            .joints(Part::Arm)
+            .iter()
+            .position(|j| *j == hand.lift)
+            .unwrap();
+        let mut actions = vec![0.0f32; c.len()];
+        actions[k] = 1.0;
+        for _ in 0..200 {
+            c.apply(&actions, &q, &mut cmd);
+        }
+        (cmd[hand.lift.0], cmd[hinge.0], cmd[wrist.0])
+    };
+    let (slide, hinge, wrist) = run(true);
+    assert!((slide - 0.2).abs() < 1e-5, "{slide}");
+    assert!((hinge - 0.3).abs() < 1e-5, "{hinge}");
+    assert!((wrist + 0.2).abs() < 1e-5, "{wrist}");
+    let (slide, hinge, wrist) = run(false);
+    assert!(
+        (slide - 0.2).abs() < 1e-5,
+        "the slide alone: 0.15 + 0.2 clamped at 0.2"
+    );
+    assert_eq!((hinge, wrist), (0.0, 0.0), "the slide alone lifts");
+}
