@@ -253,6 +253,80 @@ impl<E: Env> ParallelEnv for SingleAgent<E> {
     }
 }
 
+/// The other direction of [`SingleAgent`]: a parallel env seen by one centralised agent
+/// (the paper's single-agent baselines SAPG/SAPPO): its observation is the parallel env's
+/// global `state()`, its action every agent's action concatenated in agent order (a box over
+/// their boxes), its reward the sum of the agents' rewards (DESIGN.md §4: "a single agent's
+/// reward is the sum of the 7 agents' rewards"). Buffers are allocated once.
+pub struct TeamEnv<P: ParallelEnv> {
+    env: P,
+    spec: EnvSpec,
+    obs: Vec<Vec<f32>>,
+    actions: Vec<Vec<f32>>,
+    rewards: Vec<f32>,
+}
+
+impl<P: ParallelEnv> TeamEnv<P> {
+    /// Wraps `env`; the spec's name is the parallel env's with a `Team-` prefix.
+    pub fn new(env: P) -> Self {
+        let s = env.spec().clone();
+        let mut low = Vec::new();
+        let mut high = Vec::new();
+        for a in &s.agents {
+            low.extend_from_slice(&a.action_space.low);
+            high.extend_from_slice(&a.action_space.high);
+        }
+        let spec = EnvSpec {
+            name: format!("Team-{}", s.name),
+            obs_dim: s.state_dim,
+            action_space: BoxSpace { low, high },
+            max_episode_steps: s.max_episode_steps,
+        };
+        TeamEnv {
+            obs: obs_buffers(&s),
+            actions: action_buffers(&s),
+            rewards: vec![0.0; s.agents.len()],
+            env,
+            spec,
+        }
+    }
+    /// The wrapped env.
+    pub fn inner(&self) -> &P {
+        &self.env
+    }
+}
+
+impl<P: ParallelEnv> Env for TeamEnv<P> {
+    fn spec(&self) -> &EnvSpec {
+        &self.spec
+    }
+    fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<()> {
+        vt_nets::check_len("obs", obs.len(), 1, self.spec.obs_dim)?;
+        self.env.reset(seed, &mut self.obs)?;
+        self.env.state(obs);
+        Ok(())
+    }
+    fn step(&mut self, action: &[f32], obs: &mut [f32]) -> Result<Step> {
+        vt_nets::check_len("action", action.len(), 1, self.spec.action_space.dim())?;
+        vt_nets::check_len("obs", obs.len(), 1, self.spec.obs_dim)?;
+        let mut off = 0;
+        for a in &mut self.actions {
+            let n = a.len();
+            a.copy_from_slice(&action[off..off + n]);
+            off += n;
+        }
+        let s = self
+            .env
+            .step(&self.actions, &mut self.obs, &mut self.rewards)?;
+        self.env.state(obs);
+        Ok(Step {
+            reward: self.rewards.iter().sum(),
+            terminated: s.terminated,
+            truncated: s.truncated,
+        })
+    }
+}
+
 /// A scripted single-agent env for tests of code that takes any [`Env`]: the observation is
 /// `[t/limit, x]` where `x` integrates the action; the reward is `−x²`; the episode terminates when
 /// `|x| > 1` and is truncated at `limit` steps. Reset draws `x ~ U(−0.5, 0.5)` from the seed.

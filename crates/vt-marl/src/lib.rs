@@ -60,7 +60,7 @@ pub use check::{check_env, check_parallel_env, CheckReport};
 pub use checkpoint::Checkpoint;
 pub use env::{
     action_buffers, obs_buffers, validate_action, AgentSpec, BoxSpace, DummyEnv, DummyParallelEnv,
-    Env, EnvSpec, ParallelEnv, ParallelEnvSpec, ParallelStep, SingleAgent, Step,
+    Env, EnvSpec, ParallelEnv, ParallelEnvSpec, ParallelStep, SingleAgent, Step, TeamEnv,
 };
 pub use error::{MarlError, Result};
 pub use maddpg::{CriticInput, Ddpg, Maddpg, MaddpgConfig, Transition};

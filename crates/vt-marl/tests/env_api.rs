@@ -6,7 +6,8 @@
 
 use vt_marl::{
     angle_normalize, check_env, check_parallel_env, BoxSpace, DummyEnv, DummyParallelEnv, Env,
-    EnvSpec, MarlError, ParallelEnv, PendulumConfig, SingleAgent, SpreadConfig, Step, VecEnv,
+    EnvSpec, MarlError, ParallelEnv, PendulumConfig, SingleAgent, SpreadConfig, Step, TeamEnv,
+    VecEnv,
 };
 
 #[test]
@@ -283,5 +284,49 @@ fn bad_inputs_are_errors_not_panics() -> anyhow::Result<()> {
         Err(MarlError::Shape { .. })
     ));
     assert!(env.reset(Some(0), &mut [0.0f32; 2]).is_err());
+    Ok(())
+}
+
+/// The single-agent view of a parallel env (the SAPG/SAPPO baselines): it passes the checker,
+/// observes the global state, acts with every agent's action concatenated and gets the sum of
+/// their rewards — step by step equal to the parallel env it wraps.
+#[test]
+fn team_env_is_the_parallel_env_seen_by_one_agent() -> anyhow::Result<()> {
+    let cfg = SpreadConfig::default();
+    check_env(&mut TeamEnv::new(cfg.build()?), 8, 100)?;
+    let mut team = TeamEnv::new(cfg.build()?);
+    let mut par = cfg.build()?;
+    let spec = par.spec().clone();
+    let dims: Vec<usize> = spec.agents.iter().map(|a| a.action_space.dim()).collect();
+    assert_eq!(team.spec().action_space.dim(), dims.iter().sum::<usize>());
+    assert_eq!(team.spec().obs_dim, spec.state_dim);
+    let mut o = vec![0.0f32; spec.state_dim];
+    let mut st = vec![0.0f32; spec.state_dim];
+    let mut pobs = vt_marl::obs_buffers(&spec);
+    let mut pact = vt_marl::action_buffers(&spec);
+    let mut rew = vec![0.0f32; spec.agents.len()];
+    team.reset(Some(11), &mut o)?;
+    par.reset(Some(11), &mut pobs)?;
+    par.state(&mut st);
+    assert_eq!(o, st);
+    for t in 0..20 {
+        let a: Vec<f32> = (0..team.spec().action_space.dim())
+            .map(|k| ((t * 7 + k * 3) % 11) as f32 / 5.0 - 1.0)
+            .collect();
+        let mut off = 0;
+        for (p, d) in pact.iter_mut().zip(&dims) {
+            p.copy_from_slice(&a[off..off + d]);
+            off += d;
+        }
+        let s = team.step(&a, &mut o)?;
+        let ps = par.step(&pact, &mut pobs, &mut rew)?;
+        par.state(&mut st);
+        assert_eq!(o, st, "step {t}");
+        assert_eq!(s.reward, rew.iter().sum::<f32>(), "step {t}");
+        assert_eq!((s.terminated, s.truncated), (ps.terminated, ps.truncated));
+        if s.done() {
+            break;
+        }
+    }
     Ok(())
 }

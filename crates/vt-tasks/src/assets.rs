@@ -30,6 +30,24 @@ pub fn default_urdf() -> PathBuf {
     asset_path("urdf/adroit_arm_hand.urdf")
 }
 
+/// The shipped hand model as configs record it: relative to the asset root
+/// (`assets/urdf/adroit_arm_hand.urdf`), so that a run directory's `config.toml` names no path
+/// of the machine it was made on; [`resolve_asset`] finds it.
+pub const DEFAULT_URDF: &str = "assets/urdf/adroit_arm_hand.urdf";
+
+/// A path from a config: itself if it exists, else a relative `assets/...` path through
+/// [`asset_path`] (so runs made in one checkout load in another), else itself (the loader then
+/// names it in its error).
+pub fn resolve_asset(path: &Path) -> PathBuf {
+    if path.exists() {
+        return path.to_owned();
+    }
+    match path.strip_prefix("assets") {
+        Ok(rest) if path.is_relative() => asset_path(rest),
+        _ => path.to_owned(),
+    }
+}
+
 /// The object file of a named object (`assets/objects/<name>.toml`), or the path itself if
 /// `name_or_path` names an existing file.
 pub fn object_path(name_or_path: &str) -> PathBuf {

@@ -32,8 +32,9 @@ pub use approach::{
     ApproachEnv, ApproachReport, NetActor, PregraspCounter,
 };
 pub use assets::{
-    asset_path, default_urdf, object_path, resolve_object, write_generated_object,
-    MeshObjectOptions, DEFAULT_DENSITY, DEFAULT_FRICTION, MAX_OBJECT_SIZE, PAPER_OBJECTS,
+    asset_path, default_urdf, object_path, resolve_asset, resolve_object, write_generated_object,
+    MeshObjectOptions, DEFAULT_DENSITY, DEFAULT_FRICTION, DEFAULT_URDF, MAX_OBJECT_SIZE,
+    PAPER_OBJECTS,
 };
 pub use bench::{bench_sim, grasp_ball, BenchSimReport, HeldBall, StabilityReport};
 pub use conformance::{check_grasp_policy, DummyGraspPolicy};

@@ -47,7 +47,8 @@ pub struct LearnedPolicy {
 
 impl LearnedPolicy {
     /// A policy for `grasp` on `model`: `approach` is the trained approach actor, `actors` the
-    /// seven grasp actors in [`Part::ALL`] order; `probe` measures the rise (as the env does).
+    /// seven grasp actors in [`Part::ALL`] order, or one actor over the global state
+    /// ([`GraspObserver::state`]) acting for all 30 joints (single-agent methods); `probe` measures the rise (as the env does).
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         name: &str,
@@ -60,16 +61,24 @@ impl LearnedPolicy {
         grasp_cfg: &GraspConfig,
         actors: Vec<Box<dyn Actor>>,
     ) -> Result<Self> {
-        if actors.len() != Part::ALL.len() {
+        if actors.len() != Part::ALL.len() && actors.len() != 1 {
             return Err(TaskError::Invalid {
                 what: "grasp actors".into(),
-                message: format!("expected {}, got {}", Part::ALL.len(), actors.len()),
+                message: format!(
+                    "expected {} (one per agent) or 1 (over the global state), got {}",
+                    Part::ALL.len(),
+                    actors.len()
+                ),
             });
         }
         let targets = GraspTargets::new(model, hand, grasp, approach_cfg.pregrasp_height_m)?;
         let observer =
             GraspObserver::new(model, hand, targets, grasp_cfg.scales, grasp_cfg.tactile)?;
-        let obs = (0..7).map(|i| vec![0.0; observer.obs_dim(i)]).collect();
+        let obs = if actors.len() == 1 {
+            vec![vec![0.0; observer.state_dim()]]
+        } else {
+            (0..7).map(|i| vec![0.0; observer.obs_dim(i)]).collect()
+        };
         let acts: Vec<Vec<f32>> = Part::ALL
             .iter()
             .map(|p| vec![0.0; hand.joints(*p).len()])
@@ -155,6 +164,14 @@ impl GraspPolicy for LearnedPolicy {
             self.observer.update(obs)?;
         }
         let rise = self.rise(obs);
+        if let [actor] = self.actors.as_mut_slice() {
+            // A single agent: the global state in, all 30 actions out (as `vt_marl::TeamEnv`).
+            self.observer.state(obs, rise, &mut self.obs[0]);
+            actor.act(&self.obs[0], &mut self.flat)?;
+            self.commander.apply(&self.flat, &obs.q, commands);
+            self.grasp_steps += 1;
+            return Ok(Step::Continue(CommandMode::Position));
+        }
         let mut off = 0;
         for i in 0..7 {
             self.observer.agent_obs(i, obs, rise, &mut self.obs[i]);

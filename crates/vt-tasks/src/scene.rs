@@ -1,6 +1,6 @@
 //! The grasp scene: the hand model on its arm, a table and one object, as a [`SceneSpec`].
 
-use crate::assets::{default_urdf, resolve_object, MeshObjectOptions};
+use crate::assets::{resolve_asset, resolve_object, MeshObjectOptions, DEFAULT_URDF};
 use crate::hand::HandLayout;
 use crate::Result;
 use serde::{Deserialize, Serialize};
@@ -11,12 +11,15 @@ use vt_sim::{ObjectSpec, PhysicsConfig, Placement, RobotModel, SceneSpec, TableS
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SceneConfig {
-    /// The robot model (default: `assets/urdf/adroit_arm_hand.urdf`).
+    /// The robot model (default: `assets/urdf/adroit_arm_hand.urdf`; a relative `assets/...`
+    /// path is found through [`crate::asset_path`] when the working directory has no such file).
     pub urdf: PathBuf,
     /// Height of the table top (m) (default: 0.17). The Adroit arm's vertical slide ARTy only
     /// lifts (range 0–0.2 m from a palm height of 0.2 m), so with the paper's translation-only
     /// approach the table must sit just below the palm's lowest height: at 0.17 m every object
-    /// is reachable and can still be lifted 10 cm within the slide's range.
+    /// is reachable. Grasps from above of tall objects (the rubber duck's) put the slide near its
+    /// top, so the grasp phase lifts with the whole arm ([`crate::ActionMap::Reference`]'s
+    /// `lift_ik`), as the scripted executor does.
     pub table_top_z: f64,
     /// Nominal object position on the table, x and y (m) (default: [0, −0.2]: under the palm
     /// with ARTz near the middle of its range).
@@ -32,7 +35,7 @@ pub struct SceneConfig {
 impl Default for SceneConfig {
     fn default() -> Self {
         Self {
-            urdf: default_urdf(),
+            urdf: PathBuf::from(DEFAULT_URDF),
             table_top_z: 0.17,
             object_xy: [0.0, -0.2],
             object_xy_noise: 0.02,
@@ -69,7 +72,7 @@ impl GraspScene {
         object: ObjectSpec,
         initial_q: Option<Vec<f64>>,
     ) -> Result<Self> {
-        let model = vt_sim::load_urdf(&cfg.urdf)?;
+        let model = vt_sim::load_urdf(resolve_asset(&cfg.urdf))?;
         Self::from_parts(cfg, model, object, initial_q)
     }
 

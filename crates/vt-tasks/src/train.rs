@@ -29,7 +29,9 @@ use crate::{evaluate_approach, Actor, LearnedPolicy, Result, TaskError};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
-use vt_marl::{Checkpoint, Learner, Maddpg, MaddpgConfig, Npg, NpgConfig};
+use vt_marl::{
+    Checkpoint, Env, Learner, Maddpg, MaddpgConfig, Npg, NpgConfig, Ppo, TeamEnv, VecEnv,
+};
 use vt_nets::{Activation, ActorConfig, FusionActorConfig, MlpConfig, Network, TactileGate};
 use vt_sim::RapierSim;
 
@@ -41,23 +43,126 @@ pub fn train_seed(seed: u64, k: u64) -> u64 {
     (1u64 << 32) + (vt_marl::episode_seed(seed, k) >> 32)
 }
 
-/// The learning method (paper, "Compared Methods"; DESIGN.md §4).
+/// The learning method (paper, "Compared Methods"; DESIGN.md §4). Every method shares the
+/// approach phase, the rewards, the reference grasps, the action maps and the env-step budget;
+/// what differs is [`Method::family`] — the registry: adding a method is one variant, its
+/// name, and its entry there (plus a learner config if it brings a new learner).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
     /// MADDPG, fusion actors for the fingers, MLP actors for arm and wrist (the paper's).
     #[default]
     VtMagic,
+    /// VT-MAGIC with the tactile inputs zeroed (paper: VT-MAGIC-NF, Table 4).
+    VtMagicNf,
+    /// VT-MAGIC with matched-parameter MLP finger actors (paper: VT-MAGIC-MLP, Table 4).
+    VtMagicMlp,
+    /// One NPG agent over all 30 joints, visual state only (paper: SAPG).
+    Sapg,
+    /// One PPO agent over all 30 joints, visual state only (paper: SAPPO).
+    Sappo,
+    /// SAPG plus the tactile state (paper: VT-SAPG).
+    VtSapg,
+    /// SAPPO plus the tactile state (paper: VT-SAPPO).
+    VtSappo,
+}
+
+/// The finger actors of a multi-agent method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FingerKind {
+    /// The visuo-tactile fusion actor.
+    Fusion,
+    /// An MLP with the fusion actor's parameter count ([`vt_nets::matched_mlp_config`]).
+    MatchedMlp,
+}
+
+/// The single agent's learner of a single-agent method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SingleLearner {
+    /// Natural policy gradient ([`GraspTraining::npg`]).
+    Npg,
+    /// PPO ([`GraspTraining::ppo`]).
+    Ppo,
+}
+
+/// How a method learns the grasp phase.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Family {
+    /// Seven agents, MADDPG (centralised critics), MLP arm and wrist actors.
+    Multi {
+        /// The finger actors.
+        fingers: FingerKind,
+        /// Whether the tactile inputs are given (false: zeroed).
+        tactile: bool,
+    },
+    /// One agent over the concatenated (global) state and all 30 joints, rewarded with the sum
+    /// of the seven agents' rewards ([`vt_marl::TeamEnv`]).
+    Single {
+        /// Its learner.
+        learner: SingleLearner,
+        /// Whether the tactile state is given (false: zeroed — "visual state only").
+        tactile: bool,
+    },
 }
 
 impl Method {
-    /// Every method, for `--method` parsing and sweeps.
-    pub const ALL: [Method; 1] = [Method::VtMagic];
+    /// Every method, for `--method` parsing and sweeps (the paper's Table 1 order, then the
+    /// ablations).
+    pub const ALL: [Method; 7] = [
+        Method::VtMagic,
+        Method::Sapg,
+        Method::Sappo,
+        Method::VtSapg,
+        Method::VtSappo,
+        Method::VtMagicNf,
+        Method::VtMagicMlp,
+    ];
 
     /// The CLI name.
     pub fn name(self) -> &'static str {
         match self {
             Method::VtMagic => "vt-magic",
+            Method::VtMagicNf => "vt-magic-nf",
+            Method::VtMagicMlp => "vt-magic-mlp",
+            Method::Sapg => "sapg",
+            Method::Sappo => "sappo",
+            Method::VtSapg => "vt-sapg",
+            Method::VtSappo => "vt-sappo",
+        }
+    }
+
+    /// The registry: how each method learns the grasp phase.
+    pub fn family(self) -> Family {
+        use Family::*;
+        match self {
+            Method::VtMagic => Multi {
+                fingers: FingerKind::Fusion,
+                tactile: true,
+            },
+            Method::VtMagicNf => Multi {
+                fingers: FingerKind::Fusion,
+                tactile: false,
+            },
+            Method::VtMagicMlp => Multi {
+                fingers: FingerKind::MatchedMlp,
+                tactile: true,
+            },
+            Method::Sapg => Single {
+                learner: SingleLearner::Npg,
+                tactile: false,
+            },
+            Method::Sappo => Single {
+                learner: SingleLearner::Ppo,
+                tactile: false,
+            },
+            Method::VtSapg => Single {
+                learner: SingleLearner::Npg,
+                tactile: true,
+            },
+            Method::VtSappo => Single {
+                learner: SingleLearner::Ppo,
+                tactile: true,
+            },
         }
     }
 
@@ -123,6 +228,9 @@ pub enum FingerNet {
         /// Hidden widths.
         hidden: Vec<usize>,
     },
+    /// The MLP whose parameter count matches this fusion actor's (per finger,
+    /// [`vt_nets::matched_mlp_config`]): the VT-MAGIC-MLP ablation.
+    MatchedMlp(FusionActorConfig),
 }
 
 /// Grasp-phase training (MADDPG; every value with its reason).
@@ -149,8 +257,18 @@ pub struct GraspTraining {
     pub maddpg: MaddpgConfig,
     /// Exploration noise [`Exploration::default`].
     pub exploration: Exploration,
-    /// Finger actors [the fusion actor].
+    /// Finger actors [the fusion actor; the method sets it, [`TrainConfig::resolved`]].
     pub fingers: FingerNet,
+    /// The single-agent NPG methods' learner (`sapg`, `vt-sapg`) [mjrl's NPG with 10
+    /// trajectories per iteration: at ~300 steps per grasp episode mjrl's batch would make 8
+    /// iterations of the 100 k-step budget, 10 make ~33 (not tuned further: the budget is the
+    /// paper's constraint, equal for all methods); γ 0.98 as MADDPG's].
+    pub npg: NpgConfig,
+    /// The single-agent PPO methods' learner (`sappo`, `vt-sappo`) [CleanRL's defaults except
+    /// γ 0.98 as MADDPG's, no observation normalisation (the observations are already scaled,
+    /// [`crate::observe::ObsScales`], and the deployed actor then needs no statistics), the
+    /// learning-rate schedule over the grasp budget].
+    pub ppo: vt_marl::PpoConfig,
     /// Hidden widths of the arm and wrist actors (ReLU, tanh output) [64, 64; openai/maddpg].
     pub actor_hidden: Vec<usize>,
     /// Hidden widths of the critics (ReLU) [256, 256].
@@ -190,6 +308,16 @@ impl Default for GraspTraining {
             },
             exploration: Exploration::default(),
             fingers: FingerNet::Fusion(FusionActorConfig::default()),
+            npg: NpgConfig {
+                num_traj: 10,
+                gamma: 0.98,
+                ..NpgConfig::default()
+            },
+            ppo: vt_marl::PpoConfig {
+                gamma: 0.98,
+                normalize_obs: false,
+                ..vt_marl::PpoConfig::default()
+            },
             actor_hidden: vec![64, 64],
             critic_hidden: vec![256, 256],
             checkpoint_every: 10_000,
@@ -243,6 +371,34 @@ impl Default for TrainConfig {
 }
 
 impl TrainConfig {
+    /// The config with what the method decides filled in: the tactile inputs
+    /// ([`GraspConfig::tactile`]) and, for multi-agent methods, the finger actors (fusion, or
+    /// the MLP matched to the fusion actor's parameter count). A user's own `Mlp` fingers are
+    /// kept (an experiment of theirs). Idempotent; `train` writes the resolved config.
+    pub fn resolved(&self) -> TrainConfig {
+        let mut c = self.clone();
+        match c.method.family() {
+            Family::Multi { fingers, tactile } => {
+                c.grasp.tactile = tactile;
+                let g = &mut c.grasp_training;
+                g.fingers = match (
+                    fingers,
+                    std::mem::replace(&mut g.fingers, FingerNet::Mlp { hidden: vec![] }),
+                ) {
+                    (_, FingerNet::Mlp { hidden }) => FingerNet::Mlp { hidden },
+                    (FingerKind::Fusion, FingerNet::Fusion(f) | FingerNet::MatchedMlp(f)) => {
+                        FingerNet::Fusion(f)
+                    }
+                    (FingerKind::MatchedMlp, FingerNet::Fusion(f) | FingerNet::MatchedMlp(f)) => {
+                        FingerNet::MatchedMlp(f)
+                    }
+                };
+            }
+            Family::Single { tactile, .. } => c.grasp.tactile = tactile,
+        }
+        c
+    }
+
     /// Checks every value (one-line errors naming the field).
     pub fn validate(&self) -> Result<()> {
         self.approach.validate()?;
@@ -520,17 +676,21 @@ pub fn actor_network(
 ) -> Result<Box<dyn Network>> {
     let g = &cfg.grasp_training;
     let finger = i >= 2;
+    // A finger's fusion config from its observation layout `[visual | tactile | gate]`.
+    let fusion = |fc: &FusionActorConfig| {
+        let gate = crate::observe::Tactile::PER_FINGER + 1;
+        FusionActorConfig {
+            visual_dim: obs_dim - gate,
+            tactile_dim: crate::observe::Tactile::PER_FINGER,
+            act_dim,
+            tactile_gate: TactileGate::InputColumn,
+            ..fc.clone()
+        }
+    };
     Ok(match (&g.fingers, finger) {
-        (FingerNet::Fusion(fc), true) => {
-            let gate = crate::observe::Tactile::PER_FINGER + 1;
-            let fc = FusionActorConfig {
-                visual_dim: obs_dim - gate,
-                tactile_dim: crate::observe::Tactile::PER_FINGER,
-                act_dim,
-                tactile_gate: TactileGate::InputColumn,
-                ..fc.clone()
-            };
-            Box::new(fc.build::<f32>(seed)?)
+        (FingerNet::Fusion(fc), true) => Box::new(fusion(fc).build::<f32>(seed)?),
+        (FingerNet::MatchedMlp(fc), true) => {
+            Box::new(vt_nets::matched_mlp_config(&fusion(fc)).build::<f32>(seed)?)
         }
         (FingerNet::Mlp { hidden }, true) => mlp_actor(obs_dim, hidden, act_dim, seed)?,
         (_, false) => mlp_actor(obs_dim, &g.actor_hidden, act_dim, seed)?,
@@ -553,7 +713,8 @@ fn mlp_actor(obs: usize, hidden: &[usize], act: usize, seed: u64) -> Result<Box<
 pub struct Actors {
     /// The approach actor (NPG mean).
     pub approach: Box<dyn Network>,
-    /// The grasp actors, [`crate::Part::ALL`] order.
+    /// The grasp actors, [`crate::Part::ALL`] order; for a single-agent method one actor over
+    /// the global state and all 30 joints.
     pub grasp: Vec<Box<dyn Network>>,
 }
 
@@ -594,8 +755,17 @@ impl Actors {
         )?;
         let npg = approach_learner(cfg, vt_marl::Env::spec(&env))?;
         let genv = grasp_env(cfg, setup, Box::new(NetActor(npg.policy().box_clone())))?;
-        let spec = vt_marl::ParallelEnv::spec(&genv).clone();
-        let (grasp, _) = grasp_networks(cfg, &spec)?;
+        let grasp = match cfg.method.family() {
+            Family::Multi { .. } => {
+                let spec = vt_marl::ParallelEnv::spec(&genv).clone();
+                grasp_networks(cfg, &spec)?.0
+            }
+            Family::Single { learner, .. } => {
+                let team = TeamEnv::new(genv);
+                let spec = vt_marl::Env::spec(&team).clone();
+                vec![SingleAgent::new(cfg, learner, &spec)?.policy()]
+            }
+        };
         Ok(Actors {
             approach: npg.policy().box_clone(),
             grasp,
@@ -683,6 +853,7 @@ pub fn train(
     stop: &AtomicBool,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<TrainReport> {
+    let cfg = &cfg.resolved();
     cfg.validate()?;
     let run = RunDir(dir.to_path_buf());
     let t0 = std::time::Instant::now();
@@ -712,7 +883,12 @@ pub fn train(
     let (approach, approach_success, approach_steps, approach_wall) =
         train_approach(&run, cfg, &setup, resume, progress)?;
     // 2. Grasp.
-    let (mut report, _) = train_grasp(&run, cfg, &setup, approach, resume, stop, progress)?;
+    let mut report = match cfg.method.family() {
+        Family::Multi { .. } => train_grasp(&run, cfg, &setup, approach, resume, stop, progress)?.0,
+        Family::Single { learner, .. } => {
+            train_grasp_single(&run, cfg, &setup, approach, learner, resume, stop, progress)?
+        }
+    };
     report.approach_success = approach_success;
     report.approach_env_steps = approach_steps;
     report.wall_s += approach_wall;
@@ -897,22 +1073,7 @@ fn train_grasp(
     let mut last_eval: Option<f64> = None;
     // Policy selection (as in the approach phase): DDPG's iterates swing — measured on the
     // ball, held-aside success 0.8 at 70 k steps, 0.3 at 90 k — so the run keeps the best.
-    let mut best_eval = -1.0;
-    if resume {
-        if let Ok(text) = std::fs::read_to_string(run.selected()) {
-            let sel: Selected = serde_json::from_str(&text).map_err(|e| TaskError::Config {
-                path: run.selected(),
-                element: "(file)".into(),
-                message: e.to_string(),
-            })?;
-            best_eval = sel.eval_success;
-        }
-    } else if run.selected().exists() {
-        std::fs::remove_file(run.selected()).map_err(|source| TaskError::Io {
-            path: run.selected(),
-            source,
-        })?;
-    }
+    let mut best_eval = selection_on_resume(run, resume)?;
     let mut interrupted = false;
     let mut eval_sim = setup.sim()?;
     while learner.env_steps() < g.env_steps {
@@ -949,33 +1110,11 @@ fn train_grasp(
                 approach: approach.clone(),
                 grasp: (0..7).map(|i| learner.actor(i).box_clone()).collect(),
             };
-            let mut pol = actors.policy(cfg, setup)?;
-            let mut ok = 0;
-            for s in 0..g.eval_trials as u64 {
-                let (r, _) = run_trial(
-                    &mut eval_sim,
-                    &setup.scene.hand,
-                    &mut pol,
-                    &setup.eval,
-                    2000 + s,
-                    None,
-                )?;
-                ok += r.success as usize;
-            }
-            let x = ok as f64 / g.eval_trials.max(1) as f64;
+            let x = held_aside_success(cfg, setup, &actors, &mut eval_sim)?;
             last_eval = Some(x);
             if x >= best_eval {
                 best_eval = x;
-                actors.save(&run.policy(), cfg)?;
-                let sel = Selected {
-                    env_steps: steps,
-                    eval_success: x,
-                };
-                let json = serde_json::to_string(&sel).map_err(|e| TaskError::Invalid {
-                    what: "selected.json".into(),
-                    message: e.to_string(),
-                })?;
-                write_atomic(&run.selected(), json.as_bytes())?;
+                select(run, cfg, &actors, steps, x)?;
             }
         }
         if steps >= next_log {
@@ -1031,6 +1170,330 @@ fn train_grasp(
     ))
 }
 
+/// The grasp env seen by one agent ([`TeamEnv`]), recording how its episodes end (for the
+/// metrics; a single-agent learner collects whole trajectories out of sight).
+struct TeamGrasp {
+    team: TeamEnv<GraspEnv<RapierSim>>,
+    ret: f64,
+    /// Finished episodes since the last [`TeamGrasp::take`]: outcome, team return, approach ok.
+    ended: Vec<(GraspOutcome, f64, bool)>,
+}
+
+impl Env for TeamGrasp {
+    fn spec(&self) -> &vt_marl::EnvSpec {
+        self.team.spec()
+    }
+    fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> vt_marl::Result<()> {
+        self.ret = 0.0;
+        self.team.reset(seed, obs)
+    }
+    fn step(&mut self, action: &[f32], obs: &mut [f32]) -> vt_marl::Result<vt_marl::Step> {
+        let s = self.team.step(action, obs)?;
+        self.ret += s.reward as f64;
+        if s.done() {
+            let e = self.team.inner();
+            self.ended
+                .push((e.outcome(), self.ret, e.approach_succeeded()));
+        }
+        Ok(s)
+    }
+}
+
+/// A single-agent method's learner, with the env copies it collects from.
+enum SingleAgent {
+    Npg(Npg),
+    Ppo(Box<Ppo>),
+}
+
+impl SingleAgent {
+    /// The learner of `kind` for the team env `spec`, seeded from the run's seed.
+    fn new(cfg: &TrainConfig, kind: SingleLearner, spec: &vt_marl::EnvSpec) -> Result<Self> {
+        let g = &cfg.grasp_training;
+        Ok(match kind {
+            SingleLearner::Npg => SingleAgent::Npg(Npg::new(
+                NpgConfig {
+                    seed: cfg.seed.wrapping_mul(7919).wrapping_add(3),
+                    ..g.npg.clone()
+                },
+                spec,
+            )?),
+            SingleLearner::Ppo => SingleAgent::Ppo(Box::new(Ppo::new(
+                vt_marl::PpoConfig {
+                    // ≥ 1, so that the env copies' reset seeds (seed · 1 000 003 + k) are never
+                    // the evaluation's 0..49.
+                    seed: 1000 + cfg.seed,
+                    total_timesteps: g.env_steps,
+                    num_envs: g.envs,
+                    ..g.ppo.clone()
+                },
+                spec,
+            )?)),
+        })
+    }
+    fn learner(&self) -> &dyn Learner {
+        match self {
+            SingleAgent::Npg(l) => l,
+            SingleAgent::Ppo(l) => l.as_ref(),
+        }
+    }
+    fn learner_mut(&mut self) -> &mut dyn Learner {
+        match self {
+            SingleAgent::Npg(l) => l,
+            SingleAgent::Ppo(l) => l.as_mut(),
+        }
+    }
+    /// The deterministic actor (the Gaussian policy's mean).
+    fn policy(&self) -> Box<dyn Network> {
+        match self {
+            SingleAgent::Npg(l) => l.policy().box_clone(),
+            SingleAgent::Ppo(l) => l.policy().box_clone(),
+        }
+    }
+}
+
+/// Trains the grasp phase of a single-agent method (SAPG/SAPPO and their tactile variants):
+/// NPG iterations or PPO rollouts over [`TeamEnv`] copies until the budget, with the same
+/// periodic held-aside evaluation, policy selection, metrics and checkpoints as MADDPG's
+/// [`train_grasp`]. Resume continues from the last checkpoint (NPG bit for bit, as its
+/// trajectories are seeded per iteration; PPO restarts its env copies' episodes).
+#[allow(clippy::too_many_arguments)]
+fn train_grasp_single(
+    run: &RunDir,
+    cfg: &TrainConfig,
+    setup: &Setup,
+    approach: Box<dyn Network>,
+    kind: SingleLearner,
+    resume: bool,
+    stop: &AtomicBool,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<TrainReport> {
+    let g = &cfg.grasp_training;
+    let t0 = std::time::Instant::now();
+    let mut envs = Vec::new();
+    for _ in 0..g.envs {
+        envs.push(TeamGrasp {
+            team: TeamEnv::new(grasp_env(cfg, setup, Box::new(NetActor(approach.clone())))?),
+            ret: 0.0,
+            ended: Vec::new(),
+        });
+    }
+    let spec = envs[0].spec().clone();
+    let mut agent = SingleAgent::new(cfg, kind, &spec)?;
+    let mut wall0 = 0.0;
+    if resume && run.grasp_learner().exists() {
+        agent.learner_mut().load(&run.grasp_learner())?;
+        wall0 = csv_truncate(&run.metrics(), agent.learner().env_steps())?;
+        progress(Progress::Note(format!(
+            "resumed the grasp phase at {} env steps",
+            agent.learner().env_steps()
+        )));
+    } else if resume {
+        csv_truncate(&run.metrics(), 0)?;
+    }
+    let mut venv: Option<VecEnv<TeamGrasp>> = None;
+    if let SingleAgent::Ppo(_) = agent {
+        venv = Some(VecEnv::new(std::mem::take(&mut envs), false)?);
+    }
+    let header = metrics_header();
+    let mut window = Window::default();
+    let (mut rollout_s, mut update_s) = (0.0, 0.0);
+    let steps_now = |a: &SingleAgent| a.learner().env_steps();
+    let mut next_log = (steps_now(&agent) / g.log_every + 1) * g.log_every;
+    let mut next_ckpt = (steps_now(&agent) / g.checkpoint_every + 1) * g.checkpoint_every;
+    let mut next_eval = steps_now(&agent)
+        .checked_div(g.eval_every)
+        .map_or(u64::MAX, |k| (k + 1) * g.eval_every);
+    let mut last_eval: Option<f64> = None;
+    let mut best_eval = selection_on_resume(run, resume)?;
+    let mut interrupted = false;
+    let mut eval_sim = setup.sim()?;
+    let mut episodes = 0u64;
+    while steps_now(&agent) < g.env_steps {
+        if stop.load(Ordering::Relaxed) {
+            interrupted = true;
+            break;
+        }
+        let t = std::time::Instant::now();
+        let stats = match (&mut agent, venv.as_mut()) {
+            (SingleAgent::Npg(l), _) => {
+                l.collect(&mut envs)?;
+                rollout_s += t.elapsed().as_secs_f64();
+                let t = std::time::Instant::now();
+                let st = l.update()?;
+                update_s += t.elapsed().as_secs_f64();
+                st
+            }
+            (SingleAgent::Ppo(l), Some(v)) => {
+                l.collect(v)?;
+                rollout_s += t.elapsed().as_secs_f64();
+                let t = std::time::Instant::now();
+                let st = l.update()?;
+                update_s += t.elapsed().as_secs_f64();
+                st
+            }
+            (SingleAgent::Ppo(_), None) => unreachable!("PPO's env copies are in its VecEnv"),
+        };
+        let ended: Vec<_> = match venv.as_mut() {
+            Some(v) => v
+                .envs_mut()
+                .flat_map(|e| std::mem::take(&mut e.ended))
+                .collect(),
+            None => envs
+                .iter_mut()
+                .flat_map(|e| std::mem::take(&mut e.ended))
+                .collect(),
+        };
+        for (outcome, ret, ok) in ended {
+            episodes += 1;
+            window.add_team(outcome, ret, ok);
+        }
+        window.stats(&stats);
+        let steps = steps_now(&agent);
+        progress(Progress::Grasp {
+            env_steps: steps,
+            budget: g.env_steps,
+            recent_return: window.team_return(),
+            recent_success: window.success(),
+        });
+        if steps >= next_eval {
+            while next_eval <= steps {
+                next_eval += g.eval_every;
+            }
+            let actors = Actors {
+                approach: approach.clone(),
+                grasp: vec![agent.policy()],
+            };
+            let x = held_aside_success(cfg, setup, &actors, &mut eval_sim)?;
+            last_eval = Some(x);
+            if x >= best_eval {
+                best_eval = x;
+                select(run, cfg, &actors, steps, x)?;
+            }
+        }
+        if steps >= next_log {
+            while next_log <= steps {
+                next_log += g.log_every;
+            }
+            let row = window.row(
+                steps,
+                wall0 + t0.elapsed().as_secs_f64(),
+                episodes,
+                last_eval,
+            );
+            csv_append(&run.metrics(), &header, &row)?;
+            window = Window::default();
+            crate::plot::learning_curve(
+                &run.metrics(),
+                &run.curve(),
+                &format!("{} on {}", cfg.method.name(), cfg.object),
+            )?;
+        }
+        if steps >= next_ckpt {
+            while next_ckpt <= steps {
+                next_ckpt += g.checkpoint_every;
+            }
+            checkpoint_single(run, cfg, &agent, approach.as_ref(), best_eval < 0.0)?;
+        }
+    }
+    checkpoint_single(run, cfg, &agent, approach.as_ref(), best_eval < 0.0)?;
+    if run.metrics().exists() {
+        crate::plot::learning_curve(
+            &run.metrics(),
+            &run.curve(),
+            &format!("{} on {}", cfg.method.name(), cfg.object),
+        )?;
+    }
+    Ok(TrainReport {
+        run: run.0.clone(),
+        env_steps: steps_now(&agent),
+        approach_env_steps: 0,
+        wall_s: wall0 + t0.elapsed().as_secs_f64(),
+        approach_success: 0.0,
+        final_eval_success: last_eval,
+        interrupted,
+        rollout_s,
+        update_s,
+    })
+}
+
+fn checkpoint_single(
+    run: &RunDir,
+    cfg: &TrainConfig,
+    agent: &SingleAgent,
+    approach: &dyn Network,
+    unselected: bool,
+) -> Result<()> {
+    agent.learner().save(&run.grasp_learner(), true)?;
+    let actors = Actors {
+        approach: approach.box_clone(),
+        grasp: vec![agent.policy()],
+    };
+    actors.save(&run.policy_last(), cfg)?;
+    if unselected {
+        actors.save(&run.policy(), cfg)?;
+    }
+    Ok(())
+}
+
+/// The best held-aside success so far (from `selected.json` on resume; −1 before any), and a
+/// fresh run's stale `selected.json` removed.
+fn selection_on_resume(run: &RunDir, resume: bool) -> Result<f64> {
+    if resume {
+        if let Ok(text) = std::fs::read_to_string(run.selected()) {
+            let sel: Selected = serde_json::from_str(&text).map_err(|e| TaskError::Config {
+                path: run.selected(),
+                element: "(file)".into(),
+                message: e.to_string(),
+            })?;
+            return Ok(sel.eval_success);
+        }
+    } else if run.selected().exists() {
+        std::fs::remove_file(run.selected()).map_err(|source| TaskError::Io {
+            path: run.selected(),
+            source,
+        })?;
+    }
+    Ok(-1.0)
+}
+
+/// The harness's success (no shake) of `actors` on the held-aside placements 2000.. .
+fn held_aside_success(
+    cfg: &TrainConfig,
+    setup: &Setup,
+    actors: &Actors,
+    sim: &mut RapierSim,
+) -> Result<f64> {
+    let g = &cfg.grasp_training;
+    let mut pol = actors.policy(cfg, setup)?;
+    let mut ok = 0;
+    for s in 0..g.eval_trials as u64 {
+        let (r, _) = run_trial(
+            sim,
+            &setup.scene.hand,
+            &mut pol,
+            &setup.eval,
+            2000 + s,
+            None,
+        )?;
+        ok += r.success as usize;
+    }
+    Ok(ok as f64 / g.eval_trials.max(1) as f64)
+}
+
+/// Makes `actors` the run's policy, selected at `env_steps` with held-aside success `x`.
+fn select(run: &RunDir, cfg: &TrainConfig, actors: &Actors, env_steps: u64, x: f64) -> Result<()> {
+    actors.save(&run.policy(), cfg)?;
+    let sel = Selected {
+        env_steps,
+        eval_success: x,
+    };
+    let json = serde_json::to_string(&sel).map_err(|e| TaskError::Invalid {
+        what: "selected.json".into(),
+        message: e.to_string(),
+    })?;
+    write_atomic(&run.selected(), json.as_bytes())
+}
+
 /// Saves the learner and the latest actors; also as the run's policy while no evaluation has
 /// selected one (`unselected`).
 fn checkpoint(
@@ -1066,6 +1529,10 @@ fn metrics_header() -> String {
 struct Window {
     episodes: usize,
     returns: [f64; 7],
+    /// Sum of the team returns (the 7 agents' summed rewards).
+    team: f64,
+    /// Episodes of a single agent (no per-agent returns: their columns stay empty).
+    team_only: bool,
     success: usize,
     knocked: usize,
     time_limit: usize,
@@ -1083,14 +1550,25 @@ impl Window {
         for (r, x) in self.returns.iter_mut().zip(&l.returns) {
             *r += x;
         }
-        match l.outcome {
+        self.team += l.returns.iter().sum::<f64>();
+        self.outcome(l.outcome.as_ref(), l.approach_ok);
+    }
+    /// A single agent's episode: its outcome, team return and whether its approach succeeded.
+    fn add_team(&mut self, outcome: GraspOutcome, ret: f64, approach_ok: bool) {
+        self.episodes += 1;
+        self.team += ret;
+        self.team_only = true;
+        self.outcome(Some(&outcome), approach_ok);
+    }
+    fn outcome(&mut self, outcome: Option<&GraspOutcome>, approach_ok: bool) {
+        match outcome {
             Some(GraspOutcome::Success) => self.success += 1,
             Some(GraspOutcome::KnockedAway) => self.knocked += 1,
             Some(GraspOutcome::TimeLimit) => self.time_limit += 1,
             Some(GraspOutcome::Fault(_)) => self.faults += 1,
             _ => {}
         }
-        self.approach_ok += l.approach_ok as usize;
+        self.approach_ok += approach_ok as usize;
     }
     fn stats(&mut self, st: &vt_marl::UpdateStats) {
         for (k, v) in &st.values {
@@ -1102,8 +1580,9 @@ impl Window {
         }
         self.updates += 1;
     }
+    /// Mean team return per agent (the team return / 7) of the window's episodes.
     fn team_return(&self) -> f64 {
-        self.returns.iter().sum::<f64>() / 7.0 / self.episodes.max(1) as f64
+        self.team / 7.0 / self.episodes.max(1) as f64
     }
     fn success(&self) -> f64 {
         self.success as f64 / self.episodes.max(1) as f64
@@ -1112,7 +1591,11 @@ impl Window {
         let e = self.episodes.max(1) as f64;
         let mut r = format!("{steps},{wall:.1},{episodes}");
         for x in self.returns {
-            r += &format!(",{:.3}", x / e);
+            if self.team_only {
+                r.push(',');
+            } else {
+                r += &format!(",{:.3}", x / e);
+            }
         }
         r += &format!(
             ",{:.3},{},{},{},{},{}",

@@ -434,3 +434,65 @@ fn the_ik_lift_moves_the_whole_arm_to_the_lifted_posture() {
     );
     assert_eq!((hinge, wrist), (0.0, 0.0), "the slide alone lifts");
 }
+
+/// Issue 11: every method of the registry trains a tiny run end to end and its policy is
+/// judged by the harness; the config the run writes says what the method decided (tactile
+/// inputs, finger actors), and a single-agent method's policy file holds one grasp actor.
+#[test]
+fn every_method_trains_a_tiny_run_and_its_policy_evaluates() {
+    use vt_tasks::train::{eval_run, load_run, Family, Method};
+    let tmp = tempfile::tempdir().unwrap();
+    let never = AtomicBool::new(false);
+    for m in Method::ALL {
+        let mut cfg = tiny();
+        cfg.method = m;
+        cfg.grasp_training.env_steps = 300;
+        cfg.grasp_training.npg.num_traj = 2;
+        cfg.grasp_training.npg.hidden = vec![16];
+        cfg.grasp_training.npg.baseline_hidden = vec![16];
+        cfg.grasp_training.ppo.num_steps = 64;
+        cfg.grasp_training.ppo.num_minibatches = 2;
+        cfg.grasp_training.ppo.update_epochs = 1;
+        cfg.grasp_training.ppo.hidden = vec![16];
+        let dir = tmp.path().join(m.name());
+        let r = train(&dir, &cfg, false, &never, &mut |_| {}).unwrap();
+        assert!(r.env_steps >= 300, "{}: {r:?}", m.name());
+        let (on_disk, _, actors) = load_run(&dir).unwrap();
+        assert_eq!(on_disk.method, m);
+        let tactile = match m.family() {
+            Family::Multi { tactile, .. } | Family::Single { tactile, .. } => tactile,
+        };
+        assert_eq!(on_disk.grasp.tactile, tactile, "{}", m.name());
+        let single = matches!(m.family(), Family::Single { .. });
+        assert_eq!(
+            actors.grasp.len(),
+            if single { 1 } else { 7 },
+            "{}",
+            m.name()
+        );
+        if m == Method::VtMagicMlp {
+            assert!(matches!(
+                on_disk.grasp_training.fingers,
+                FingerNet::MatchedMlp(_)
+            ));
+            let fusion = tiny();
+            let (_, setup, _) = load_run(&dir).unwrap();
+            let fused = vt_tasks::train::Actors::build(&fusion, &setup).unwrap();
+            for i in 2..7 {
+                let (a, b) = (actors.grasp[i].num_params(), fused.grasp[i].num_params());
+                assert!(
+                    (a as f64 - b as f64).abs() <= 0.1 * b as f64,
+                    "finger {i}: MLP {a} vs fusion {b} parameters"
+                );
+            }
+        }
+        let eval = EvalConfig {
+            trials: 1,
+            first_seed: 0,
+            ..Default::default()
+        };
+        let rep = eval_run(&dir, &eval, None, &mut |_| {}).unwrap();
+        assert_eq!(rep.method, m.name());
+        assert_eq!(rep.objects[0].1.trials, 1);
+    }
+}
