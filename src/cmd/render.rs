@@ -3,10 +3,9 @@
 //! kinematically.
 
 use std::path::PathBuf;
-use vt_sim::Simulator;
 use vt_tasks::eval::{run_trial, EvalConfig};
 use vt_tasks::grasp::ReferenceGrasp;
-use vt_tasks::picture::{grasp_picture, reference_picture};
+use vt_tasks::picture::{learned_grasp_picture, reference_picture, sim_picture};
 use vt_tasks::scripted::{ScriptConfig, ScriptedGrasp};
 use vt_tasks::{grasp_path, GraspScene, SceneConfig};
 
@@ -82,19 +81,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             None,
         )?;
         tracing::info!(success = r.success, rise_m = r.max_rise_m, failure = ?r.failure, "trial {}", args.seed);
-        let poses: Vec<_> = (0..model.links.len())
-            .map(|l| sim.link_pose(vt_sim::LinkId(l)))
-            .collect::<Result<_, _>>()?;
-        grasp_picture(
-            model,
-            &scene.hand,
-            &poses,
-            &vt_tasks::picture::Surroundings {
-                object: (&scene.object, sim.object_pose(vt_sim::ObjectId(0))?),
-                table: table.as_ref(),
-                view_size: (640, 480),
-            },
-        )?
+        sim_picture(&sim, &scene, (640, 480))?
     };
     img.write_png(&args.out)?;
     tracing::info!("wrote {}", args.out.display());
@@ -103,32 +90,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
 /// The learned policy's final grasp after the trial seeded `--seed`.
 fn render_run(dir: &std::path::Path, args: &Args) -> anyhow::Result<()> {
-    let (cfg, setup, actors) = vt_tasks::train::load_run(dir)?;
-    let mut policy = actors.policy(&cfg, &setup)?;
-    let mut sim = vt_sim::RapierSim::new(setup.scene.spec.clone())?;
-    let (r, _) = run_trial(
-        &mut sim,
-        &setup.scene.hand,
-        &mut policy,
-        &setup.eval,
-        args.seed,
-        None,
-    )?;
+    let (img, r) = learned_grasp_picture(dir, args.seed, (640, 480))?;
     tracing::info!(success = r.success, rise_m = r.max_rise_m, failure = ?r.failure, "trial {}", args.seed);
-    let model = &setup.scene.spec.robot;
-    let poses: Vec<_> = (0..model.links.len())
-        .map(|l| sim.link_pose(vt_sim::LinkId(l)))
-        .collect::<Result<_, _>>()?;
-    let img = grasp_picture(
-        model,
-        &setup.scene.hand,
-        &poses,
-        &vt_tasks::picture::Surroundings {
-            object: (&setup.scene.object, sim.object_pose(vt_sim::ObjectId(0))?),
-            table: setup.scene.spec.table.as_ref(),
-            view_size: (640, 480),
-        },
-    )?;
     img.write_png(&args.out)?;
     tracing::info!("wrote {}", args.out.display());
     Ok(())

@@ -2,15 +2,17 @@
 //! vt-sim's software renderer from two views side by side — oblique from the front, and from
 //! the side across the fingers.
 
+use crate::eval::{run_trial, TrialResult};
 use crate::grasp::ReferenceGrasp;
 use crate::hand::{HandLayout, Part};
-use crate::Result;
+use crate::{GraspScene, Result};
 use nalgebra::{Isometry3, Vector3};
+use std::path::Path;
 use vt_sim::render::{
     bounding_sphere, object_drawables, render_views, robot_drawables, table_drawable, Camera,
     Drawable, Image, Light, RenderOptions,
 };
-use vt_sim::{LinkId, ObjectSpec, RobotModel, TableSpec};
+use vt_sim::{LinkId, ObjectId, ObjectSpec, RobotModel, Simulator, TableSpec};
 
 /// Colours: the palm skin-toned, phalanges alternating light greys (so that neighbouring links
 /// read apart), the thumb slightly warmer, the object saturated, the table wood.
@@ -127,4 +129,48 @@ pub fn reference_picture(
             view_size: (640, 480),
         },
     )
+}
+
+/// The robot, the object and the table of `scene` as they are now in `sim`.
+pub fn sim_picture<S: Simulator + ?Sized>(
+    sim: &S,
+    scene: &GraspScene,
+    view_size: (u32, u32),
+) -> Result<Image> {
+    let model = &scene.spec.robot;
+    let poses: Vec<_> = (0..model.links.len())
+        .map(|l| sim.link_pose(LinkId(l)))
+        .collect::<Result<_, _>>()?;
+    grasp_picture(
+        model,
+        &scene.hand,
+        &poses,
+        &Surroundings {
+            object: (&scene.object, sim.object_pose(ObjectId(0))?),
+            table: scene.spec.table.as_ref(),
+            view_size,
+        },
+    )
+}
+
+/// The final grasp of a trained run's learned policy (`dir`, see [`crate::train::load_run`])
+/// after the evaluation harness's trial seeded `seed` (its object placement), and how that
+/// trial went: what `vt-magic render --run` draws and the report's Fig. 4 tiles.
+pub fn learned_grasp_picture(
+    dir: &Path,
+    seed: u64,
+    view_size: (u32, u32),
+) -> Result<(Image, TrialResult)> {
+    let (cfg, setup, actors) = crate::train::load_run(dir)?;
+    let mut policy = actors.policy(&cfg, &setup)?;
+    let mut sim = vt_sim::RapierSim::new(setup.scene.spec.clone())?;
+    let (r, _) = run_trial(
+        &mut sim,
+        &setup.scene.hand,
+        &mut policy,
+        &setup.eval,
+        seed,
+        None,
+    )?;
+    Ok((sim_picture(&sim, &setup.scene, view_size)?, r))
 }
