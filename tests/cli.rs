@@ -1,16 +1,11 @@
 //! End-to-end tests of the `vt-magic` binary: the JSON interfaces of DESIGN.md §6 and the
 //! one-line errors (exit status 2, naming the file and the element) on bad input.
 
+mod common;
+
+use common::vt_magic;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-
-fn vt_magic(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_vt-magic"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the binary runs")
-}
 
 fn json(out: &Output) -> serde_json::Value {
     assert!(

@@ -7,6 +7,8 @@
 //! Deterministic: the kill point varies with the machine's speed, but every assertion holds for
 //! any kill point after the first checkpoint; nothing is timed.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Stdio};
 
@@ -14,45 +16,9 @@ const LOG_EVERY: u64 = 200;
 const CHECKPOINT_EVERY: u64 = 400;
 const BUDGET: u64 = 2400;
 
-/// As `tiny()` in crates/vt-tasks/tests/learned.rs, with a longer grasp budget; a grasp round
-/// (2 envs × ≤ 60 steps) is shorter than a logging interval.
+/// The tiny training config with a longer grasp budget.
 fn config() -> String {
-    format!(
-        r#"
-[approach]
-max_steps = 40
-
-[approach_training]
-iterations = 2
-select_every = 1
-select_seeds = 2
-
-[approach_training.npg]
-num_traj = 4
-
-[grasp]
-max_steps = 60
-
-[grasp_training]
-env_steps = {BUDGET}
-checkpoint_every = {CHECKPOINT_EVERY}
-log_every = {LOG_EVERY}
-eval_every = 0
-critic_hidden = [32]
-actor_hidden = [16]
-
-[grasp_training.maddpg]
-batch_size = 32
-learning_starts = 100
-update_every = 4
-buffer_capacity = 1000
-
-[grasp_training.fingers]
-kind = "fusion"
-d_model = 8
-ffn_hidden = 8
-"#
-    )
+    common::tiny_config(BUDGET, CHECKPOINT_EVERY, LOG_EVERY)
 }
 
 fn train(args: &[&str]) -> Command {

@@ -5,6 +5,8 @@
 //!
 //! Deterministic: a fixed ChaCha seed per test, no failure-persistence files.
 
+mod common;
+
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
 use std::path::Path;
@@ -227,49 +229,25 @@ fn mutated_grasp_tomls_load_or_are_errors() {
 }
 
 /// A training config as a user writes one: a few sections and numbers.
-const TRAIN_TOML: &str = r#"seed = 3
-object = "ball"
-
-[approach]
-max_steps = 40
-
-[approach_training]
-iterations = 2
-select_every = 1
-select_seeds = 2
-
-[approach_training.npg]
-num_traj = 4
-
-[grasp]
-max_steps = 60
-
-[grasp_training]
-env_steps = 600
-checkpoint_every = 200
-log_every = 100
-eval_every = 0
-critic_hidden = [32]
-actor_hidden = [16]
-
-[grasp_training.maddpg]
-batch_size = 32
-learning_starts = 100
-update_every = 4
-buffer_capacity = 1000
-"#;
+fn train_toml() -> String {
+    format!(
+        "seed = 3\nobject = \"ball\"\n{}",
+        common::tiny_config(600, 200, 100)
+    )
+}
 
 #[test]
 fn mutated_training_configs_load_or_are_errors() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("config.toml");
+    let base = train_toml();
     vt_tasks::train::TrainConfig::load(&{
-        std::fs::write(&path, TRAIN_TOML).unwrap();
+        std::fs::write(&path, &base).unwrap();
         path.clone()
     })
     .expect("the base config loads");
     run(4, 600, edits(), |e| {
-        std::fs::write(&path, mutate(TRAIN_TOML, &e)).unwrap();
+        std::fs::write(&path, mutate(&base, &e)).unwrap();
         let _ = vt_tasks::train::TrainConfig::load(&path);
         Ok(())
     });
