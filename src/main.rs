@@ -39,6 +39,10 @@ enum Command {
     Train(cmd::train::Args),
     /// Evaluate a trained run: success rate, shake test, the paper's tables.
     Eval(cmd::eval::Args),
+    /// Train and evaluate every (method, object, seed) of a grid, resumably, N at a time.
+    Sweep(cmd::sweep::Args),
+    /// A sweep's results: the paper's Tables 1–4, learning curves, Fig. 4, an index.
+    Report(cmd::report::Args),
     /// The learned pipeline on its defaults: evaluate the shipped policies (or `--train`).
     Demo(cmd::demo::Args),
 }
@@ -63,6 +67,8 @@ fn main() {
         Command::Render(a) => cmd::render::run(a),
         Command::Train(a) => cmd::train::run(a),
         Command::Eval(a) => cmd::eval::run(a),
+        Command::Sweep(a) => cmd::sweep::run(a),
+        Command::Report(a) => cmd::report::run(a),
         Command::Demo(a) => cmd::demo::run(a),
     };
     if let Err(e) = result {

@@ -32,6 +32,7 @@ pub struct Args {
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     anyhow::ensure!(args.trials > 0, "--trials must be at least 1");
+    super::sweep::watch_parent(None);
     let eval = EvalConfig {
         trials: args.trials,
         first_seed: args.first_seed,

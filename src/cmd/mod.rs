@@ -8,8 +8,33 @@ pub mod grasps;
 pub mod learn_check;
 pub mod model;
 pub mod render;
+pub mod report;
 pub mod scripted;
+pub mod sweep;
 pub mod train;
+
+/// This process's command line, the binary named `vt-magic` (for the records of sweeps and
+/// reports).
+pub fn command_line() -> String {
+    std::iter::once("vt-magic".to_string())
+        .chain(std::env::args().skip(1))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// The machine in one line: its cores and `uname -srvm` (figures are only comparable on one
+/// machine).
+pub fn machine() -> String {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let uname = std::process::Command::new("uname")
+        .arg("-srvm")
+        .output()
+        .ok()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .filter(|s| !s.is_empty())
+        .unwrap_or_else(|| std::env::consts::OS.to_string());
+    format!("{cores} cores; {uname}")
+}
 
 /// Reads a TOML settings file into `T` (unset fields keep their defaults when `T` is
 /// `#[serde(default)]`); errors are one line naming the file and the field at fault.

@@ -81,6 +81,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             eprintln!("\nCtrl-C: checkpointing at the end of this round (again to quit now)");
         })?;
     }
+    super::sweep::watch_parent(Some(stop.clone()));
     let bar = ProgressBar::with_draw_target(
         Some(cfg.grasp_training.env_steps),
         indicatif::ProgressDrawTarget::stderr(),
@@ -119,7 +120,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 recent_success * 100.0
             ));
         }
-        Progress::Note(n) => bar.println(n),
+        // (println alone draws nothing when stderr is not a terminal, e.g. a sweep's log.)
+        Progress::Note(n) => bar.suspend(|| eprintln!("{n}")),
     })?;
     bar.finish();
     let out = serde_json::json!({

@@ -539,7 +539,8 @@ pub fn markdown_tables(method: &str, reports: &[(String, ObjectReport)]) -> (Str
     (t1, t2)
 }
 
-fn pretty(name: &str) -> String {
+/// An object's name as the paper's tables print it ("Duck", "Water bottle").
+pub(crate) fn pretty(name: &str) -> String {
     match name {
         "light_bulb" => "Light".into(),
         "rubber_duck" => "Duck".into(),

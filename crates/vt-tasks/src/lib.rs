@@ -21,9 +21,11 @@ pub mod picture;
 pub mod plot;
 mod policy;
 pub mod quality;
+pub mod report;
 mod runner;
 mod scene;
 pub mod scripted;
+pub mod sweep;
 pub mod train;
 
 pub use action::{ActionMap, Commander, CLOSURE_AT_REFERENCE};

@@ -1,0 +1,878 @@
+//! `vt-magic report`: a sweep's results ([`crate::sweep`]) in the layout of the paper's Tables
+//! 1–4 with the paper's numbers beside ours, a learning curve per object (every method, mean
+//! over seeds), the paper's Fig. 4 (final learned grasps, one column per method), and an
+//! index. Runs or methods that are missing give "—" cells, never an error: a report of a sweep
+//! still under way is the normal case.
+//!
+//! Statistics over seeds: a cell is the mean over the seeds whose run has the figure, ± the
+//! sample standard deviation (n − 1; shown from 2 seeds on), and in parentheses the seeds
+//! counted. The paper reports one number per cell (its seeds are not stated).
+
+use crate::eval::pretty;
+use crate::io::write_atomic;
+use crate::plot::{csv_columns, image_grid, line_chart, Panel, Series, Tile};
+use crate::sweep::{RunRecord, SweepDir, SWEEP_JSON};
+use crate::{Part, Result, PAPER_OBJECTS};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The paper's Table 1: success averaged over the 8 objects, per method.
+pub const PAPER_TABLE1: [(&str, f64); 5] = [
+    ("vt-magic", 0.86),
+    ("vt-sapg", 0.75),
+    ("vt-sappo", 0.74),
+    ("sapg", 0.70),
+    ("sappo", 0.72),
+];
+
+/// The paper's Table 4 (ablations): success averaged over the 8 objects.
+pub const PAPER_TABLE4: [(&str, f64); 3] = [
+    ("vt-magic", 0.86),
+    ("vt-magic-nf", 0.82),
+    ("vt-magic-mlp", 0.77),
+];
+
+/// The methods of the paper's Table 2, in its row order.
+pub const TABLE2_METHODS: [&str; 5] = ["sapg", "sappo", "vt-sapg", "vt-sappo", "vt-magic"];
+
+/// The methods of the paper's Table 3, in its row order.
+pub const TABLE3_METHODS: [&str; 3] = ["vt-magic-nf", "vt-magic-mlp", "vt-magic"];
+
+/// The objects of the paper's Fig. 4, in its row order.
+pub const FIG4_OBJECTS: [&str; 4] = ["ball", "rubber_duck", "water_bottle", "hammer"];
+
+/// The paper's Tables 2 and 3 as printed: per method its x, y and z rows, the cells in the
+/// order of [`PAPER_OBJECTS`] (the paper's column order): displacement in cm, `Fall`, and for
+/// the water bottle the shakes survived.
+const PAPER_SHAKE: [(&str, [&str; 3]); 7] = [
+    (
+        "sapg",
+        [
+            "0.548 Fall Fall 0.628 Fall Fall Fall 0",
+            "Fall 1.933 Fall Fall Fall Fall Fall 0",
+            "0.340 Fall Fall 0.858 Fall 0.608 Fall 0",
+        ],
+    ),
+    (
+        "sappo",
+        [
+            "Fall Fall Fall 1.205 6.707 Fall Fall 1",
+            "1.591 6.657 Fall Fall 1.435 2.670 Fall 2",
+            "0.415 1.495 Fall 1.118 1.390 7.723 Fall 2",
+        ],
+    ),
+    (
+        "vt-sapg",
+        [
+            "0.495 Fall Fall 1.216 1.632 Fall Fall 0",
+            "0.698 2.619 4.840 1.795 1.615 Fall Fall 0",
+            "0.265 0.867 Fall 1.497 1.756 Fall Fall 0",
+        ],
+    ),
+    (
+        "vt-sappo",
+        [
+            "Fall Fall Fall 1.974 4.201 10.907 Fall 0",
+            "Fall 4.742 2.684 2.395 1.882 2.516 Fall 0",
+            "Fall Fall Fall Fall 1.824 0.751 1.433 0",
+        ],
+    ),
+    (
+        "vt-magic",
+        [
+            "0.458 1.862 3.006 0.639 1.557 2.666 1.349 1",
+            "0.826 2.228 2.986 1.551 1.468 2.618 1.598 3",
+            "0.175 0.584 Fall 0.479 0.609 0.894 0.605 6",
+        ],
+    ),
+    (
+        "vt-magic-nf",
+        [
+            "2.380 3.018 Fall 1.549 1.568 3.629 0.903 1",
+            "1.125 Fall 3.612 Fall 1.256 1.658 Fall 1",
+            "1.311 0.852 0.550 0.601 0.618 Fall 0.621 1",
+        ],
+    ),
+    (
+        "vt-magic-mlp",
+        [
+            "1.194 Fall Fall 1.275 1.604 4.079 Fall 0",
+            "1.029 1.885 Fall Fall 1.596 Fall Fall 0",
+            "0.835 0.874 1.094 0.523 0.957 Fall Fall 0",
+        ],
+    ),
+];
+
+/// A cell of the paper's Tables 2 and 3.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PaperShake {
+    /// Maximum displacement (cm).
+    Cm(f64),
+    /// The object fell.
+    Fall,
+    /// Water bottle: shakes survived.
+    Times(u32),
+}
+
+impl std::fmt::Display for PaperShake {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PaperShake::Cm(x) => write!(f, "{x:.3}"),
+            PaperShake::Fall => f.write_str("Fall"),
+            PaperShake::Times(n) => write!(f, "{n} Times"),
+        }
+    }
+}
+
+/// The paper's shake figure for `method` on `object` along `axis` (0 = x), if it has one.
+pub fn paper_shake(method: &str, object: &str, axis: usize) -> Option<PaperShake> {
+    let col = PAPER_OBJECTS.iter().position(|o| *o == object)?;
+    let (_, rows) = PAPER_SHAKE.iter().find(|(m, _)| *m == method)?;
+    let cell = rows.get(axis)?.split_whitespace().nth(col)?;
+    if cell == "Fall" {
+        Some(PaperShake::Fall)
+    } else if object == "water_bottle" {
+        cell.parse().ok().map(PaperShake::Times)
+    } else {
+        cell.parse().ok().map(PaperShake::Cm)
+    }
+}
+
+/// The paper's average success of `method` in `table` ([`PAPER_TABLE1`] or [`PAPER_TABLE4`]).
+fn paper_success(table: &[(&str, f64)], method: &str) -> Option<f64> {
+    table.iter().find(|(m, _)| *m == method).map(|(_, s)| *s)
+}
+
+/// Mean, spread and count of a figure over seeds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stat {
+    /// The mean.
+    pub mean: f64,
+    /// The sample standard deviation (n − 1), from 2 values on.
+    pub sd: Option<f64>,
+    /// How many values (seeds).
+    pub n: usize,
+}
+
+impl Stat {
+    /// The statistics of `values`, `None` if there are none.
+    pub fn of(values: &[f64]) -> Option<Stat> {
+        let n = values.len();
+        if n == 0 {
+            return None;
+        }
+        let mean = values.iter().sum::<f64>() / n as f64;
+        let sd = (n >= 2).then(|| {
+            (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
+        });
+        Some(Stat { mean, sd, n })
+    }
+
+    /// `mean ± sd (n)` with `decimals`, the values scaled by `scale` (100 for percent).
+    pub fn show(&self, scale: f64, decimals: usize) -> String {
+        let mut s = format!("{:.*}", decimals, self.mean * scale);
+        if let Some(sd) = self.sd {
+            let _ = write!(s, " ± {:.*}", decimals, sd * scale);
+        }
+        let _ = write!(s, " ({})", self.n);
+        s
+    }
+}
+
+/// The shake figure of a (method, object, axis) over the seeds whose run has it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ShakeCell {
+    /// No run with a shake result on this axis.
+    Missing,
+    /// Displacement (cm) over the seeds where the object stayed, and how many seeds it fell in.
+    Displacement {
+        /// Over the seeds where it held.
+        held: Option<Stat>,
+        /// Seeds where it fell.
+        fell: usize,
+    },
+    /// Water bottle: half-periods survived (every seed counts, fallen or not).
+    HalfPeriods(Stat),
+}
+
+impl std::fmt::Display for ShakeCell {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ShakeCell::Missing => f.write_str("—"),
+            ShakeCell::Displacement { held: None, fell } => write!(f, "Fall ({fell})"),
+            ShakeCell::Displacement {
+                held: Some(s),
+                fell,
+            } => {
+                f.write_str(&s.show(1.0, 3))?;
+                if *fell > 0 {
+                    write!(f, " + Fall ({fell})")?;
+                }
+                Ok(())
+            }
+            ShakeCell::HalfPeriods(s) => write!(f, "{} Times", s.show(1.0, 1)),
+        }
+    }
+}
+
+/// Every run of a sweep that could be read, and what could not.
+#[derive(Debug, Clone, Default)]
+pub struct SweepResults {
+    /// The runs found (in [`SweepDir::scan`]'s order).
+    pub runs: Vec<RunRecord>,
+    /// One line per run directory that could not be read (file and reason): left out of the
+    /// tables, listed in the index.
+    pub problems: Vec<String>,
+}
+
+impl SweepResults {
+    /// Reads every run of `sweep`; a missing sweep directory is an empty one.
+    pub fn read(sweep: &SweepDir) -> Result<Self> {
+        let mut out = SweepResults::default();
+        for key in sweep.scan()? {
+            match RunRecord::read(sweep, &key) {
+                Ok(r) => out.runs.push(r),
+                Err(e) => out.problems.push(format!("{key}: {e}")),
+            }
+        }
+        Ok(out)
+    }
+
+    fn evaluated<'a>(
+        &'a self,
+        method: &'a str,
+        object: &'a str,
+    ) -> impl Iterator<Item = &'a crate::sweep::EvalSummary> + 'a {
+        self.runs
+            .iter()
+            .filter(move |r| r.key.method == method && r.key.object == object)
+            .filter_map(|r| r.eval.as_ref())
+    }
+
+    /// Success rate of `method` on `object` over the evaluated seeds.
+    pub fn success(&self, method: &str, object: &str) -> Option<Stat> {
+        let v: Vec<f64> = self
+            .evaluated(method, object)
+            .map(|e| e.success_rate)
+            .collect();
+        Stat::of(&v)
+    }
+
+    /// The shake figure of `method` on `object` along `axis` over the evaluated seeds.
+    pub fn shake(&self, method: &str, object: &str, axis: usize) -> ShakeCell {
+        let shakes: Vec<_> = self
+            .evaluated(method, object)
+            .filter_map(|e| e.shake.iter().find(|s| s.axis == axis))
+            .collect();
+        if shakes.is_empty() {
+            return ShakeCell::Missing;
+        }
+        if object == "water_bottle" {
+            let v: Vec<f64> = shakes
+                .iter()
+                .map(|s| s.half_periods_survived as f64)
+                .collect();
+            return Stat::of(&v).map_or(ShakeCell::Missing, ShakeCell::HalfPeriods);
+        }
+        let held: Vec<f64> = shakes
+            .iter()
+            .filter(|s| !s.fell)
+            .filter_map(|s| s.max_displacement_cm)
+            .collect();
+        ShakeCell::Displacement {
+            held: Stat::of(&held),
+            fell: shakes.iter().filter(|s| s.fell).count(),
+        }
+    }
+
+    /// The methods found, in the paper's order (Table 1, then the ablations), then the others
+    /// by name.
+    pub fn methods(&self) -> Vec<String> {
+        let known: Vec<&str> = PAPER_TABLE1
+            .iter()
+            .chain(&PAPER_TABLE4)
+            .map(|(m, _)| *m)
+            .collect();
+        let mut found: Vec<String> = self.runs.iter().map(|r| r.key.method.clone()).collect();
+        found.sort();
+        found.dedup();
+        found.sort_by_key(|m| known.iter().position(|k| k == m).unwrap_or(usize::MAX));
+        found
+    }
+
+    /// The paper's 8 objects, then any other object found (by name).
+    pub fn objects(&self) -> Vec<String> {
+        let mut v: Vec<String> = PAPER_OBJECTS.iter().map(|s| s.to_string()).collect();
+        let mut extra: Vec<String> = self
+            .runs
+            .iter()
+            .map(|r| r.key.object.clone())
+            .filter(|o| !v.contains(o))
+            .collect();
+        extra.sort();
+        extra.dedup();
+        v.extend(extra);
+        v
+    }
+
+    /// `wanted` (the paper's methods of a table), then the methods found that appear in no
+    /// paper table (each new method shows up in Tables 1 and 2).
+    fn with_unknown(&self, wanted: &[&str]) -> Vec<String> {
+        let known: Vec<&str> = PAPER_TABLE1
+            .iter()
+            .chain(&PAPER_TABLE4)
+            .map(|(m, _)| *m)
+            .collect();
+        let mut v: Vec<String> = wanted.iter().map(|s| s.to_string()).collect();
+        v.extend(
+            self.methods()
+                .into_iter()
+                .filter(|m| !known.contains(&m.as_str())),
+        );
+        v
+    }
+}
+
+/// A table as Markdown (the paper's layout) and as CSV (one row per cell, for scripts).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table {
+    /// Markdown, with a caption line.
+    pub markdown: String,
+    /// CSV with a header row; empty fields where there is no figure.
+    pub csv: String,
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map(|x| format!("{x}")).unwrap_or_default()
+}
+
+/// Success per object (rows) and method (columns), the average over the objects with results,
+/// and the paper's average (Tables 1 and 4; the paper gives no per-object success).
+pub fn success_table(
+    res: &SweepResults,
+    caption: &str,
+    methods: &[String],
+    paper: &[(&str, f64)],
+) -> Table {
+    let objects = res.objects();
+    let mut md = format!(
+        "{caption}\n\nSuccess (%) over each run's evaluation trials: mean ± s.d. over seeds \
+         (seeds counted); \"—\": no evaluated run.\n\n| Object |"
+    );
+    let mut csv = String::from("object,method,seeds,success_mean,success_sd,paper_success\n");
+    for m in methods {
+        let _ = write!(md, " {} |", m.to_uppercase());
+    }
+    md += "\n|---|";
+    md += &"---|".repeat(methods.len());
+    md += "\n";
+    let mut means: Vec<Vec<f64>> = vec![Vec::new(); methods.len()];
+    for o in &objects {
+        let _ = write!(md, "| {} |", pretty(o));
+        for (k, m) in methods.iter().enumerate() {
+            let s = res.success(m, o);
+            let _ = write!(md, " {} |", s.map_or("—".into(), |s| s.show(100.0, 1)));
+            let _ = writeln!(
+                csv,
+                "{o},{m},{},{},{},",
+                s.map_or(0, |s| s.n),
+                opt(s.map(|s| s.mean)),
+                opt(s.and_then(|s| s.sd))
+            );
+            if let Some(s) = s {
+                means[k].push(s.mean);
+            }
+        }
+        md += "\n";
+    }
+    md += "| **Average (ours)** |";
+    for (m, v) in methods.iter().zip(&means) {
+        let avg = Stat::of(v).map(|s| s.mean);
+        let cell = match avg {
+            None => "—".to_string(),
+            Some(a) if v.len() == objects.len() => format!("{:.1}", a * 100.0),
+            Some(a) => format!(
+                "{:.1} ({} of {} objects)",
+                a * 100.0,
+                v.len(),
+                objects.len()
+            ),
+        };
+        let _ = write!(md, " {cell} |");
+        let _ = writeln!(
+            csv,
+            "average,{m},,{},,{}",
+            opt(avg),
+            opt(paper_success(paper, m))
+        );
+    }
+    md += "\n| **Average (paper)** |";
+    for m in methods {
+        let p = paper_success(paper, m);
+        let _ = write!(
+            md,
+            " {} |",
+            p.map_or("—".into(), |p| format!("{:.0}", p * 100.0))
+        );
+    }
+    md += "\n";
+    Table { markdown: md, csv }
+}
+
+/// The shake test per method (rows: x, y, z) and object (columns): ours / the paper's
+/// (Tables 2 and 3).
+pub fn shake_table(res: &SweepResults, caption: &str, methods: &[String]) -> Table {
+    let objects = res.objects();
+    let mut md = format!(
+        "{caption}\n\nEach cell: ours / the paper's. Ours: maximum displacement of the object \
+         in the palm frame (cm), mean ± s.d. over the seeds where it held (seeds counted), \
+         \"+ Fall (k)\" for k seeds where it fell; water bottle: half-periods of the shake \
+         survived; \"—\": no run with a successful grasp to shake.\n\n\
+         | Method | Displacement ↓ |"
+    );
+    for o in &objects {
+        let arrow = if o == "water_bottle" { "↑" } else { "↓" };
+        let _ = write!(md, " {} {arrow} |", pretty(o));
+    }
+    md += "\n|---|---|";
+    md += &"---|".repeat(objects.len());
+    md += "\n";
+    let mut csv = String::from(
+        "method,object,axis,seeds,fell,displacement_cm_mean,displacement_cm_sd,\
+         half_periods_mean,half_periods_sd,paper\n",
+    );
+    for m in methods {
+        for (axis, label) in ["x", "y", "z"].iter().enumerate() {
+            let name = if axis == 0 {
+                m.to_uppercase()
+            } else {
+                String::new()
+            };
+            let _ = write!(md, "| {name} | {label} (cm) |");
+            for o in &objects {
+                let ours = res.shake(m, o, axis);
+                let paper = paper_shake(m, o, axis);
+                let p = paper.map_or("—".to_string(), |p| p.to_string());
+                let _ = write!(md, " {ours} / {p} |");
+                let (n, fell, d, h) = match ours {
+                    ShakeCell::Missing => (0, 0, None, None),
+                    ShakeCell::Displacement { held, fell } => {
+                        (held.map_or(0, |s| s.n) + fell, fell, held, None)
+                    }
+                    ShakeCell::HalfPeriods(s) => (s.n, 0, None, Some(s)),
+                };
+                let _ = writeln!(
+                    csv,
+                    "{m},{o},{label},{n},{fell},{},{},{},{},{}",
+                    opt(d.map(|s| s.mean)),
+                    opt(d.and_then(|s| s.sd)),
+                    opt(h.map(|s| s.mean)),
+                    opt(h.and_then(|s| s.sd)),
+                    paper.map(|p| p.to_string()).unwrap_or_default()
+                );
+            }
+            md += "\n";
+        }
+    }
+    Table { markdown: md, csv }
+}
+
+/// The paper's four tables for `res`: (file stem, table).
+pub fn tables(res: &SweepResults) -> Vec<(&'static str, Table)> {
+    let t1 = res.with_unknown(&PAPER_TABLE1.map(|(m, _)| m));
+    let t2 = res.with_unknown(&TABLE2_METHODS);
+    let t3: Vec<String> = TABLE3_METHODS.iter().map(|s| s.to_string()).collect();
+    let t4: Vec<String> = PAPER_TABLE4.iter().map(|(m, _)| m.to_string()).collect();
+    vec![
+        (
+            "table1",
+            success_table(
+                res,
+                "**Table 1.** Success rates (paper: the average over the 8 objects).",
+                &t1,
+                &PAPER_TABLE1,
+            ),
+        ),
+        (
+            "table2",
+            shake_table(
+                res,
+                "**Table 2.** The maximum relative displacement between the object and the hand.",
+                &t2,
+            ),
+        ),
+        (
+            "table3",
+            shake_table(
+                res,
+                "**Table 3.** The maximum relative displacement in the ablations.",
+                &t3,
+            ),
+        ),
+        (
+            "table4",
+            success_table(
+                res,
+                "**Table 4.** Success rates of the ablations.",
+                &t4,
+                &PAPER_TABLE4,
+            ),
+        ),
+    ]
+}
+
+/// (x, y) points of a curve.
+type Points = Vec<(f64, f64)>;
+
+/// The mean over runs of per-run series, the curve of a method over its seeds. Runs log at the
+/// first round boundary past each logging interval, so their env-step values differ by a few
+/// steps: each point goes to the nearest multiple of the median spacing of the rows, and a
+/// bin's mean is over the runs with a point there.
+fn mean_over_runs(runs: &[Points]) -> Points {
+    let mut gaps: Vec<f64> = runs
+        .iter()
+        .flat_map(|r| r.windows(2).map(|w| w[1].0 - w[0].0))
+        .filter(|g| *g > 0.0)
+        .collect();
+    gaps.sort_by(f64::total_cmp);
+    let bin = gaps.get(gaps.len() / 2).copied().unwrap_or(1.0).max(1.0);
+    let mut at: BTreeMap<i64, (f64, usize)> = BTreeMap::new();
+    for r in runs {
+        for &(x, y) in r {
+            let e = at.entry((x / bin).round() as i64).or_default();
+            e.0 += y;
+            e.1 += 1;
+        }
+    }
+    at.into_iter()
+        .map(|(k, (s, n))| (k as f64 * bin, s / n as f64))
+        .collect()
+}
+
+/// A run's held-aside evaluation success and team return (the 7 agents' mean returns summed)
+/// against grasp-phase env steps, from its metrics.csv.
+fn run_curves(metrics: &Path) -> Result<(Points, Points)> {
+    let mut cols: Vec<String> = vec!["eval_success".into()];
+    cols.extend(Part::ALL.iter().map(|p| format!("return_{}", p.name())));
+    let names: Vec<&str> = cols.iter().map(String::as_str).collect();
+    let series = csv_columns(metrics, "env_steps", &names)?;
+    let mut team: BTreeMap<u64, (f64, usize)> = BTreeMap::new();
+    for s in &series[1..] {
+        for &(x, y) in &s.1 {
+            let e = team.entry(x.round() as u64).or_default();
+            e.0 += y;
+            e.1 += 1;
+        }
+    }
+    let team = team
+        .into_iter()
+        .filter(|(_, (_, n))| *n == Part::ALL.len())
+        .map(|(x, (s, _))| (x as f64, s))
+        .collect();
+    Ok((series[0].1.clone(), team))
+}
+
+/// The learning curve of `object`: every method's mean over seeds into `out`; `false` when no
+/// run of the object has a metrics.csv (nothing is written).
+pub fn learning_curves(res: &SweepResults, object: &str, out: &Path) -> Result<bool> {
+    let (mut success, mut team): (Vec<Series>, Vec<Series>) = (Vec::new(), Vec::new());
+    for m in res.methods() {
+        let (mut s, mut t) = (Vec::new(), Vec::new());
+        for r in res
+            .runs
+            .iter()
+            .filter(|r| r.key.method == m && r.key.object == object)
+        {
+            let metrics = r.dir.join("metrics.csv");
+            if metrics.exists() {
+                let (a, b) = run_curves(&metrics)?;
+                s.push(a);
+                t.push(b);
+            }
+        }
+        if s.is_empty() {
+            continue;
+        }
+        let label = format!("{} ({} seeds)", m.to_uppercase(), s.len());
+        success.push((label.clone(), mean_over_runs(&s)));
+        team.push((label, mean_over_runs(&t)));
+    }
+    if success.is_empty() {
+        return Ok(false);
+    }
+    line_chart(
+        out,
+        &format!("{}: mean over seeds", pretty(object)),
+        "env steps (grasp phase)",
+        &[
+            Panel {
+                y_label: "held-aside eval success",
+                series: &success,
+                y_range: Some((0.0, 1.0)),
+            },
+            Panel {
+                y_label: "team return (sum of 7 agents)",
+                series: &team,
+                y_range: None,
+            },
+        ],
+    )?;
+    Ok(true)
+}
+
+/// The paper's Fig. 4: the final learned grasp (evaluation placement 0) of [`FIG4_OBJECTS`]
+/// (rows) for each method found (columns, VT-MAGIC first), drawn from each method's
+/// lowest-seed run that has a policy; a missing run or a failed drawing is a grey "—" tile
+/// (failures are returned as problems).
+pub fn fig4(res: &SweepResults, out: &Path) -> Result<Vec<String>> {
+    let mut methods = res.methods();
+    if methods.is_empty() {
+        methods.push("vt-magic".into());
+    }
+    let mut problems = Vec::new();
+    let mut tiles = Vec::new();
+    let mut rows = Vec::new();
+    for o in FIG4_OBJECTS {
+        let mut row = Vec::new();
+        for m in &methods {
+            let run = res
+                .runs
+                .iter()
+                .filter(|r| r.key.method == *m && r.key.object == o)
+                .find(|r| crate::train::RunDir(r.dir.clone()).policy().exists());
+            let tile = match run {
+                None => Tile::Missing("— (no trained run)".into()),
+                Some(r) => match crate::picture::learned_grasp_picture(&r.dir, 0, (240, 180)) {
+                    Ok((img, _)) => Tile::Image(img),
+                    Err(e) => {
+                        problems.push(format!("{}: Fig. 4 tile: {e}", r.key));
+                        Tile::Missing("— (could not draw)".into())
+                    }
+                },
+            };
+            row.push(tile);
+        }
+        rows.push(pretty(o));
+        tiles.push(row);
+    }
+    let columns: Vec<String> = methods.iter().map(|m| m.to_uppercase()).collect();
+    image_grid(
+        out,
+        "Fig. 4: final learned grasps (placement 0)",
+        &columns,
+        &rows,
+        &tiles,
+    )?;
+    Ok(problems)
+}
+
+/// What the index states besides the results: how the report was made.
+#[derive(Debug, Clone, Default)]
+pub struct ReportContext {
+    /// The report's command line.
+    pub command: String,
+    /// The machine the report ran on (cores, `uname`).
+    pub machine: String,
+    /// Skip the Fig. 4 grid (it simulates one trial per tile).
+    pub no_figure: bool,
+}
+
+/// What [`write_report`] wrote.
+#[derive(Debug, Clone, Default)]
+pub struct ReportSummary {
+    /// Run directories found.
+    pub runs: usize,
+    /// Of those, evaluated.
+    pub evaluated: usize,
+    /// Every file written (index first).
+    pub files: Vec<PathBuf>,
+    /// Runs or pictures left out, with the reason.
+    pub problems: Vec<String>,
+}
+
+/// Writes the report of `sweep` into `out`: `index.md`, `tables.md`, `table1..4.csv`,
+/// `curves/<object>.png`, `fig4.png` — each file atomically.
+pub fn write_report(sweep: &SweepDir, out: &Path, ctx: &ReportContext) -> Result<ReportSummary> {
+    let res = SweepResults::read(sweep)?;
+    let mut summary = ReportSummary {
+        runs: res.runs.len(),
+        evaluated: res.runs.iter().filter(|r| r.eval.is_some()).count(),
+        problems: res.problems.clone(),
+        ..Default::default()
+    };
+    let mut files = Vec::new();
+    let mut tables_md = String::from("# Tables 1–4: the sweep beside the paper\n\n");
+    let mut csv_links = Vec::new();
+    for (stem, t) in tables(&res) {
+        tables_md += &t.markdown;
+        tables_md += "\n";
+        let path = out.join(format!("{stem}.csv"));
+        write_atomic(&path, t.csv.as_bytes())?;
+        csv_links.push(format!("[{stem}.csv]({stem}.csv)"));
+        files.push(path);
+    }
+    let path = out.join("tables.md");
+    write_atomic(&path, tables_md.as_bytes())?;
+    files.push(path);
+    let mut curves = Vec::new();
+    for o in res.objects() {
+        let path = out.join("curves").join(format!("{o}.png"));
+        if learning_curves(&res, &o, &path)? {
+            curves.push(format!("[{}](curves/{o}.png)", pretty(&o)));
+            files.push(path);
+        }
+    }
+    let fig = out.join("fig4.png");
+    if !ctx.no_figure {
+        summary.problems.extend(fig4(&res, &fig)?);
+        files.push(fig);
+    }
+    let index = index_markdown(sweep, &res, ctx, &csv_links, &curves, &summary.problems);
+    let path = out.join("index.md");
+    write_atomic(&path, index.as_bytes())?;
+    files.insert(0, path);
+    summary.files = files;
+    Ok(summary)
+}
+
+/// A number with thin thousands separators (100 000).
+fn grouped(n: u64) -> String {
+    let s = n.to_string();
+    let mut out = String::new();
+    for (i, c) in s.chars().enumerate() {
+        if i > 0 && (s.len() - i) % 3 == 0 {
+            out.push(' ');
+        }
+        out.push(c);
+    }
+    out
+}
+
+fn index_markdown(
+    sweep: &SweepDir,
+    res: &SweepResults,
+    ctx: &ReportContext,
+    csv_links: &[String],
+    curves: &[String],
+    problems: &[String],
+) -> String {
+    let runs = &res.runs;
+    let count = |f: &dyn Fn(&RunRecord) -> bool| runs.iter().filter(|r| f(r)).count();
+    let evaluated = count(&|r| r.eval.is_some());
+    let trained = count(&|r| r.eval.is_none() && r.train.is_some());
+    let started = count(&|r| r.eval.is_none() && r.train.is_none() && r.budget.is_some());
+    let mut seeds: Vec<u64> = runs.iter().map(|r| r.key.seed).collect();
+    seeds.sort();
+    seeds.dedup();
+    let mut budgets: BTreeMap<u64, usize> = BTreeMap::new();
+    for b in runs.iter().filter_map(|r| r.budget) {
+        *budgets.entry(b).or_default() += 1;
+    }
+    let budget = if budgets.is_empty() {
+        "— (no config.toml)".to_string()
+    } else {
+        budgets
+            .iter()
+            .map(|(b, n)| format!("{} env steps ({n} runs)", grouped(*b)))
+            .collect::<Vec<_>>()
+            .join("; ")
+    };
+    let trains: Vec<_> = runs.iter().filter_map(|r| r.train.as_ref()).collect();
+    // (fold, not sum: an empty f64 sum is −0.)
+    let train_wall = trains.iter().fold(0.0, |a, t| a + t.wall_s);
+    let approach = Stat::of(
+        &trains
+            .iter()
+            .map(|t| t.approach_env_steps as f64)
+            .collect::<Vec<_>>(),
+    );
+    let eval_wall = runs
+        .iter()
+        .filter_map(|r| r.eval.as_ref())
+        .fold(0.0, |a, e| a + e.wall_s);
+    let sweep_json: Option<serde_json::Value> = std::fs::read_to_string(sweep.0.join(SWEEP_JSON))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok());
+    let mut md = format!("# Results of the sweep `{}`\n\n", sweep.0.display());
+    md += "| | |\n|---|---|\n";
+    let _ = writeln!(
+        md,
+        "| runs found | {} (methods ({}): {}; seeds {}): {evaluated} evaluated, {trained} \
+         trained but not evaluated, {started} started |",
+        runs.len(),
+        res.methods().len(),
+        res.methods().join(", "),
+        seeds
+            .iter()
+            .map(|s| s.to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let _ = writeln!(
+        md,
+        "| budget per run (grasp phase, config.toml) | {budget} |"
+    );
+    if let Some(a) = approach {
+        let _ = writeln!(
+            md,
+            "| approach phase (train.json) | mean {} env steps ({} runs) |",
+            grouped(a.mean.round() as u64),
+            a.n
+        );
+    }
+    let _ = writeln!(
+        md,
+        "| training wall time (train.json `wall_s`, summed) | {:.0} s = {:.1} h over {} runs |",
+        train_wall,
+        train_wall / 3600.0,
+        trains.len()
+    );
+    let _ = writeln!(
+        md,
+        "| evaluation wall time (eval.json, summed) | {eval_wall:.0} s = {:.1} h |",
+        eval_wall / 3600.0
+    );
+    if let Some(v) = &sweep_json {
+        let _ = writeln!(
+            md,
+            "| sweep command (sweep.json, its last start) | `{}` |",
+            v["command"].as_str().unwrap_or("?")
+        );
+        let _ = writeln!(
+            md,
+            "| sweep machine | {} |",
+            v["machine"].as_str().unwrap_or("?")
+        );
+    }
+    let _ = writeln!(md, "| report command | `{}` |", ctx.command);
+    let _ = writeln!(md, "| report machine | {} |", ctx.machine);
+    md += "\n## Files\n\n";
+    md += "- [tables.md](tables.md): Tables 1–4 in the paper's layout, the paper's numbers beside ours\n";
+    let _ = writeln!(
+        md,
+        "- CSV, one row per cell: {} (Table 1, 2, 3, 4)",
+        csv_links.join(", ")
+    );
+    if curves.is_empty() {
+        md += "- learning curves: — (no run has a metrics.csv)\n";
+    } else {
+        let _ = writeln!(
+            md,
+            "- learning curves (held-aside evaluation success and team return against \
+             grasp-phase env steps, every method, mean over seeds): {}",
+            curves.join(", ")
+        );
+    }
+    if !ctx.no_figure {
+        md += "- [fig4.png](fig4.png): Fig. 4, the final learned grasps of the ball, the \
+               rubber duck, the water bottle and the hammer per method\n";
+    }
+    if !problems.is_empty() {
+        md += "\n## Left out\n\n";
+        for p in problems {
+            let _ = writeln!(md, "- {}", p.replace('\n', " "));
+        }
+    }
+    md
+}

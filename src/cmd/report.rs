@@ -1,0 +1,58 @@
+//! `vt-magic report`: a sweep's results as the paper's Tables 1–4 (Markdown and CSV, the
+//! paper's numbers beside ours), learning curves per object, the Fig. 4 grid of final grasps
+//! and an index (`vt_tasks::report` does the work).
+
+use std::path::PathBuf;
+use vt_tasks::report::{write_report, ReportContext};
+use vt_tasks::sweep::SweepDir;
+
+/// Arguments of `vt-magic report`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The sweep's root directory (of `vt-magic sweep`, or the same layout made by hand).
+    #[arg(long)]
+    pub sweep: PathBuf,
+    /// Where the report goes (index.md, tables.md, table1..4.csv, curves/, fig4.png).
+    #[arg(long, default_value = "docs/results")]
+    pub out: PathBuf,
+    /// Skip the Fig. 4 grid (it simulates one trial per picture).
+    #[arg(long)]
+    pub no_figure: bool,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs the subcommand.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let ctx = ReportContext {
+        command: super::command_line(),
+        machine: super::machine(),
+        no_figure: args.no_figure,
+    };
+    let s = write_report(&SweepDir(args.sweep.clone()), &args.out, &ctx)?;
+    for p in &s.problems {
+        tracing::warn!("left out: {p}");
+    }
+    if args.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "sweep": args.sweep,
+                "out": args.out,
+                "runs": s.runs,
+                "evaluated": s.evaluated,
+                "files": s.files,
+                "left_out": s.problems,
+            })
+        );
+    } else {
+        eprintln!(
+            "report of {} runs ({} evaluated) -> {}",
+            s.runs,
+            s.evaluated,
+            args.out.join("index.md").display()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,314 @@
+//! Issue 11, items 2 and 3: `vt-magic report` on a hand-made sweep directory (the table numbers
+//! are computed here by hand; missing runs are "—"), and `vt-magic sweep` on a tiny grid: a run
+//! trains and evaluates, a failing run is reported with its log while the other finishes, and a
+//! second sweep retrains nothing.
+//!
+//! Deterministic and short: the hand-made sweep has no policies (Fig. 4 draws "—" tiles), the
+//! real sweep trains 200 grasp-phase env steps with tiny networks; nothing is timed.
+
+mod common;
+
+use common::{tiny_config, vt_magic};
+use std::path::Path;
+
+fn write(path: &Path, text: &str) {
+    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+    std::fs::write(path, text).unwrap();
+}
+
+/// One run directory as `vt-magic sweep` leaves it: config.toml, metrics.csv, train.json and,
+/// if `eval` is given, eval.json with the success rate and the shake results `(axis, fell,
+/// displacement cm, half-periods)`.
+/// A shake result: axis, fell, displacement (cm), half-periods survived.
+type Shake<'a> = (&'a str, bool, f64, u64);
+
+/// An evaluation: success rate and the shake results.
+type Eval<'a> = Option<(f64, &'a [Shake<'a>])>;
+
+fn fake_run(dir: &Path, object: &str, wall_s: f64, eval: Eval) {
+    write(
+        &dir.join("config.toml"),
+        "seed = 0\n[grasp_training]\nenv_steps = 600\n",
+    );
+    let mut csv = String::from("env_steps,wall_s,episodes");
+    for p in ["arm", "wrist", "thumb", "index", "middle", "ring", "little"] {
+        csv += &format!(",return_{p}");
+    }
+    csv +=
+        ",success,knocked_away,time_limit,faults,approach_ok,eval_success,critic_loss,actor_loss\n";
+    csv += "300,10,5,1,1,1,1,1,1,1,0,0,0,0,5,,0.1,0.1\n";
+    csv += "600,20,10,2,2,2,2,2,2,2,1,0,0,0,5,0.5,0.1,0.1\n";
+    write(&dir.join("metrics.csv"), &csv);
+    let Some((success, shakes)) = eval else {
+        return;
+    };
+    write(
+        &dir.join("train.json"),
+        &serde_json::json!({"env_steps": 600, "approach_env_steps": 1000, "wall_s": wall_s,
+            "interrupted": false})
+        .to_string(),
+    );
+    let shake: Vec<_> = shakes
+        .iter()
+        .map(|(axis, fell, cm, half)| {
+            serde_json::json!({"axis": axis, "seed": 0, "fell": fell,
+                "max_displacement_cm": if *fell { None } else { Some(cm) },
+                "half_periods_survived": half})
+        })
+        .collect();
+    write(
+        &dir.join("eval.json"),
+        &serde_json::json!({"method": "vt-magic", "average_success_rate": success,
+            "objects": {object: {"success_rate": success, "trials": 10, "successes": 0,
+                "wall_s": 7.0, "failures": [], "shake": shake}}})
+        .to_string(),
+    );
+}
+
+/// A CSV's row whose first fields are `key`, as fields.
+fn csv_row(text: &str, key: &[&str]) -> Vec<String> {
+    text.lines()
+        .map(|l| l.split(',').map(String::from).collect::<Vec<_>>())
+        .find(|c| c.len() >= key.len() && c.iter().zip(key).all(|(a, b)| a == b))
+        .unwrap_or_else(|| panic!("no row {key:?} in\n{text}"))
+}
+
+fn num(s: &str) -> f64 {
+    s.parse()
+        .unwrap_or_else(|_| panic!("`{s}` is not a number"))
+}
+
+#[test]
+fn report_tables_give_mean_spread_and_seeds_and_dashes_for_missing_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = tmp.path().join("sweep");
+    // VT-MAGIC: both objects, both seeds. VT-MAGIC-NF: the ball's seed 0 evaluated without
+    // a shake (no successful grasp), its seed 1 interrupted; the water bottle never run.
+    let ball0: &[_] = &[
+        ("x", false, 0.4, 12),
+        ("y", false, 0.6, 12),
+        ("z", true, 0.0, 3),
+    ];
+    let ball1: &[_] = &[
+        ("x", false, 0.6, 12),
+        ("y", true, 0.0, 5),
+        ("z", true, 0.0, 1),
+    ];
+    let wb0: &[_] = &[
+        ("x", true, 0.0, 3),
+        ("y", true, 0.0, 4),
+        ("z", true, 0.0, 5),
+    ];
+    let wb1: &[_] = &[
+        ("x", true, 0.0, 5),
+        ("y", true, 0.0, 4),
+        ("z", false, 1.0, 12),
+    ];
+    let runs: [(&str, &str, u64, f64, Eval); 6] = [
+        ("vt-magic", "ball", 0, 100.0, Some((0.8, ball0))),
+        ("vt-magic", "ball", 1, 200.0, Some((0.9, ball1))),
+        ("vt-magic", "water_bottle", 0, 300.0, Some((0.5, wb0))),
+        ("vt-magic", "water_bottle", 1, 400.0, Some((0.7, wb1))),
+        ("vt-magic-nf", "ball", 0, 50.0, Some((0.6, &[]))),
+        ("vt-magic-nf", "ball", 1, 0.0, None),
+    ];
+    for (m, o, seed, wall_s, eval) in runs {
+        fake_run(
+            &sweep.join(m).join(o).join(format!("seed{seed}")),
+            o,
+            wall_s,
+            eval,
+        );
+    }
+
+    let docs = tmp.path().join("docs");
+    let out = vt_magic(&[
+        "report",
+        "--sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        docs.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["runs"], 6);
+    assert_eq!(v["evaluated"], 5);
+    let read = |name: &str| std::fs::read_to_string(docs.join(name)).unwrap();
+
+    // Table 1: success over seeds, mean ± sample s.d. (seeds).
+    let t1 = read("table1.csv");
+    let ball = csv_row(&t1, &["ball", "vt-magic"]);
+    assert_eq!(ball[2], "2");
+    assert!((num(&ball[3]) - 0.85).abs() < 1e-12, "{ball:?}");
+    assert!(
+        (num(&ball[4]) - 0.05 * 2f64.sqrt()).abs() < 1e-12,
+        "{ball:?}"
+    );
+    let wb = csv_row(&t1, &["water_bottle", "vt-magic"]);
+    assert!((num(&wb[3]) - 0.6).abs() < 1e-12 && (num(&wb[4]) - 0.1 * 2f64.sqrt()).abs() < 1e-12);
+    let avg = csv_row(&t1, &["average", "vt-magic"]);
+    assert!((num(&avg[3]) - 0.725).abs() < 1e-12, "{avg:?}");
+    assert_eq!(avg[5], "0.86", "the paper's average beside ours");
+    // A method with no run at all: empty in the CSV, "—" in the Markdown.
+    assert_eq!(csv_row(&t1, &["ball", "sapg"])[2..5], ["0", "", ""]);
+    let md = read("tables.md");
+    assert!(
+        md.contains("| Ball | 85.0 ± 7.1 (2) | — | — | — | — |"),
+        "{md}"
+    );
+    assert!(md.contains("| Elephant | — | — | — | — | — |"), "{md}");
+    assert!(md.contains("72.5 (2 of 8 objects)"), "{md}");
+    // Table 4: the interrupted seed does not count; the untried object is "—".
+    let t4 = read("table4.csv");
+    let nf = csv_row(&t4, &["ball", "vt-magic-nf"]);
+    assert_eq!(
+        (nf[2].as_str(), num(&nf[3]), nf[4].as_str()),
+        ("1", 0.6, "")
+    );
+    assert_eq!(csv_row(&t4, &["water_bottle", "vt-magic-nf"])[2], "0");
+    assert!(
+        md.contains("| Ball | 85.0 ± 7.1 (2) | 60.0 (1) | — |"),
+        "{md}"
+    );
+
+    // Table 2: displacements over the seeds where the object held; falls counted apart.
+    let t2 = read("table2.csv");
+    let x = csv_row(&t2, &["vt-magic", "ball", "x"]);
+    assert_eq!((x[3].as_str(), x[4].as_str()), ("2", "0"));
+    assert!((num(&x[5]) - 0.5).abs() < 1e-12 && (num(&x[6]) - 0.1 * 2f64.sqrt()).abs() < 1e-12);
+    assert_eq!(x[9], "0.458", "the paper's figure beside ours");
+    let y = csv_row(&t2, &["vt-magic", "ball", "y"]);
+    assert_eq!((y[3].as_str(), y[4].as_str(), num(&y[5])), ("2", "1", 0.6));
+    assert!(md.contains("| 0.600 (1) + Fall (1) / 0.826 |"), "{md}");
+    assert!(md.contains("| Fall (2) / 0.175 |"), "{md}");
+    // Water bottle: half-periods over every seed, fallen or not.
+    let z = csv_row(&t2, &["vt-magic", "water_bottle", "z"]);
+    assert!((num(&z[7]) - 8.5).abs() < 1e-12 && (num(&z[8]) - 3.5 * 2f64.sqrt()).abs() < 1e-12);
+    assert_eq!(z[9], "6 Times");
+    // Table 3: evaluated but never shaken, and never run: "—", with the paper's numbers.
+    let t3 = read("table3.csv");
+    assert_eq!(csv_row(&t3, &["vt-magic-nf", "ball", "x"])[3], "0");
+    assert!(md.contains("| VT-MAGIC-NF | x (cm) | — / 2.380 |"), "{md}");
+
+    // Learning curves where there are metrics; Fig. 4 with "—" tiles; the index's figures.
+    assert!(docs.join("curves/ball.png").exists());
+    assert!(docs.join("curves/water_bottle.png").exists());
+    assert!(!docs.join("curves/elephant.png").exists());
+    let fig = std::fs::read(docs.join("fig4.png")).unwrap();
+    assert!(fig.starts_with(b"\x89PNG"));
+    let index = read("index.md");
+    assert!(index.contains("600 env steps (6 runs)"), "{index}");
+    assert!(
+        index.contains("1050 s"),
+        "summed train.json wall_s: {index}"
+    );
+    assert!(index.contains("[fig4.png](fig4.png)") && index.contains("curves/ball.png"));
+    assert!(index.contains("cores"), "{index}");
+}
+
+#[test]
+fn sweep_trains_evaluates_reports_a_failed_run_and_does_not_retrain() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tmp.path().join("tiny.toml");
+    write(&cfg, &tiny_config(200, 100, 100));
+    // An object without a reference grasp: its training fails at once.
+    let pebble = tmp.path().join("pebble.toml");
+    write(
+        &pebble,
+        "name = \"pebble\"\nmass = 0.1\n[[parts]]\nshape = \"sphere\"\nradius = 0.03\n",
+    );
+    let out = tmp.path().join("sweep");
+    let objects = format!("ball,{}", pebble.display());
+    let args = |objects: &str| -> Vec<String> {
+        [
+            "sweep",
+            "--methods",
+            "vt-magic",
+            "--objects",
+            objects,
+            "--seeds",
+            "0",
+            "--out",
+            out.to_str().unwrap(),
+            "--config",
+            cfg.to_str().unwrap(),
+            "--trials",
+            "2",
+            "--jobs",
+            "2",
+            "--json",
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let first = vt_magic(
+        &args(&objects)
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+    );
+    let err = String::from_utf8_lossy(&first.stderr);
+    assert_eq!(
+        first.status.code(),
+        Some(2),
+        "the failed run fails the sweep: {err}"
+    );
+    let last = err.trim().lines().last().unwrap();
+    assert!(
+        last.contains("vt-magic/pebble/seed0") && last.contains("train.log"),
+        "names the run and its log: {last}"
+    );
+    let v: serde_json::Value = serde_json::from_slice(&first.stdout).unwrap();
+    assert_eq!(
+        (v["runs"].as_u64(), v["finished"].as_u64()),
+        (Some(2), Some(1))
+    );
+    let pebble_log = out.join("vt-magic/pebble/seed0/train.log");
+    let log = std::fs::read_to_string(&pebble_log).unwrap();
+    assert!(log.contains("reference grasp of `pebble`"), "{log}");
+
+    let ball = out.join("vt-magic/ball/seed0");
+    let train: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ball.join("train.json")).unwrap()).unwrap();
+    // (Training stops at the first round boundary at or past its budget.)
+    assert!(train["env_steps"].as_u64() >= Some(200), "{train}");
+    assert_eq!(train["interrupted"], false);
+    let eval: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ball.join("eval.json")).unwrap()).unwrap();
+    assert_eq!(eval["objects"]["ball"]["trials"], 2, "{eval}");
+    assert!(ball.join("train.log").exists() && ball.join("eval.log").exists());
+    assert!(out.join("sweep.json").exists());
+    let stamp = |f: &str| std::fs::metadata(ball.join(f)).unwrap().modified().unwrap();
+    let before = (
+        stamp("train.json"),
+        stamp("eval.json"),
+        stamp("policy.safetensors"),
+    );
+
+    // Again, on the finished run alone: nothing is run.
+    let second = vt_magic(&args("ball").iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(
+        second.status.success(),
+        "{}",
+        String::from_utf8_lossy(&second.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&second.stdout).unwrap();
+    assert_eq!(
+        (v["runs"].as_u64(), v["finished"].as_u64()),
+        (Some(1), Some(1))
+    );
+    let after = (
+        stamp("train.json"),
+        stamp("eval.json"),
+        stamp("policy.safetensors"),
+    );
+    assert_eq!(
+        before, after,
+        "a finished run is not trained or evaluated again"
+    );
+}
