@@ -25,6 +25,8 @@ enum Command {
     BenchSim(cmd::bench_sim::Args),
     /// Benchmark the networks (inference and training steps).
     BenchNets(cmd::bench_nets::Args),
+    /// Benchmark a method's grasp-phase training throughput, updates included.
+    BenchTrain(cmd::bench_train::Args),
     /// Train a learner on a physics-free validation task and report its return.
     LearnCheck(cmd::learn_check::Args),
     /// Reference grasps: synthesis.
@@ -60,6 +62,7 @@ fn main() {
         Command::Model(a) => cmd::model::run(a),
         Command::BenchSim(a) => cmd::bench_sim::run(a),
         Command::BenchNets(a) => cmd::bench_nets::run(a),
+        Command::BenchTrain(a) => cmd::bench_train::run(a),
         Command::LearnCheck(a) => cmd::learn_check::run(a),
         Command::Grasps(a) => cmd::grasps::run(a),
         Command::Scripted(a) => cmd::scripted::run(a, false),

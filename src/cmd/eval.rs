@@ -21,6 +21,9 @@ pub struct Args {
     /// Skip the shake test.
     #[arg(long)]
     pub no_shake: bool,
+    /// Only the approach phase: its success (T_t > 30) on the trials' placements, no grasp.
+    #[arg(long)]
+    pub approach_only: bool,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -38,6 +41,32 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         first_seed: args.first_seed,
         ..Default::default()
     };
+    if args.approach_only {
+        let r = vt_tasks::train::eval_approach(&args.run, &eval)?;
+        let out = serde_json::json!({
+            "run": args.run,
+            "approach_success_rate": r.success_rate,
+            "trials": r.trials,
+            "mean_steps_to_success": if r.mean_steps_to_success.is_finite() {
+                Some(r.mean_steps_to_success)
+            } else {
+                None
+            },
+        });
+        if let Some(path) = &args.out {
+            vt_tasks::write_atomic(path, serde_json::to_string_pretty(&out)?.as_bytes())?;
+        }
+        if args.json {
+            println!("{out}");
+        } else {
+            println!(
+                "approach: {:.0}% of {} placements",
+                r.success_rate * 100.0,
+                r.trials
+            );
+        }
+        return Ok(());
+    }
     let shake = ShakeConfig::default();
     let bar = ProgressBar::with_draw_target(
         Some(args.trials as u64),

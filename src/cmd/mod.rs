@@ -2,6 +2,7 @@
 
 pub mod bench_nets;
 pub mod bench_sim;
+pub mod bench_train;
 pub mod demo;
 pub mod eval;
 pub mod grasps;

@@ -102,6 +102,26 @@ pub struct ShakeConfig {
     pub duration_s: f64,
     /// The link pushed (default: `forearm`, the arm's last link before the wrist).
     pub link: String,
+    /// Objects whose column counts the half-periods survived, shaken past `duration_s` until
+    /// they drop or `count_cap` (DESIGN.md §5: within 3 s the bottle's count saturates at 12
+    /// and no longer tells methods apart) (default: `water_bottle`). Their displacement is
+    /// still measured over `duration_s`.
+    pub counted: Vec<String>,
+    /// Most half-periods counted (default: 60).
+    pub count_cap: usize,
+    /// Whether this test counts (set per object by [`ShakeConfig::for_object`]).
+    #[serde(skip)]
+    pub counting: bool,
+}
+
+impl ShakeConfig {
+    /// The test for the object named `name`: counting if it is one of `counted`.
+    pub fn for_object(&self, name: &str) -> ShakeConfig {
+        ShakeConfig {
+            counting: self.counted.iter().any(|c| c == name),
+            ..self.clone()
+        }
+    }
 }
 
 impl Default for ShakeConfig {
@@ -111,6 +131,9 @@ impl Default for ShakeConfig {
             frequency_hz: 2.0,
             duration_s: 3.0,
             link: "forearm".into(),
+            counted: vec!["water_bottle".into()],
+            count_cap: 60,
+            counting: false,
         }
     }
 }
@@ -386,7 +409,15 @@ fn shake_grasp<S: Simulator + ?Sized, P: GraspPolicy + ?Sized>(
         ep,
     );
     let mut current_half = usize::MAX;
-    while ep.obs.time - t0 < shake_cfg.duration_s {
+    // Counting objects are shaken until they drop or the cap; the displacement and `fell`
+    // columns stay those of the first `duration_s`.
+    let duration = if shake_cfg.counting {
+        shake_cfg.duration_s.max(shake_cfg.count_cap as f64 * half)
+    } else {
+        shake_cfg.duration_s
+    };
+    let mut fell_late = false;
+    while ep.obs.time - t0 < duration {
         let t = ep.obs.time - t0;
         let k = (t / half) as usize;
         if k != current_half {
@@ -429,14 +460,21 @@ fn shake_grasp<S: Simulator + ?Sized, P: GraspPolicy + ?Sized>(
                 .translation
                 .vector,
         );
-        max_disp = max_disp.max((rel - rel0).norm() as f64);
+        let within = ep.obs.time - t0 < shake_cfg.duration_s;
+        if within {
+            max_disp = max_disp.max((rel - rel0).norm() as f64);
+        }
         if hold.check(ep).is_err() {
-            fell = true;
+            if within {
+                fell = true;
+            } else {
+                fell_late = true;
+            }
             break;
         }
     }
-    if !fell {
-        half_periods = (shake_cfg.duration_s / half).round() as usize;
+    if !fell && !fell_late {
+        half_periods = (duration / half).round() as usize;
     }
     ShakeResult {
         axis,

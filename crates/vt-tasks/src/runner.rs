@@ -82,9 +82,15 @@ pub fn eval_scripted(
             )?;
             let mut sim = RapierSim::new(scene.spec.clone())?;
             let eval_cfg = eval_config_for(&scene, eval_cfg);
-            let r = evaluate_object(&mut sim, &scene.hand, &mut policy, &eval_cfg, shake, |k| {
-                progress(i, k)
-            })?;
+            let shake = shake.map(|s| s.for_object(&scene.object.name));
+            let r = evaluate_object(
+                &mut sim,
+                &scene.hand,
+                &mut policy,
+                &eval_cfg,
+                shake.as_ref(),
+                |k| progress(i, k),
+            )?;
             Ok((scene.object.name.clone(), r))
         })
         .collect();

@@ -1201,7 +1201,7 @@ impl Env for TeamGrasp {
 
 /// A single-agent method's learner, with the env copies it collects from.
 enum SingleAgent {
-    Npg(Npg),
+    Npg(Box<Npg>),
     Ppo(Box<Ppo>),
 }
 
@@ -1210,13 +1210,13 @@ impl SingleAgent {
     fn new(cfg: &TrainConfig, kind: SingleLearner, spec: &vt_marl::EnvSpec) -> Result<Self> {
         let g = &cfg.grasp_training;
         Ok(match kind {
-            SingleLearner::Npg => SingleAgent::Npg(Npg::new(
+            SingleLearner::Npg => SingleAgent::Npg(Box::new(Npg::new(
                 NpgConfig {
                     seed: cfg.seed.wrapping_mul(7919).wrapping_add(3),
                     ..g.npg.clone()
                 },
                 spec,
-            )?),
+            )?)),
             SingleLearner::Ppo => SingleAgent::Ppo(Box::new(Ppo::new(
                 vt_marl::PpoConfig {
                     // ≥ 1, so that the env copies' reset seeds (seed · 1 000 003 + k) are never
@@ -1232,13 +1232,13 @@ impl SingleAgent {
     }
     fn learner(&self) -> &dyn Learner {
         match self {
-            SingleAgent::Npg(l) => l,
+            SingleAgent::Npg(l) => l.as_ref(),
             SingleAgent::Ppo(l) => l.as_ref(),
         }
     }
     fn learner_mut(&mut self) -> &mut dyn Learner {
         match self {
-            SingleAgent::Npg(l) => l,
+            SingleAgent::Npg(l) => l.as_mut(),
             SingleAgent::Ppo(l) => l.as_mut(),
         }
     }
@@ -1628,6 +1628,128 @@ pub fn load_run(dir: &Path) -> Result<(TrainConfig, Setup, Actors)> {
     Ok((cfg, setup, actors))
 }
 
+/// What `vt-magic bench-train` measures: grasp-phase training throughput including the
+/// network updates.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BenchTrainReport {
+    /// The method.
+    pub method: &'static str,
+    /// The object.
+    pub object: String,
+    /// Grasp-phase env steps per wall second, updates included.
+    pub env_steps_per_s: f64,
+    /// Learner updates (gradient rounds: a MADDPG round over every agent, an NPG iteration, a
+    /// PPO epoch set) per wall second.
+    pub updates_per_s: f64,
+    /// Env steps measured.
+    pub env_steps: u64,
+    /// Wall time measured (s).
+    pub wall_s: f64,
+    /// Of which in rollouts (physics, observations, acting) and in updates (s).
+    pub rollout_s: f64,
+    /// See `rollout_s`.
+    pub update_s: f64,
+}
+
+/// Trains the grasp phase of `cfg`'s method for about `seconds` of wall time from an
+/// untrained approach actor (its quality does not change the cost of a step) in a scratch
+/// directory, learning from the first batch on, without evaluations or checkpoints, and reports
+/// the throughput. The threads are rayon's global pool (the caller sets it).
+pub fn bench_train(cfg: &TrainConfig, seconds: f64) -> Result<BenchTrainReport> {
+    let mut cfg = cfg.resolved();
+    let g = &mut cfg.grasp_training;
+    g.env_steps = u64::MAX / 4;
+    g.eval_every = 0;
+    g.checkpoint_every = u64::MAX / 4;
+    g.log_every = u64::MAX / 4;
+    g.maddpg.learning_starts = g.maddpg.batch_size as u64;
+    cfg.validate()?;
+    let setup = Setup::new(&cfg)?;
+    let dir = std::env::temp_dir().join(format!("vt-magic-bench-train-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(|source| TaskError::Io {
+        path: dir.clone(),
+        source,
+    })?;
+    let run = RunDir(dir.clone());
+    let approach = Actors::build(&cfg, &setup)?.approach;
+    let stop = AtomicBool::new(false);
+    let t0 = std::time::Instant::now();
+    let mut rounds = 0u64;
+    let mut progress = |p: Progress| {
+        if let Progress::Grasp { .. } = p {
+            rounds += 1;
+            if t0.elapsed().as_secs_f64() >= seconds {
+                stop.store(true, Ordering::Relaxed);
+            }
+        }
+    };
+    let r = match cfg.method.family() {
+        Family::Multi { .. } => {
+            train_grasp(&run, &cfg, &setup, approach, false, &stop, &mut progress)?.0
+        }
+        Family::Single { learner, .. } => train_grasp_single(
+            &run,
+            &cfg,
+            &setup,
+            approach,
+            learner,
+            false,
+            &stop,
+            &mut progress,
+        )?,
+    };
+    let wall = t0.elapsed().as_secs_f64();
+    let _ = std::fs::remove_dir_all(&dir);
+    let g = &cfg.grasp_training;
+    let updates = match cfg.method.family() {
+        Family::Multi { .. } => {
+            r.env_steps.saturating_sub(g.maddpg.learning_starts) / g.maddpg.update_every.max(1)
+                * g.maddpg.gradient_steps as u64
+        }
+        Family::Single { .. } => rounds,
+    };
+    Ok(BenchTrainReport {
+        method: cfg.method.name(),
+        object: cfg.object.clone(),
+        env_steps_per_s: r.env_steps as f64 / wall,
+        updates_per_s: updates as f64 / wall,
+        env_steps: r.env_steps,
+        wall_s: wall,
+        rollout_s: r.rollout_s,
+        update_s: r.update_s,
+    })
+}
+
+/// The run's approach actor alone on the placements of `eval` (DESIGN.md §4: success is
+/// T_t > 30): what `eval --approach-only` reports, without the grasp trials.
+pub fn eval_approach(dir: &Path, eval: &EvalConfig) -> Result<crate::ApproachReport> {
+    let (cfg, setup, actors) = load_run(dir)?;
+    let mut sim = setup.sim()?;
+    approach_on(&cfg, &setup, &actors, &mut sim, eval)
+}
+
+fn approach_on(
+    cfg: &TrainConfig,
+    setup: &Setup,
+    actors: &Actors,
+    sim: &mut RapierSim,
+    eval: &EvalConfig,
+) -> Result<crate::ApproachReport> {
+    let mut driver = ApproachDriver::new(
+        &setup.scene.spec.robot,
+        &setup.scene.hand,
+        &setup.grasp,
+        cfg.approach.clone(),
+        Box::new(NetActor(actors.approach.clone())),
+    )?;
+    evaluate_approach(
+        sim,
+        &setup.scene.hand,
+        &mut driver,
+        eval.first_seed..eval.first_seed + eval.trials as u64,
+    )
+}
+
 /// Evaluates a trained run with the harness (the scripted executor's success definition,
 /// seeds and shake test): `eval.trials` trials from `eval.first_seed` (the object's centre of
 /// mass and surface points are filled in here), then the shake test if `shake` is given.
@@ -1641,28 +1763,17 @@ pub fn eval_run(
     let mut policy = actors.policy(&cfg, &setup)?;
     let mut sim = setup.sim()?;
     let eval_cfg = eval_config_for(&setup.scene, eval);
+    let shake = shake.map(|s| s.for_object(&setup.scene.object.name));
     let r = crate::eval::evaluate_object(
         &mut sim,
         &setup.scene.hand,
         &mut policy,
         &eval_cfg,
-        shake,
+        shake.as_ref(),
         progress,
     )?;
     // The approach phase alone on the same placements (cheap: no grasp, no hold).
-    let mut driver = ApproachDriver::new(
-        &setup.scene.spec.robot,
-        &setup.scene.hand,
-        &setup.grasp,
-        cfg.approach.clone(),
-        Box::new(NetActor(actors.approach.clone())),
-    )?;
-    let approach = evaluate_approach(
-        &mut sim,
-        &setup.scene.hand,
-        &mut driver,
-        eval.first_seed..eval.first_seed + eval.trials as u64,
-    )?;
+    let approach = approach_on(&cfg, &setup, &actors, &mut sim, eval)?;
     let r = crate::eval::ObjectReport {
         approach_success_rate: Some(approach.success_rate),
         ..r

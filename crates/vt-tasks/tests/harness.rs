@@ -259,3 +259,27 @@ fn a_fall_reads_fall_in_table_two() {
     assert!(t2.contains("| y (cm) | 1.234 |"), "{t2}");
     assert!(t2.contains("| z (cm) | – |"), "{t2}");
 }
+
+/// DESIGN.md §5: the water bottle's column counts the half-periods survived past the 3 s
+/// test, up to the cap; other objects stop at the duration.
+#[test]
+fn the_water_bottle_is_shaken_until_it_drops_or_the_cap() {
+    let (mut sim, hand) = world(None);
+    let mut p = policy(&hand, 0.17);
+    let base = ShakeConfig {
+        duration_s: 1.0,
+        count_cap: 10,
+        ..Default::default()
+    };
+    let mut c = cfg();
+    c.trials = 1;
+    for (name, want) in [("water_bottle", 10), ("ball", 4)] {
+        let shake = base.for_object(name);
+        assert_eq!(shake.counting, name == "water_bottle");
+        let r = evaluate_object(&mut sim, &hand, &mut p, &c, Some(&shake), |_| {}).unwrap();
+        for s in &r.shake {
+            assert!(!s.fell);
+            assert_eq!(s.half_periods_survived, want, "{name}: {s:?}");
+        }
+    }
+}
