@@ -553,10 +553,19 @@ fn mean_over_runs(runs: &[Points]) -> Points {
 /// A run's held-aside evaluation success and team return (the 7 agents' mean returns summed)
 /// against grasp-phase env steps, from its metrics.csv.
 fn run_curves(metrics: &Path) -> Result<(Points, Points)> {
-    let mut cols: Vec<String> = vec!["eval_success".into()];
+    let mut cols: Vec<String> = vec!["eval_success".into(), "team_return".into()];
     cols.extend(Part::ALL.iter().map(|p| format!("return_{}", p.name())));
     let names: Vec<&str> = cols.iter().map(String::as_str).collect();
-    let series = csv_columns(metrics, "env_steps", &names)?;
+    let mut series = csv_columns(metrics, "env_steps", &names)?;
+    // `team_return` where the run wrote it (every method since 2026-12-17; single-agent
+    // methods have no per-agent returns), else the per-agent returns summed.
+    if !series[1].1.is_empty() {
+        let team = std::mem::take(&mut series[1].1);
+        return Ok((std::mem::take(&mut series[0].1), team));
+    }
+    let series: Vec<_> = std::iter::once(series[0].clone())
+        .chain(series.into_iter().skip(2))
+        .collect();
     let mut team: BTreeMap<u64, (f64, usize)> = BTreeMap::new();
     for s in &series[1..] {
         for &(x, y) in &s.1 {

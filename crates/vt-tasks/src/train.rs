@@ -1520,7 +1520,7 @@ fn metrics_header() -> String {
     for p in crate::Part::ALL {
         h += &format!(",return_{}", p.name());
     }
-    h += ",success,knocked_away,time_limit,faults,approach_ok,eval_success,critic_loss,actor_loss";
+    h += ",success,knocked_away,time_limit,faults,approach_ok,eval_success,critic_loss,actor_loss,team_return";
     h
 }
 
@@ -1608,6 +1608,8 @@ impl Window {
         );
         let u = self.updates.max(1) as f64;
         r += &format!(",{:.4},{:.4}", self.critic_loss / u, self.actor_loss / u);
+        // The team return (the 7 agents' rewards summed) per episode: every method has it.
+        r += &format!(",{:.3}", self.team / e);
         r
     }
 }

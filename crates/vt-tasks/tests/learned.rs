@@ -459,6 +459,12 @@ fn every_method_trains_a_tiny_run_and_its_policy_evaluates() {
         assert!(r.env_steps >= 300, "{}: {r:?}", m.name());
         let (on_disk, _, actors) = load_run(&dir).unwrap();
         assert_eq!(on_disk.method, m);
+        // Every method's metrics end in the team return (the report's learning curves).
+        let metrics = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+        assert!(metrics.lines().next().unwrap().ends_with(",team_return"));
+        let last = metrics.lines().last().unwrap();
+        let team: f64 = last.rsplit(',').next().unwrap().parse().unwrap();
+        assert!(team.is_finite(), "{}: {last}", m.name());
         let tactile = match m.family() {
             Family::Multi { tactile, .. } | Family::Single { tactile, .. } => tactile,
         };
