@@ -11,7 +11,7 @@ use vt_tasks::train::{train, Method, Progress, TrainConfig};
 /// Arguments of `vt-magic train`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The method (`vt-magic`).
+    /// The method: vt-magic, vt-magic-nf, vt-magic-mlp, sapg, sappo, vt-sapg, vt-sappo.
     #[arg(long, default_value = "vt-magic")]
     pub method: String,
     /// Object name (assets/objects/<name>.toml), or a path to an object TOML, a mesh or an

@@ -381,16 +381,13 @@ impl TrainConfig {
             Family::Multi { fingers, tactile } => {
                 c.grasp.tactile = tactile;
                 let g = &mut c.grasp_training;
-                g.fingers = match (
-                    fingers,
-                    std::mem::replace(&mut g.fingers, FingerNet::Mlp { hidden: vec![] }),
-                ) {
-                    (_, FingerNet::Mlp { hidden }) => FingerNet::Mlp { hidden },
-                    (FingerKind::Fusion, FingerNet::Fusion(f) | FingerNet::MatchedMlp(f)) => {
-                        FingerNet::Fusion(f)
+                g.fingers = match (&g.fingers, fingers) {
+                    (FingerNet::Mlp { .. }, _) => g.fingers.clone(),
+                    (FingerNet::Fusion(f) | FingerNet::MatchedMlp(f), FingerKind::Fusion) => {
+                        FingerNet::Fusion(f.clone())
                     }
-                    (FingerKind::MatchedMlp, FingerNet::Fusion(f) | FingerNet::MatchedMlp(f)) => {
-                        FingerNet::MatchedMlp(f)
+                    (FingerNet::Fusion(f) | FingerNet::MatchedMlp(f), FingerKind::MatchedMlp) => {
+                        FingerNet::MatchedMlp(f.clone())
                     }
                 };
             }
@@ -1130,30 +1127,23 @@ fn train_grasp(
                 ),
             )?;
             window = Window::default();
-            crate::plot::learning_curve(
-                &run.metrics(),
-                &run.curve(),
-                &format!("{} on {}", cfg.method.name(), cfg.object),
-            )?;
+            plot_curve(run, cfg)?;
         }
         if steps >= next_ckpt {
             next_ckpt += g.checkpoint_every;
-            checkpoint(run, cfg, &learner, approach.as_ref(), best_eval < 0.0)?;
+            let actors = Actors {
+                approach: approach.clone(),
+                grasp: (0..7).map(|i| learner.actor(i).box_clone()).collect(),
+            };
+            checkpoint(run, cfg, &learner, &actors, best_eval < 0.0)?;
         }
-    }
-    checkpoint(run, cfg, &learner, approach.as_ref(), best_eval < 0.0)?;
-    // A run of no grasp steps (`--steps 0`: the approach only) has no rows to plot.
-    if run.metrics().exists() {
-        crate::plot::learning_curve(
-            &run.metrics(),
-            &run.curve(),
-            &format!("{} on {}", cfg.method.name(), cfg.object),
-        )?;
     }
     let actors = Actors {
         approach,
         grasp: (0..7).map(|i| learner.actor(i).box_clone()).collect(),
     };
+    checkpoint(run, cfg, &learner, &actors, best_eval < 0.0)?;
+    plot_curve(run, cfg)?;
     Ok((
         TrainReport {
             run: run.0.clone(),
@@ -1382,27 +1372,25 @@ fn train_grasp_single(
             );
             csv_append(&run.metrics(), &header, &row)?;
             window = Window::default();
-            crate::plot::learning_curve(
-                &run.metrics(),
-                &run.curve(),
-                &format!("{} on {}", cfg.method.name(), cfg.object),
-            )?;
+            plot_curve(run, cfg)?;
         }
         if steps >= next_ckpt {
             while next_ckpt <= steps {
                 next_ckpt += g.checkpoint_every;
             }
-            checkpoint_single(run, cfg, &agent, approach.as_ref(), best_eval < 0.0)?;
+            let actors = Actors {
+                approach: approach.clone(),
+                grasp: vec![agent.policy()],
+            };
+            checkpoint(run, cfg, agent.learner(), &actors, best_eval < 0.0)?;
         }
     }
-    checkpoint_single(run, cfg, &agent, approach.as_ref(), best_eval < 0.0)?;
-    if run.metrics().exists() {
-        crate::plot::learning_curve(
-            &run.metrics(),
-            &run.curve(),
-            &format!("{} on {}", cfg.method.name(), cfg.object),
-        )?;
-    }
+    let actors = Actors {
+        approach,
+        grasp: vec![agent.policy()],
+    };
+    checkpoint(run, cfg, agent.learner(), &actors, best_eval < 0.0)?;
+    plot_curve(run, cfg)?;
     Ok(TrainReport {
         run: run.0.clone(),
         env_steps: steps_now(&agent),
@@ -1414,25 +1402,6 @@ fn train_grasp_single(
         rollout_s,
         update_s,
     })
-}
-
-fn checkpoint_single(
-    run: &RunDir,
-    cfg: &TrainConfig,
-    agent: &SingleAgent,
-    approach: &dyn Network,
-    unselected: bool,
-) -> Result<()> {
-    agent.learner().save(&run.grasp_learner(), true)?;
-    let actors = Actors {
-        approach: approach.box_clone(),
-        grasp: vec![agent.policy()],
-    };
-    actors.save(&run.policy_last(), cfg)?;
-    if unselected {
-        actors.save(&run.policy(), cfg)?;
-    }
-    Ok(())
 }
 
 /// The best held-aside success so far (from `selected.json` on resume; −1 before any), and a
@@ -1499,20 +1468,29 @@ fn select(run: &RunDir, cfg: &TrainConfig, actors: &Actors, env_steps: u64, x: f
 fn checkpoint(
     run: &RunDir,
     cfg: &TrainConfig,
-    learner: &Maddpg,
-    approach: &dyn Network,
+    learner: &dyn Learner,
+    actors: &Actors,
     unselected: bool,
 ) -> Result<()> {
     learner.save(&run.grasp_learner(), true)?;
-    let actors = Actors {
-        approach: approach.box_clone(),
-        grasp: (0..7).map(|i| learner.actor(i).box_clone()).collect(),
-    };
     actors.save(&run.policy_last(), cfg)?;
     if unselected {
         actors.save(&run.policy(), cfg)?;
     }
     Ok(())
+}
+
+/// Redraws the run's learning curve (`curve.png`) from its metrics, if it has any rows (a run
+/// of no grasp steps, `--steps 0`, has none).
+fn plot_curve(run: &RunDir, cfg: &TrainConfig) -> Result<()> {
+    if !run.metrics().exists() {
+        return Ok(());
+    }
+    crate::plot::learning_curve(
+        &run.metrics(),
+        &run.curve(),
+        &format!("{} on {}", cfg.method.name(), cfg.object),
+    )
 }
 
 fn metrics_header() -> String {
