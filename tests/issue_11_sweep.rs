@@ -273,6 +273,14 @@ fn sweep_trains_evaluates_reports_a_failed_run_and_does_not_retrain() {
     assert!(log.contains("reference grasp of `pebble`"), "{log}");
 
     let ball = out.join("vt-magic/ball/seed0");
+    // The ball's approach is shared through the sweep's cache, which is not a method's runs.
+    let cached = out.join("approach/ball/seed0");
+    assert_eq!(
+        std::fs::read(cached.join("approach_policy.safetensors")).unwrap(),
+        std::fs::read(ball.join("approach_policy.safetensors")).unwrap()
+    );
+    let keys = vt_tasks::sweep::SweepDir(out.clone()).scan().unwrap();
+    assert!(keys.iter().all(|k| k.method == "vt-magic"), "{keys:?}");
     let train: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(ball.join("train.json")).unwrap()).unwrap();
     // (Training stops at the first round boundary at or past its budget.)

@@ -14,8 +14,8 @@ use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use vt_tasks::sweep::{
-    budget, env_steps_done, RunKey, RunState, SweepDir, EVAL_JSON, EVAL_LOG, SWEEP_JSON,
-    TRAIN_JSON, TRAIN_LOG,
+    budget, env_steps_done, RunKey, RunState, SweepDir, APPROACH_CACHE, EVAL_JSON, EVAL_LOG,
+    SWEEP_JSON, TRAIN_JSON, TRAIN_LOG,
 };
 use vt_tasks::train::{Method, TrainConfig};
 
@@ -278,6 +278,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 if let Some(s) = args.steps {
                     cmd.args(["--steps", &s.to_string()]);
                 }
+                // Every method of one object and seed shares one approach phase.
+                cmd.arg("--approach-cache")
+                    .arg(args.out.join(APPROACH_CACHE));
                 TRAIN_LOG
             }
             Phase::Eval => {

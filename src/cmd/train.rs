@@ -6,7 +6,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use vt_tasks::train::{train, Method, Progress, TrainConfig};
+use vt_tasks::train::{train_with, Method, Progress, TrainConfig};
 
 /// Arguments of `vt-magic train`.
 #[derive(clap::Args, Debug)]
@@ -37,6 +37,11 @@ pub struct Args {
     /// Continue the run in `--out` from its last checkpoint (with its own config.toml).
     #[arg(long)]
     pub resume: bool,
+    /// A folder of finished approach phases shared between runs (`<object>/seed<S>/` in it):
+    /// the run copies its approach from there when one with the same settings is there, and
+    /// puts its own there otherwise (`vt-magic sweep` passes `ROOT/approach`).
+    #[arg(long)]
+    pub approach_cache: Option<PathBuf>,
     /// Print one JSON object at the end.
     #[arg(long)]
     pub json: bool,
@@ -96,33 +101,41 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     bar.set_prefix("approach");
     let t0 = std::time::Instant::now();
     let mut first_grasp: Option<(std::time::Instant, u64)> = None;
-    let report = train(&args.out, &cfg, args.resume, &stop, &mut |p| match p {
-        Progress::Approach(it, of, s) => {
-            bar.set_length(of as u64);
-            bar.set_position(it as u64);
-            if let Some(s) = s {
-                bar.set_message(format!("held-aside success {:.0}%", s * 100.0));
+    let cache = args.approach_cache.as_deref();
+    let report = train_with(
+        &args.out,
+        &cfg,
+        args.resume,
+        cache,
+        &stop,
+        &mut |p| match p {
+            Progress::Approach(it, of, s) => {
+                bar.set_length(of as u64);
+                bar.set_position(it as u64);
+                if let Some(s) = s {
+                    bar.set_message(format!("held-aside success {:.0}%", s * 100.0));
+                }
             }
-        }
-        Progress::Grasp {
-            env_steps,
-            budget,
-            recent_return,
-            recent_success,
-        } => {
-            let (t, s0) = *first_grasp.get_or_insert((std::time::Instant::now(), env_steps));
-            bar.set_prefix("grasp");
-            bar.set_length(budget);
-            bar.set_position(env_steps);
-            let rate = (env_steps - s0) as f64 / t.elapsed().as_secs_f64().max(1e-9);
-            bar.set_message(format!(
-                "{rate:.0} steps/s, return {recent_return:.1}, stable grasps {:.0}%",
-                recent_success * 100.0
-            ));
-        }
-        // (println alone draws nothing when stderr is not a terminal, e.g. a sweep's log.)
-        Progress::Note(n) => bar.suspend(|| eprintln!("{n}")),
-    })?;
+            Progress::Grasp {
+                env_steps,
+                budget,
+                recent_return,
+                recent_success,
+            } => {
+                let (t, s0) = *first_grasp.get_or_insert((std::time::Instant::now(), env_steps));
+                bar.set_prefix("grasp");
+                bar.set_length(budget);
+                bar.set_position(env_steps);
+                let rate = (env_steps - s0) as f64 / t.elapsed().as_secs_f64().max(1e-9);
+                bar.set_message(format!(
+                    "{rate:.0} steps/s, return {recent_return:.1}, stable grasps {:.0}%",
+                    recent_success * 100.0
+                ));
+            }
+            // (println alone draws nothing when stderr is not a terminal, e.g. a sweep's log.)
+            Progress::Note(n) => bar.suspend(|| eprintln!("{n}")),
+        },
+    )?;
     bar.finish();
     let out = serde_json::json!({
         "run": report.run,

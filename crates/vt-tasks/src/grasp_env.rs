@@ -399,6 +399,15 @@ impl<S: Simulator> GraspEnv<S> {
         self.approach_ok
     }
 
+    /// The slot of the hand's lift slide ([`HandLayout::lift`]) among the arm agent's actions,
+    /// if the arm agent has it.
+    pub fn lift_slot(&self) -> Option<usize> {
+        self.hand
+            .joints(Part::Arm)
+            .iter()
+            .position(|j| *j == self.hand.lift)
+    }
+
     /// The config.
     pub fn config(&self) -> &GraspConfig {
         &self.cfg

@@ -11,7 +11,7 @@
 
 use crate::grasp_env::{GraspEnv, GraspOutcome};
 use crate::Result;
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
@@ -40,6 +40,9 @@ pub struct Exploration {
     /// action, so correlated noise random-walks the hand (σ 0.3, ρ 0.9: ~4 cm in 50 steps,
     /// against ~8 mm i.i.d.).
     pub arm_correlation: f32,
+    /// Episodes that follow a hand-written behaviour instead of the actors, early in the run
+    /// [`Prior::default`].
+    pub prior: Prior,
 }
 
 impl Default for Exploration {
@@ -50,7 +53,97 @@ impl Default for Exploration {
             decay_steps: 0,
             correlation: 0.9,
             arm_correlation: 0.0,
+            prior: Prior::default(),
         }
+    }
+}
+
+/// A hand-written behaviour that some early training episodes follow instead of the actors, so
+/// that the replay buffer holds lifts (off-policy learning from a scripted prior, as in Nair et
+/// al. 2018, "Overcoming exploration in RL with demonstrations"): every finger closes fully
+/// (a = +1: the reference grasp and the squeeze), arm and wrist hold the reference posture
+/// (a = 0), and after `close_steps` control steps the lift action is `lift`; the exploration
+/// noise is added as in every episode. It acts in the same action space as the actors and
+/// only during training: the evaluated policy is the actors alone.
+///
+/// Why: the lift is one action dimension of the arm agent and `R_l` pays only once the object
+/// rises, which needs every finger closed first. Without the prior, runs learnt to close the
+/// fingers but never to lift (measured: ball seed 2, rubber duck, water bottle, hammer: 0 %
+/// after 55–100 k steps), while the same open-loop behaviour lifts the duck 4 of 4 times, the
+/// bottle 5 of 5, the hammer 3 of 5 (`examples/open_loop_grasp.rs`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Prior {
+    /// Fraction of the episodes that follow the prior at the run's start; it falls linearly to
+    /// 0 at `until` of the budget [0.3; 0 turns the prior off].
+    pub fraction: f32,
+    /// Fraction of the env-step budget after which no episode follows the prior [0.5].
+    pub until: f32,
+    /// Control steps of closing before the lift, drawn uniformly per episode from
+    /// `[close_steps[0], close_steps[1]]` [100, 160; the open-loop probe lifts after 130].
+    pub close_steps: [usize; 2],
+    /// The lift action after the closing, drawn uniformly per episode [0.6, 0.9; 0.75 lifts
+    /// the palm 15 cm at the default 20 cm range].
+    pub lift: [f32; 2],
+    /// The exploration noise's σ in a prior episode, as a fraction of the actors' [0.25]. Why:
+    /// the open-loop prior lifts the duck 6 of 6 times without noise, 4 of 6 at σ 0.05, 3 of 6
+    /// at 0.1 and 0 of 6 at the schedule's starting 0.2 (the lift slot's σ of 0.2 is 4 cm of
+    /// lift goal per control step); the point of the prior is lifts in the replay buffer.
+    pub noise_scale: f32,
+}
+
+impl Default for Prior {
+    fn default() -> Self {
+        Prior {
+            fraction: 0.3,
+            until: 0.5,
+            close_steps: [100, 160],
+            lift: [0.6, 0.9],
+            noise_scale: 0.25,
+        }
+    }
+}
+
+/// One episode of the prior: when it lifts and how far.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PriorEpisode {
+    /// Control steps of closing before the lift.
+    pub close_steps: usize,
+    /// The lift action after it.
+    pub lift: f32,
+}
+
+impl Prior {
+    /// The fraction of episodes that follow the prior after `steps` of a `budget`-step run.
+    pub fn fraction_at(&self, steps: u64, budget: u64) -> f32 {
+        let end = self.until as f64 * budget as f64;
+        if self.fraction <= 0.0 || end <= 0.0 {
+            return 0.0;
+        }
+        let f = (1.0 - steps as f64 / end).max(0.0);
+        self.fraction * f as f32
+    }
+
+    /// Whether the episode seeded `seed`, started after `steps` of `budget`, follows the prior,
+    /// and how (deterministic in its arguments).
+    pub fn draw(&self, seed: u64, steps: u64, budget: u64) -> Option<PriorEpisode> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x7072696f72);
+        let u: f32 = rng.gen();
+        if u >= self.fraction_at(steps, budget) {
+            return None;
+        }
+        let (c0, c1) = (
+            self.close_steps[0].min(self.close_steps[1]),
+            self.close_steps[0].max(self.close_steps[1]),
+        );
+        let (l0, l1) = (
+            self.lift[0].min(self.lift[1]),
+            self.lift[0].max(self.lift[1]),
+        );
+        Some(PriorEpisode {
+            close_steps: rng.gen_range(c0..=c1),
+            lift: (l0 + (l1 - l0) * rng.gen::<f32>()).clamp(-1.0, 1.0),
+        })
     }
 }
 
@@ -87,16 +180,30 @@ pub struct EpisodeLog {
     pub seed: u64,
     /// Per-agent undiscounted return.
     pub returns: Vec<f64>,
+    /// The episode followed the [`Prior`], not the actors.
+    pub prior: bool,
+}
+
+impl EpisodeLog {
+    /// The actions agent `agent` took at control step `t` (normalised, noise included), if the
+    /// episode has that agent and step.
+    pub fn action(&self, agent: usize, t: usize) -> Option<&[f32]> {
+        let a = self.acts.get(agent)?;
+        let d = a.len() / self.len.max(1);
+        a.get(t * d..(t + 1) * d).filter(|_| t < self.len)
+    }
 }
 
 /// Plays one episode of `env` with `actors` (normalised actions, clamped to [−1, 1]) plus
-/// Gaussian noise σ = `std` from a generator seeded by `seed`.
+/// Gaussian noise σ = `std` from a generator seeded by `seed`; with `prior` the hand-written
+/// [`Prior`] acts in place of the actors (the noise is the same).
 pub fn play_episode<S: Simulator>(
     env: &mut GraspEnv<S>,
     actors: &mut [Box<dyn Network>],
     seed: u64,
     std: f32,
     explore: &Exploration,
+    prior: Option<PriorEpisode>,
     log: &mut EpisodeLog,
 ) -> Result<()> {
     let spec = env.spec().clone();
@@ -141,6 +248,8 @@ pub fn play_episode<S: Simulator>(
     log.states.clear();
     log.returns = vec![0.0; n];
     log.seed = seed;
+    log.prior = prior.is_some();
+    let lift_slot = env.lift_slot();
     env.reset(Some(seed), &mut obs)?;
     log.approach_ok = env.approach_succeeded();
     env.state(&mut state);
@@ -151,7 +260,16 @@ pub fn play_episode<S: Simulator>(
     let mut t = 0;
     loop {
         for i in 0..n {
-            actors[i].act(&obs[i], &mut acts[i])?;
+            match prior {
+                None => actors[i].act(&obs[i], &mut acts[i])?,
+                Some(p) => {
+                    // Agents 0 and 1 are the arm and the wrist, the others the fingers.
+                    acts[i].fill(if i >= 2 { 1.0 } else { 0.0 });
+                    if let (0, Some(k), true) = (i, lift_slot, t >= p.close_steps) {
+                        acts[0][k] = p.lift;
+                    }
+                }
+            }
             let (rho, kick) = ar[i];
             for (a, x) in acts[i].iter_mut().zip(noise[i].iter_mut()) {
                 let z: f32 = StandardNormal.sample(&mut rng);
@@ -227,23 +345,31 @@ impl Feeder {
 }
 
 /// Plays one round: env copy `k` plays the episode seeded `seeds[k]` with a snapshot of the
-/// learner's actors, all copies in parallel; the logs come back in copy order.
+/// learner's actors (or the [`Prior`], as [`Prior::draw`] decides at the learner's env steps of
+/// a `budget`-step run), all copies in parallel; the logs come back in copy order.
 pub fn play_round<S: Simulator>(
     envs: &mut [GraspEnv<S>],
     learner: &Maddpg,
     seeds: &[u64],
     std: f32,
     explore: &Exploration,
+    budget: u64,
     logs: &mut [EpisodeLog],
 ) -> Result<()> {
     let n = learner_agents(learner);
+    let steps = env_steps(learner);
     envs.par_iter_mut()
         .zip(logs.par_iter_mut())
         .zip(seeds.par_iter())
         .try_for_each(|((env, log), &seed)| {
             let mut actors: Vec<Box<dyn Network>> =
                 (0..n).map(|i| learner.actor(i).box_clone()).collect();
-            play_episode(env, &mut actors, seed, std, explore, log)
+            let prior = explore.prior.draw(seed, steps, budget);
+            let std = match prior {
+                Some(_) => std * explore.prior.noise_scale,
+                None => std,
+            };
+            play_episode(env, &mut actors, seed, std, explore, prior, log)
         })
 }
 

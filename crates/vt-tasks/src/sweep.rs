@@ -21,6 +21,9 @@ pub const EVAL_JSON: &str = "eval.json";
 pub const TRAIN_LOG: &str = "train.log";
 /// The evaluation child's stderr.
 pub const EVAL_LOG: &str = "eval.log";
+/// The approach phases shared by the sweep's runs, at the root
+/// ([`crate::train::ApproachCache`]).
+pub const APPROACH_CACHE: &str = "approach";
 /// What `vt-magic sweep` records about its last invocation (command, machine), at the root.
 pub const SWEEP_JSON: &str = "sweep.json";
 
@@ -55,10 +58,14 @@ impl SweepDir {
     }
 
     /// Every run directory found on disk (sorted); a missing root is an empty sweep. Entries
-    /// that do not fit the layout (files, `seedX` that is not a number) are passed over.
+    /// that do not fit the layout (files, `seedX` that is not a number) and the shared
+    /// approach phases ([`APPROACH_CACHE`]) are passed over.
     pub fn scan(&self) -> Result<Vec<RunKey>> {
         let mut out = Vec::new();
         for method in subdirs(&self.0)? {
+            if method == APPROACH_CACHE {
+                continue;
+            }
             for object in subdirs(&self.0.join(&method))? {
                 for seed in subdirs(&self.0.join(&method).join(&object))? {
                     if let Some(s) = seed.strip_prefix("seed").and_then(|s| s.parse().ok()) {

@@ -850,6 +850,22 @@ pub fn train(
     stop: &AtomicBool,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<TrainReport> {
+    train_with(dir, cfg, resume, None, stop, progress)
+}
+
+/// [`train`], sharing the approach phase through `approach_cache` ([`ApproachCache`]): a run
+/// whose approach (object, seed, scene, approach settings) is in the cache copies it instead of
+/// training it, and a run that trains one puts it there. Why: every method of one object and
+/// seed starts from the same approach policy (the paper's comparison), and training it again
+/// for each method cost 29–114 s a run.
+pub fn train_with(
+    dir: &Path,
+    cfg: &TrainConfig,
+    resume: bool,
+    approach_cache: Option<&Path>,
+    stop: &AtomicBool,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<TrainReport> {
     let cfg = &cfg.resolved();
     cfg.validate()?;
     let run = RunDir(dir.to_path_buf());
@@ -877,8 +893,22 @@ pub fn train(
     // A mesh or URDF object: its generated object file beside the run, to see and edit.
     crate::write_generated_object(&setup.scene.object, dir)?;
     // 1. Approach.
+    let cache = approach_cache.map(|c| ApproachCache::new(c, cfg));
+    let mut approach_resume = resume;
+    if let Some(c) = &cache {
+        if !(resume && run.approach_learner().exists()) && c.fetch(&run)? {
+            progress(Progress::Note(format!(
+                "the approach phase comes from {}",
+                c.dir.display()
+            )));
+            approach_resume = true;
+        }
+    }
     let (approach, approach_success, approach_steps, approach_wall) =
-        train_approach(&run, cfg, &setup, resume, progress)?;
+        train_approach(&run, cfg, &setup, approach_resume, progress)?;
+    if let Some(c) = &cache {
+        c.publish(&run)?;
+    }
     // 2. Grasp.
     let mut report = match cfg.method.family() {
         Family::Multi { .. } => train_grasp(&run, cfg, &setup, approach, resume, stop, progress)?.0,
@@ -1014,6 +1044,106 @@ fn train_approach(
     ))
 }
 
+/// A folder of finished approach phases shared by runs (`vt-magic sweep` keeps one at
+/// `ROOT/approach`): `DIR/<object>/seed<S>/` holds a run's approach files (its NPG learner,
+/// `approach.csv`, the selected actor) and `key.toml`, the settings the approach depends on
+/// ([`ApproachCache::key`]). An entry is used only when its key equals the run's, and only once
+/// its `approach.csv` says the phase is done; it is written into a temporary folder and renamed
+/// into place, so a reader never sees half of one, and when two runs race the first rename
+/// wins (they trained the same approach: it is deterministic in its key).
+pub struct ApproachCache {
+    /// The entry's folder.
+    pub dir: PathBuf,
+    key: String,
+}
+
+impl ApproachCache {
+    /// The entry of `cfg`'s object and seed in the cache at `root`.
+    pub fn new(root: &Path, cfg: &TrainConfig) -> Self {
+        let object = Path::new(&cfg.object)
+            .file_stem()
+            .map_or_else(|| cfg.object.clone(), |s| s.to_string_lossy().into_owned());
+        ApproachCache {
+            dir: root.join(object).join(format!("seed{}", cfg.seed)),
+            key: Self::key(cfg),
+        }
+    }
+
+    /// What the approach phase of `cfg` depends on, as TOML: the whole config with the method
+    /// and the grasp phase's settings at their defaults, but the number of env copies kept
+    /// (they collect the approach's trajectories too).
+    pub fn key(cfg: &TrainConfig) -> String {
+        TrainConfig {
+            method: Method::VtMagic,
+            grasp: GraspConfig::default(),
+            grasp_training: GraspTraining {
+                envs: cfg.grasp_training.envs,
+                ..GraspTraining::default()
+            },
+            ..cfg.clone()
+        }
+        .to_toml()
+    }
+
+    const FILES: [&'static str; 3] = [
+        "approach.safetensors",
+        "approach.csv",
+        "approach_policy.safetensors",
+    ];
+
+    /// Copies a matching, finished entry into `run`; false when there is none.
+    fn fetch(&self, run: &RunDir) -> Result<bool> {
+        let key = std::fs::read_to_string(self.dir.join("key.toml")).unwrap_or_default();
+        if key != self.key {
+            return Ok(false);
+        }
+        for f in Self::FILES {
+            let from = self.dir.join(f);
+            let bytes = std::fs::read(&from).map_err(|e| TaskError::Io {
+                path: from.clone(),
+                source: e,
+            })?;
+            write_atomic(&run.0.join(f), &bytes)?;
+        }
+        Ok(true)
+    }
+
+    /// Puts `run`'s finished approach into the cache unless an entry is there already.
+    fn publish(&self, run: &RunDir) -> Result<()> {
+        if self.dir.exists() {
+            return Ok(());
+        }
+        let done = std::fs::read_to_string(run.approach_csv())
+            .is_ok_and(|t| t.lines().last().is_some_and(|l| l.ends_with(",done")));
+        if !done {
+            return Ok(());
+        }
+        let parent = self.dir.parent().unwrap_or(Path::new("."));
+        let tmp = parent.join(format!(
+            ".{}.tmp{}",
+            self.dir
+                .file_name()
+                .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
+            std::process::id()
+        ));
+        let io = |path: &Path, e: std::io::Error| TaskError::Io {
+            path: path.to_path_buf(),
+            source: e,
+        };
+        std::fs::create_dir_all(&tmp).map_err(|e| io(&tmp, e))?;
+        for f in Self::FILES {
+            let bytes = std::fs::read(run.0.join(f)).map_err(|e| io(&run.0.join(f), e))?;
+            write_atomic(&tmp.join(f), &bytes)?;
+        }
+        write_atomic(&tmp.join("key.toml"), self.key.as_bytes())?;
+        if std::fs::rename(&tmp, &self.dir).is_err() {
+            // Another run published first (the same approach), or the folder is not writable.
+            let _ = std::fs::remove_dir_all(&tmp);
+        }
+        Ok(())
+    }
+}
+
 impl RunDir {
     /// The selected approach actor.
     pub fn policy_approach(&self) -> PathBuf {
@@ -1084,7 +1214,15 @@ fn train_grasp(
             .collect();
         let std = g.exploration.std(learner.env_steps(), g.env_steps);
         let t = std::time::Instant::now();
-        play_round(&mut envs, &learner, &seeds, std, &g.exploration, &mut logs)?;
+        play_round(
+            &mut envs,
+            &learner,
+            &seeds,
+            std,
+            &g.exploration,
+            g.env_steps,
+            &mut logs,
+        )?;
         rollout_s += t.elapsed().as_secs_f64();
         let t = std::time::Instant::now();
         for l in &logs {
@@ -1498,7 +1636,7 @@ fn metrics_header() -> String {
     for p in crate::Part::ALL {
         h += &format!(",return_{}", p.name());
     }
-    h += ",success,knocked_away,time_limit,faults,approach_ok,eval_success,critic_loss,actor_loss,team_return";
+    h += ",success,knocked_away,time_limit,faults,approach_ok,eval_success,critic_loss,actor_loss,team_return,prior_episodes,prior_success";
     h
 }
 
@@ -1520,10 +1658,20 @@ struct Window {
     critic_loss: f64,
     actor_loss: f64,
     updates: usize,
+    /// Episodes that followed the exploration prior (not in the other columns), and how many
+    /// of them were stable grasps.
+    prior: usize,
+    prior_success: usize,
 }
 
 impl Window {
+    /// An episode of the actors; one of the prior is only counted (it says nothing of them).
     fn add(&mut self, l: &EpisodeLog) {
+        if l.prior {
+            self.prior += 1;
+            self.prior_success += matches!(l.outcome, Some(GraspOutcome::Success)) as usize;
+            return;
+        }
         self.episodes += 1;
         for (r, x) in self.returns.iter_mut().zip(&l.returns) {
             *r += x;
@@ -1588,6 +1736,7 @@ impl Window {
         r += &format!(",{:.4},{:.4}", self.critic_loss / u, self.actor_loss / u);
         // The team return (the 7 agents' rewards summed) per episode: every method has it.
         r += &format!(",{:.3}", self.team / e);
+        r += &format!(",{},{}", self.prior, self.prior_success);
         r
     }
 }

@@ -100,6 +100,112 @@ fn grasp_env_passes_check_parallel_env() {
     assert!(r.episodes >= 2, "{r:?}");
 }
 
+/// The exploration prior: drawn for the fraction of episodes its schedule says (none after
+/// `until`, the same draw for the same seed), and a prior episode closes every finger fully,
+/// holds arm and wrist at the reference and lifts only after its closing steps.
+#[test]
+fn prior_episodes_close_every_finger_and_lift_after_the_closing() {
+    use vt_tasks::learn::{play_episode, EpisodeLog, Exploration, Prior, PriorEpisode};
+    let prior = Prior::default();
+    let drawn = (0..2000u64)
+        .filter(|&s| prior.draw(s, 0, 100_000).is_some())
+        .count();
+    assert!(
+        (500..700).contains(&drawn),
+        "{drawn} of 2000 at fraction 0.3"
+    );
+    assert!((0..200u64).all(|s| prior.draw(s, 50_000, 100_000).is_none()));
+    assert_eq!(prior.draw(7, 0, 10), prior.draw(7, 0, 10));
+    let p = Prior {
+        fraction: 1.0,
+        ..Prior::default()
+    };
+    for s in 0..50 {
+        let e = p.draw(s, 0, 10).unwrap();
+        assert!((100..=160).contains(&e.close_steps) && (0.6..=0.9).contains(&e.lift));
+    }
+    let (scene, grasp, eval) = ball();
+    let cfg = GraspConfig {
+        max_steps: 25,
+        ..Default::default()
+    };
+    let acfg = ApproachConfig {
+        max_steps: 5,
+        ..Default::default()
+    };
+    let sim = RapierSim::new(scene.spec.clone()).unwrap();
+    let mut env = GraspEnv::new(
+        sim,
+        &scene.hand,
+        &grasp,
+        eval.probe(),
+        acfg,
+        Box::new(Constant(0.0)),
+        cfg,
+    )
+    .unwrap();
+    let spec = env.spec().clone();
+    let lift = env.lift_slot().expect("the arm agent has the lift");
+    // Randomly initialised actors: the prior must replace them.
+    let mut actors: Vec<Box<dyn vt_nets::Network>> = spec
+        .agents
+        .iter()
+        .map(|a| {
+            let net = vt_nets::ActorConfig {
+                obs_dim: a.obs_dim,
+                act_dim: a.action_space.dim(),
+                hidden: vec![8],
+                ..Default::default()
+            }
+            .build::<f32>(5)
+            .unwrap();
+            Box::new(net) as Box<dyn vt_nets::Network>
+        })
+        .collect();
+    let mut log = EpisodeLog::default();
+    let e = PriorEpisode {
+        close_steps: 10,
+        lift: 0.7,
+    };
+    play_episode(
+        &mut env,
+        &mut actors,
+        3,
+        0.0,
+        &Exploration::default(),
+        Some(e),
+        &mut log,
+    )
+    .unwrap();
+    assert!(log.prior && log.len == 25, "{}", log.len);
+    for t in 0..log.len {
+        for f in 2..7 {
+            assert!(
+                log.action(f, t).unwrap().iter().all(|&a| a == 1.0),
+                "finger {f} at {t}"
+            );
+        }
+        assert!(log.action(1, t).unwrap().iter().all(|&a| a == 0.0));
+        let arm = log.action(0, t).unwrap();
+        let want = if t >= 10 { 0.7 } else { 0.0 };
+        assert_eq!(arm[lift], want, "lift at {t}");
+        assert!(arm.iter().enumerate().all(|(k, &a)| k == lift || a == 0.0));
+    }
+    // Without the prior the actors act.
+    play_episode(
+        &mut env,
+        &mut actors,
+        3,
+        0.0,
+        &Exploration::default(),
+        None,
+        &mut log,
+    )
+    .unwrap();
+    assert!(!log.prior);
+    assert!(log.action(2, 0).unwrap().iter().all(|&a| a.abs() < 1.0));
+}
+
 #[test]
 fn rewards_match_hand_computed_values() {
     let a = ApproachConfig::default();
@@ -435,6 +541,67 @@ fn the_ik_lift_moves_the_whole_arm_to_the_lifted_posture() {
     assert_eq!((hinge, wrist), (0.0, 0.0), "the slide alone lifts");
 }
 
+/// Issue 11: runs of one object and seed share one approach phase through the cache, whatever
+/// their method; a run whose approach settings or seed differ trains its own.
+#[test]
+fn runs_share_the_approach_phase_through_the_cache() {
+    use vt_tasks::train::{train_with, Method};
+    let tmp = tempfile::tempdir().unwrap();
+    let cache = tmp.path().join("approach");
+    let never = AtomicBool::new(false);
+    let run = |name: &str, cfg: &TrainConfig| {
+        let mut notes = Vec::new();
+        let dir = tmp.path().join(name);
+        let r = train_with(&dir, cfg, false, Some(&cache), &never, &mut |p| {
+            if let Progress::Note(n) = p {
+                notes.push(n);
+            }
+        })
+        .unwrap();
+        let copied = notes
+            .iter()
+            .any(|n| n.contains("approach phase comes from"));
+        (dir, r, copied)
+    };
+    let mut a = tiny();
+    a.grasp_training.env_steps = 100;
+    let (da, ra, copied) = run("a", &a);
+    assert!(!copied, "an empty cache has nothing to give");
+    let entry = cache.join("ball/seed0");
+    assert!(entry.join("key.toml").exists());
+    let mut b = a.clone();
+    b.method = Method::VtMagicMlp;
+    b.grasp.max_steps = 40;
+    let (db, rb, copied) = run("b", &b);
+    assert!(copied, "same object, seed and approach settings");
+    for f in [
+        "approach_policy.safetensors",
+        "approach.csv",
+        "approach.safetensors",
+    ] {
+        assert_eq!(read(&da.join(f)), read(&db.join(f)), "{f}");
+    }
+    assert_eq!(ra.approach_env_steps, rb.approach_env_steps);
+    let mut c = a.clone();
+    c.seed = 1;
+    let (_, _, copied) = run("c", &c);
+    assert!(!copied, "another seed trains its own approach");
+    assert!(cache.join("ball/seed1/key.toml").exists());
+    let mut d = a.clone();
+    d.approach.max_steps = 30;
+    let (dd, _, copied) = run("d", &d);
+    assert!(!copied, "other approach settings train their own approach");
+    assert_ne!(
+        read(&dd.join("approach.csv")),
+        read(&da.join("approach.csv"))
+    );
+    // The entry stays the first run's.
+    assert_eq!(
+        read(&entry.join("approach_policy.safetensors")),
+        read(&da.join("approach_policy.safetensors"))
+    );
+}
+
 /// Issue 11: every method of the registry trains a tiny run end to end and its policy is
 /// judged by the harness; the config the run writes says what the method decided (tactile
 /// inputs, finger actors), and a single-agent method's policy file holds one grasp actor.
@@ -461,9 +628,13 @@ fn every_method_trains_a_tiny_run_and_its_policy_evaluates() {
         assert_eq!(on_disk.method, m);
         // Every method's metrics end in the team return (the report's learning curves).
         let metrics = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
-        assert!(metrics.lines().next().unwrap().ends_with(",team_return"));
+        assert!(metrics
+            .lines()
+            .next()
+            .unwrap()
+            .ends_with(",team_return,prior_episodes,prior_success"));
         let last = metrics.lines().last().unwrap();
-        let team: f64 = last.rsplit(',').next().unwrap().parse().unwrap();
+        let team: f64 = last.rsplit(',').nth(2).unwrap().parse().unwrap();
         assert!(team.is_finite(), "{}: {last}", m.name());
         let tactile = match m.family() {
             Family::Multi { tactile, .. } | Family::Single { tactile, .. } => tactile,
