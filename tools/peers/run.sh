@@ -4,17 +4,30 @@
 # the same machine in the same run. Creates a throw-away virtual environment, installs the peers
 # from PyPI, prints one JSON object with the medians and the ratios. Not part of `cargo test`.
 #
+# With --train (issue 12 item 4): training throughput instead, `vt-magic bench-train --method
+# sappo` against Stable-Baselines3's PPO on AdroitHandRelocate-v1 (tools/peers/sb3_ppo.py), both
+# with --threads threads, interleaved; installs stable-baselines3 (and torch) into the venv.
+#
 #   tools/peers/run.sh [--seconds 5] [--reps 3]
+#   tools/peers/run.sh --train [--seconds 30] [--reps 3] [--threads 2]
+# PEERS_VENV=DIR reuses a venv made before.
 set -euo pipefail
-SECONDS_PER=5
+SECONDS_PER=""
 REPS=3
+TRAIN=0
+THREADS=2
 while [ $# -gt 0 ]; do
   case "$1" in
     --seconds) SECONDS_PER="$2"; shift 2 ;;
     --reps) REPS="$2"; shift 2 ;;
+    --train) TRAIN=1; shift ;;
+    --threads) THREADS="$2"; shift 2 ;;
     *) echo "unknown argument $1" >&2; exit 2 ;;
   esac
 done
+if [ -z "$SECONDS_PER" ]; then
+  if [ "$TRAIN" = 1 ]; then SECONDS_PER=30; else SECONDS_PER=5; fi
+fi
 ROOT="$(cd "$(dirname "$0")/../.." && pwd)"
 VENV="${PEERS_VENV:-$(mktemp -d)/venv}"
 if [ ! -x "$VENV/bin/python" ]; then
@@ -24,6 +37,28 @@ fi
 PY="$VENV/bin/python"
 cargo build --release -q --bin vt-magic --manifest-path "$ROOT/Cargo.toml" >&2
 VTM="$ROOT/target/release/vt-magic"
+if [ "$TRAIN" = 1 ]; then
+  "$PY" -c 'import stable_baselines3' 2>/dev/null || "$VENV/bin/pip" install -q stable-baselines3 >&2
+  O=(); T=()
+  for _ in $(seq "$REPS"); do
+    O+=("$("$VTM" bench-train --method sappo --seconds "$SECONDS_PER" --threads "$THREADS" --json 2>/dev/null \
+      | "$PY" -c 'import json,sys; print(json.load(sys.stdin)["env_steps_per_s"])')")
+    T+=("$("$PY" "$ROOT/tools/peers/sb3_ppo.py" --seconds "$SECONDS_PER" --threads "$THREADS" \
+      | "$PY" -c 'import json,sys; print(json.load(sys.stdin)["env_steps_per_s"])')")
+  done
+  "$PY" - "${O[*]}" "${T[*]}" "$SECONDS_PER" "$THREADS" <<'PYEOF'
+import json, statistics, sys, platform, os
+o, t = ([float(x) for x in a.split()] for a in sys.argv[1:3])
+m = statistics.median
+print(json.dumps({
+    "what": "training env steps/s, updates included: vt-magic bench-train --method sappo (grasp env, ball) vs SB3 PPO (AdroitHandRelocate-v1, MuJoCo)",
+    "seconds_per_run": float(sys.argv[3]), "threads": int(sys.argv[4]),
+    "machine": platform.processor() or platform.machine(), "cores": os.cpu_count(),
+    "ours": o, "sb3": t, "ours_median": m(o), "sb3_median": m(t), "ratio": m(o) / m(t),
+}))
+PYEOF
+  exit 0
+fi
 ours() { "$VTM" bench-sim --seconds "$SECONDS_PER" --threads "$1" --json 2>/dev/null \
   | "$PY" -c 'import json,sys; print(json.load(sys.stdin)["physics_steps_per_s"])'; }
 theirs1() { "$PY" "$ROOT/tools/peers/mujoco_step.py" --seconds "$SECONDS_PER" \
