@@ -893,7 +893,7 @@ pub fn train_with(
     // A mesh or URDF object: its generated object file beside the run, to see and edit.
     crate::write_generated_object(&setup.scene.object, dir)?;
     // 1. Approach.
-    let cache = approach_cache.map(|c| ApproachCache::new(c, cfg));
+    let cache = approach_cache.map(|c| ApproachCache::new(c, cfg, &setup));
     let mut approach_resume = resume;
     if let Some(c) = &cache {
         if !(resume && run.approach_learner().exists()) && c.fetch(&run)? {
@@ -1058,22 +1058,24 @@ pub struct ApproachCache {
 }
 
 impl ApproachCache {
-    /// The entry of `cfg`'s object and seed in the cache at `root`.
-    pub fn new(root: &Path, cfg: &TrainConfig) -> Self {
+    /// The entry of `cfg`'s object and seed in the cache at `root` (`setup`: the run's loaded
+    /// object and reference grasp).
+    pub fn new(root: &Path, cfg: &TrainConfig, setup: &Setup) -> Self {
         let object = Path::new(&cfg.object)
             .file_stem()
             .map_or_else(|| cfg.object.clone(), |s| s.to_string_lossy().into_owned());
         ApproachCache {
             dir: root.join(object).join(format!("seed{}", cfg.seed)),
-            key: Self::key(cfg),
+            key: Self::key(cfg, setup),
         }
     }
 
-    /// What the approach phase of `cfg` depends on, as TOML: the whole config with the method
-    /// and the grasp phase's settings at their defaults, but the number of env copies kept
-    /// (they collect the approach's trajectories too).
-    pub fn key(cfg: &TrainConfig) -> String {
-        TrainConfig {
+    /// What the approach phase of `cfg` depends on, as text: the whole config (TOML) with the
+    /// method and the grasp phase's settings at their defaults, but the number of env copies
+    /// kept (they collect the approach's trajectories too); then the object and the reference
+    /// grasp as loaded, so that an edited object or grasp file makes another key.
+    pub fn key(cfg: &TrainConfig, setup: &Setup) -> String {
+        let config = TrainConfig {
             method: Method::VtMagic,
             grasp: GraspConfig::default(),
             grasp_training: GraspTraining {
@@ -1082,7 +1084,11 @@ impl ApproachCache {
             },
             ..cfg.clone()
         }
-        .to_toml()
+        .to_toml();
+        format!(
+            "{config}\n# object: {:?}\n# reference grasp: {:?}\n",
+            setup.scene.object, setup.grasp
+        )
     }
 
     const FILES: [&'static str; 3] = [
