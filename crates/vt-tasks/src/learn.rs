@@ -8,6 +8,10 @@
 //! number of threads, and a checkpoint at a round boundary holds the whole state of the run
 //! (no half-played episode), so a resumed run continues bit for bit. The price is a policy up
 //! to one round stale while it acts (≤ copies × the step limit env steps).
+//!
+//! Early in a run some episodes follow the hand-written [`Prior`] (close, then lift) instead of
+//! the actors, so that the replay buffer holds lifts ([`Prior::draw`] decides which, from the
+//! episode's seed and the learner's env steps).
 
 use crate::grasp_env::{GraspEnv, GraspOutcome};
 use crate::Result;
