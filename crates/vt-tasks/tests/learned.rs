@@ -30,6 +30,30 @@ impl Actor for Constant {
     }
 }
 
+/// The ball's grasp env with a `max_steps` limit, its approach a 5-step hold-still.
+fn ball_grasp_env(max_steps: usize) -> GraspEnv<RapierSim> {
+    let (scene, grasp, eval) = ball();
+    let cfg = GraspConfig {
+        max_steps,
+        ..Default::default()
+    };
+    let acfg = ApproachConfig {
+        max_steps: 5,
+        ..Default::default()
+    };
+    let sim = RapierSim::new(scene.spec.clone()).unwrap();
+    GraspEnv::new(
+        sim,
+        &scene.hand,
+        &grasp,
+        eval.probe(),
+        acfg,
+        Box::new(Constant(0.0)),
+        cfg,
+    )
+    .unwrap()
+}
+
 /// A tiny but complete run: 2 NPG iterations of 4 trajectories, ~600 grasp-phase steps.
 fn tiny() -> TrainConfig {
     let mut c = TrainConfig::default();
@@ -72,26 +96,7 @@ fn approach_env_passes_check_env() {
 
 #[test]
 fn grasp_env_passes_check_parallel_env() {
-    let (scene, grasp, eval) = ball();
-    let cfg = GraspConfig {
-        max_steps: 20,
-        ..Default::default()
-    };
-    let acfg = ApproachConfig {
-        max_steps: 5,
-        ..Default::default()
-    };
-    let sim = RapierSim::new(scene.spec.clone()).unwrap();
-    let mut env = GraspEnv::new(
-        sim,
-        &scene.hand,
-        &grasp,
-        eval.probe(),
-        acfg,
-        Box::new(Constant(0.0)),
-        cfg,
-    )
-    .unwrap();
+    let mut env = ball_grasp_env(20);
     let spec = env.spec().clone();
     assert_eq!(spec.agents.len(), 7);
     let dims: Vec<usize> = spec.agents.iter().map(|a| a.action_space.dim()).collect();
@@ -124,26 +129,7 @@ fn prior_episodes_close_every_finger_and_lift_after_the_closing() {
         let e = p.draw(s, 0, 10).unwrap();
         assert!((100..=160).contains(&e.close_steps) && (0.6..=0.9).contains(&e.lift));
     }
-    let (scene, grasp, eval) = ball();
-    let cfg = GraspConfig {
-        max_steps: 25,
-        ..Default::default()
-    };
-    let acfg = ApproachConfig {
-        max_steps: 5,
-        ..Default::default()
-    };
-    let sim = RapierSim::new(scene.spec.clone()).unwrap();
-    let mut env = GraspEnv::new(
-        sim,
-        &scene.hand,
-        &grasp,
-        eval.probe(),
-        acfg,
-        Box::new(Constant(0.0)),
-        cfg,
-    )
-    .unwrap();
+    let mut env = ball_grasp_env(25);
     let spec = env.spec().clone();
     let lift = env.lift_slot().expect("the arm agent has the lift");
     // Randomly initialised actors: the prior must replace them.
