@@ -120,6 +120,17 @@ fn report_tables_give_mean_spread_and_seeds_and_dashes_for_missing_runs() {
             eval,
         );
     }
+    // One VT-MAGIC run trained with the exploration prior (metrics of today's layout).
+    let csv = std::fs::read_to_string(sweep.join("vt-magic/ball/seed0/metrics.csv")).unwrap();
+    let mut lines = csv.lines();
+    let mut with_prior = format!(
+        "{},team_return,prior_episodes,prior_success\n",
+        lines.next().unwrap()
+    );
+    for (l, p) in lines.zip([2, 1]) {
+        with_prior += &format!("{l},1.0,{p},0\n");
+    }
+    write(&sweep.join("vt-magic/ball/seed0/metrics.csv"), &with_prior);
 
     let docs = tmp.path().join("docs");
     let out = vt_magic(&[
@@ -209,6 +220,14 @@ fn report_tables_give_mean_spread_and_seeds_and_dashes_for_missing_runs() {
     );
     assert!(index.contains("[fig4.png](fig4.png)") && index.contains("curves/ball.png"));
     assert!(index.contains("cores"), "{index}");
+    // Which runs learnt from the prior, and that the comparison is then not like for like.
+    assert!(
+        index.contains(
+            "used by vt-magic (1 of 4 runs, 3 episodes); not by vt-magic-nf — \
+             **not a like-for-like comparison**"
+        ),
+        "{index}"
+    );
 }
 
 #[test]
@@ -274,7 +293,19 @@ fn sweep_trains_evaluates_reports_a_failed_run_and_does_not_retrain() {
 
     let ball = out.join("vt-magic/ball/seed0");
     // The ball's approach is shared through the sweep's cache, which is not a method's runs.
-    let cached = out.join("approach/ball/seed0");
+    // (One entry per object, seed and settings: `seed0-<hash of its key>`.)
+    let cached: Vec<_> = std::fs::read_dir(out.join("approach/ball"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            p.file_name()
+                .unwrap()
+                .to_string_lossy()
+                .starts_with("seed0-")
+        })
+        .collect();
+    assert_eq!(cached.len(), 1, "{cached:?}");
+    let cached = &cached[0];
     assert_eq!(
         std::fs::read(cached.join("approach_policy.safetensors")).unwrap(),
         std::fs::read(ball.join("approach_policy.safetensors")).unwrap()

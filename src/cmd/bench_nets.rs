@@ -319,6 +319,7 @@ fn maddpg_round_ms(
                 next_state: &state,
                 terminated: false,
                 episode_end: k % 50 == 49,
+                demo: false,
             };
             let t0 = Instant::now();
             let up = l.observe(&tr)?;

@@ -37,9 +37,10 @@ pub struct Args {
     /// Continue the run in `--out` from its last checkpoint (with its own config.toml).
     #[arg(long)]
     pub resume: bool,
-    /// A folder of finished approach phases shared between runs (`<object>/seed<S>/` in it):
-    /// the run copies its approach from there when one with the same settings is there, and
-    /// puts its own there otherwise (`vt-magic sweep` passes `ROOT/approach`).
+    /// A folder of finished approach phases shared between runs
+    /// (`<object>/seed<S>-<hash of the settings>/` in it): the run copies its approach from
+    /// there when one with the same settings is there, and puts its own there otherwise
+    /// (`vt-magic sweep` passes `ROOT/approach`).
     #[arg(long)]
     pub approach_cache: Option<PathBuf>,
     /// Print one JSON object at the end.

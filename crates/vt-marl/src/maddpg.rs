@@ -88,6 +88,21 @@ pub struct MaddpgConfig {
     /// fixed `actor_reg` is negligible where returns are large (grasp returns of ±100 swamped
     /// 1e-2); normalised, the regulariser weighs the same at any reward scale.
     pub normalise_q: bool,
+    /// Weight of a behaviour-cloning term on demonstration transitions (those observed with
+    /// [`Transition::demo`]), 0 = off (default: 0). With a Q filter, as in Nair et al. 2018
+    /// ("Overcoming exploration in RL with demonstrations"): on the minibatch rows that are
+    /// demonstrations and where the critic values the demonstrated action above the actor's,
+    /// Q(s, a_demo) > Q(s, μ(s)), the actor loss −mean Q(s, μ(s)) gains
+    /// `demo_bc · |Q|‾ · ½‖μ(s) − a_demo‖²` per row (summed over the filtered rows, divided by
+    /// the batch size), |Q|‾ the minibatch's mean |Q(s, μ(s))|, so that the weight means the
+    /// same at any reward scale (as TD3+BC's λ = α / |Q|‾; demo_bc ≈ 1/α). Why: actors that
+    /// learnt a behaviour from demonstrations in their replay drift away from it once the
+    /// critic's gradient points elsewhere (measured on the grasp phase: held-aside success 0.85
+    /// at 20 k steps, 0 after the demonstrations stopped), and where the critic is flat (a
+    /// sparse reward such as the lift's) its gradient alone cannot lead back; the filter keeps
+    /// the pull only where the critic agrees the demonstration is better. On, the replay stores
+    /// one more field (the demonstration flag).
+    pub demo_bc: f32,
     /// Exploration noise (default: Gaussian σ = 0.1, no decay).
     pub noise: NoiseConfig,
     /// Centralised (MADDPG) or local (independent DDPG) critics (default: Centralised).
@@ -125,6 +140,7 @@ impl Default for MaddpgConfig {
             max_grad_norm: 0.5,
             actor_reg: 0.0,
             normalise_q: false,
+            demo_bc: 0.0,
             noise: NoiseConfig::default(),
             critic: CriticInput::Centralised,
             twin_critics: false,
@@ -205,6 +221,14 @@ impl MaddpgConfig {
         if !(self.actor_reg >= 0.0) {
             return Err(bad_config(c, "actor_reg", self.actor_reg, "must be >= 0"));
         }
+        if !(self.demo_bc >= 0.0 && self.demo_bc.is_finite()) {
+            return Err(bad_config(
+                c,
+                "demo_bc",
+                self.demo_bc,
+                "must be finite and >= 0",
+            ));
+        }
         if !(self.max_grad_norm >= 0.0) {
             return Err(bad_config(
                 c,
@@ -245,6 +269,9 @@ pub struct Transition<'a> {
     pub terminated: bool,
     /// The episode ended for any reason (resets noise; counts episodes).
     pub episode_end: bool,
+    /// The actions came from a demonstrator, not from the actors (the behaviour-cloning term
+    /// of [`MaddpgConfig::demo_bc`] uses these transitions; ignored when it is 0).
+    pub demo: bool,
 }
 
 struct AgentNets {
@@ -278,6 +305,8 @@ struct AgentScratch {
     g: Vec<f32>,
     g_in: Vec<f32>,
     g_mu: Vec<f32>,
+    /// Q(s, a_replay) for the behaviour-cloning filter.
+    q_demo: Vec<f32>,
 }
 
 /// The minibatch of one update, shared (read-only) by every agent's update.
@@ -291,6 +320,8 @@ struct Scratch {
     state: Vec<f32>,
     next_state: Vec<f32>,
     term: Vec<f32>,
+    /// The minibatch's demonstration flags (1 = demonstration; only with `demo_bc`).
+    demo: Vec<f32>,
     unit: Vec<f32>,
 }
 
@@ -428,6 +459,9 @@ impl Maddpg {
             widths.extend([a.obs_dim, a.action_space.dim(), 1, a.obs_dim]);
         }
         widths.extend([spec.state_dim, spec.state_dim, 1]);
+        if cfg.demo_bc > 0.0 {
+            widths.push(1);
+        }
         let replay = ReplayBuffer::new(cfg.buffer_capacity, &widths, cfg.seed ^ 0x7265706c6179)?;
         Ok(Self {
             rng: ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x6578706c6f7265),
@@ -519,6 +553,10 @@ impl Maddpg {
         self.replay.write(4 * n + 1, t.next_state)?;
         self.replay
             .write(4 * n + 2, &[if t.terminated { 1.0 } else { 0.0 }])?;
+        if self.cfg.demo_bc > 0.0 {
+            self.replay
+                .write(4 * n + 3, &[if t.demo { 1.0 } else { 0.0 }])?;
+        }
         self.replay.commit();
         self.env_steps += 1;
         if t.episode_end {
@@ -573,6 +611,10 @@ impl Maddpg {
         self.replay.gather(nf, &idx, &mut self.s.state)?;
         self.replay.gather(nf + 1, &idx, &mut self.s.next_state)?;
         self.replay.gather(nf + 2, &idx, &mut self.s.term)?;
+        if self.cfg.demo_bc > 0.0 {
+            self.s.demo.resize(b, 0.0);
+            self.replay.gather(nf + 3, &idx, &mut self.s.demo)?;
+        }
         self.s.idx = idx;
         // Target actions (with TD3 smoothing), sequentially: the smoothing noise comes from the
         // learner's one generator in agent order.
@@ -784,6 +826,11 @@ impl UpdateCtx<'_> {
             for v in w.mu.iter_mut() {
                 *v = v.clamp(-1.0, 1.0);
             }
+            if cfg.demo_bc > 0.0 {
+                // Q(s, a_replay) by the critic as just updated (w.x: the replay's actions).
+                w.q_demo.resize(b, 0.0);
+                ag.critics[0].forward_into(&w.x, b, &mut w.q_demo)?;
+            }
             let mut x_mu = std::mem::take(&mut w.x);
             self.critic_input(i, false, Some(&w.mu), &mut x_mu);
             let d = x_mu.len() / b;
@@ -813,6 +860,24 @@ impl UpdateCtx<'_> {
             for r in 0..b {
                 w.g_mu[r * ad..(r + 1) * ad]
                     .copy_from_slice(&w.g_in[r * d + col..r * d + col + ad]);
+            }
+            if cfg.demo_bc > 0.0 {
+                // Q filter: Q(s, a_demo) > Q(s, μ(s)) (w.q_demo, w.q).
+                // (With `normalise_q` the Q term is already divided by |Q|‾.)
+                let q_scale = if cfg.normalise_q {
+                    1.0
+                } else {
+                    w.q.iter().map(|q| q.abs()).sum::<f32>() / b as f32
+                };
+                let k = cfg.demo_bc * q_scale / b as f32;
+                let a_demo = &self.s.act[i];
+                for r in 0..b {
+                    if self.s.demo[r] > 0.5 && w.q_demo[r] > w.q[r] {
+                        for c in r * ad..(r + 1) * ad {
+                            w.g_mu[c] += k * (w.mu[c] - a_demo[c]);
+                        }
+                    }
+                }
             }
             if cfg.actor_reg > 0.0 {
                 // d/da of c·mean(z²) with z = atanh(a): 2cz / ((1 − a²)·b·ad); the tanh head's

@@ -137,6 +137,7 @@ pub fn train_off_policy<E: ParallelEnv + ?Sized, V: ParallelEnv + ?Sized>(
                 next_state: &next_state,
                 terminated: s.terminated,
                 episode_end: s.done(),
+                demo: false,
             })?;
             if stats.is_some() {
                 last_stats = stats;
@@ -304,6 +305,7 @@ pub fn train_off_policy_vec<E: ParallelEnv, V: ParallelEnv + ?Sized>(
                 next_state: &s.next_state,
                 terminated: st.terminated,
                 episode_end: st.done(),
+                demo: false,
             })?;
             if stats.is_some() {
                 last_stats = stats;

@@ -736,3 +736,78 @@ fn parallel_agent_updates_match_sequential_bit_for_bit() -> anyhow::Result<()> {
     }
     Ok(())
 }
+
+/// `demo_bc`: a one-step task whose critic is fixed (learning rate 1e-12) and flat where the actor
+/// starts, Q(s, a) = 1 + 5·relu(a − 0.6), with every other transition a demonstration of
+/// a = 0.9. Without the term the actor gets no gradient and stays near its start (−0.04); with
+/// it the demonstrations pull it into the rising part, and the Q filter lets the critic take
+/// it past the demonstration to 0.99 (without the filter it stays at 0.94).
+#[test]
+fn demonstrations_pull_the_actor_out_of_a_flat_critic_and_the_q_filter_lets_it_pass_them(
+) -> anyhow::Result<()> {
+    use vt_marl::{AgentSpec, BoxSpace, ParallelEnvSpec, Transition};
+    let spec = ParallelEnvSpec {
+        name: "demo-bandit".into(),
+        agents: vec![AgentSpec {
+            name: "a".into(),
+            obs_dim: 1,
+            action_space: BoxSpace::symmetric(1, 1.0),
+        }],
+        state_dim: 1,
+        max_episode_steps: Some(1),
+    };
+    let final_action = |demo_bc: f32| -> anyhow::Result<f32> {
+        let cfg = MaddpgConfig {
+            critic_lr: 1e-12, // (Adam needs lr > 0: a step of 1e-12 keeps Q fixed)
+            actor_lr: 1e-3,
+            random_warmup: false,
+            learning_starts: 64,
+            demo_bc,
+            ..small_ddpg(3)
+        };
+        let actor = mlp(1, &[16], 1, Activation::Relu, Activation::Tanh, 5);
+        let mut critic = mlp(2, &[1], 1, Activation::Relu, Activation::Identity, 6);
+        // [state, action] → relu(a − 0.6) → 5·h + 1.
+        critic
+            .params_mut()
+            .as_mut_slice()
+            .copy_from_slice(&[0.0, 1.0, -0.6, 5.0, 1.0]);
+        let mut l = Maddpg::with_networks(
+            cfg,
+            &spec,
+            vec![Box::new(actor)],
+            vec![vec![Box::new(critic)]],
+        )?;
+        let obs = vec![vec![0.5f32]];
+        let mut acts = vec![vec![0.0f32]];
+        for t in 0..3000 {
+            let demo = t % 2 == 0;
+            if demo {
+                acts[0][0] = 0.9;
+            } else {
+                l.act_all(&obs, Mode::Explore, &mut acts)?;
+            }
+            l.observe(&Transition {
+                obs: &obs,
+                actions: &acts,
+                rewards: &[0.0],
+                next_obs: &obs,
+                state: &[0.5],
+                next_state: &[0.5],
+                terminated: true,
+                episode_end: true,
+                demo,
+            })?;
+        }
+        l.act_all(&obs, Mode::Eval, &mut acts)?;
+        Ok(acts[0][0])
+    };
+    let (without, again, with) = (final_action(0.0)?, final_action(0.0)?, final_action(100.0)?);
+    assert_eq!(without, again, "deterministic");
+    assert!(without < 0.5, "no gradient in the flat part: {without}");
+    assert!(
+        with > 0.97,
+        "pulled to the demonstration, then past it by the critic: {with}"
+    );
+    Ok(())
+}

@@ -29,7 +29,13 @@ pub fn min_z(shape: &Shape, origin: &Isometry3<f64>) -> f64 {
 }
 
 /// Points on the surface of `shape` in its own frame, about `spacing` m apart (at least a few
-/// points per face/ring). Meshes return their vertices and triangle centroids.
+/// points per face/ring). Meshes: their vertices, then points on each triangle on a barycentric
+/// grid `spacing` apart (its centroid when it is smaller), one point kept per cube of a
+/// `spacing` grid, vertices first; so a dense scan gives about as many points as a primitive of
+/// its size (a 5 120-triangle sphere gave 7 682 vertices and centroids at any spacing, 8× the
+/// primitive sphere's points at 4 mm, and the grasp search and the harness's off-table check
+/// cost grew with them), and a coarse mesh's large faces are sampled too. The extreme points of
+/// a mesh are within √3·`spacing` of a sample.
 pub fn surface_points(shape: &Shape, spacing: f64) -> Vec<Point3<f64>> {
     let spacing = spacing.max(1e-4);
     let n_of = |len: f64| ((len / spacing).ceil() as usize).clamp(2, 200);
@@ -92,14 +98,30 @@ pub fn surface_points(shape: &Shape, spacing: f64) -> Vec<Point3<f64>> {
             triangles,
             ..
         } => {
-            out.extend(vertices.iter().copied());
+            let mut cells = std::collections::HashSet::new();
+            let mut keep = |p: Point3<f64>| {
+                let c = (p.coords / spacing).map(|x| x.floor() as i64);
+                if cells.insert((c.x, c.y, c.z)) {
+                    out.push(p);
+                }
+            };
+            vertices.iter().copied().for_each(&mut keep);
             for t in triangles {
-                let c = t
-                    .iter()
-                    .map(|&i| vertices[i as usize].coords)
-                    .sum::<Vector3<f64>>()
-                    / 3.0;
-                out.push(Point3::from(c));
+                let [a, b, c] = t.map(|i| vertices[i as usize].coords);
+                let longest = (b - a).norm().max((c - b).norm()).max((a - c).norm());
+                let n = ((longest / spacing).ceil() as usize).clamp(1, 200);
+                if n == 1 {
+                    keep(Point3::from((a + b + c) / 3.0));
+                    continue;
+                }
+                for i in 0..=n {
+                    for j in 0..=n - i {
+                        let k = n - i - j;
+                        keep(Point3::from(
+                            (a * i as f64 + b * j as f64 + c * k as f64) / n as f64,
+                        ));
+                    }
+                }
             }
         }
     }

@@ -277,3 +277,49 @@ fn bad_meshes_are_errors_not_panics() {
     let flat = Shape::mesh("flat".into(), v, vec![[0, 1, 1]]);
     assert!(flat.is_err() || signed_distance(&flat.unwrap(), &Point3::new(0.0, 0.0, 1.0)) >= 0.0);
 }
+
+/// `surface_points` on meshes follows the spacing as on primitives: a dense torus (16 384
+/// triangles) gives about as many points as its area over spacing² and not its 24 576 vertices
+/// and centroids; a 12-triangle box mesh is sampled over its faces (each of the primitive box's
+/// samples within two spacings of one of the mesh's); every sample lies on the surface.
+#[test]
+fn mesh_surface_samples_follow_the_spacing_on_dense_and_coarse_meshes() {
+    use vt_sim::shapes::surface_points;
+    let spacing = 0.004;
+    let (v, t) = torus(0.04, 0.015, 128, 64);
+    let n_tri = t.len();
+    let dense = Shape::mesh("torus".into(), v, t).unwrap();
+    let pts = surface_points(&dense, spacing);
+    let area = 4.0 * std::f64::consts::PI.powi(2) * 0.04 * 0.015;
+    let per_cell = pts.len() as f64 / (area / (spacing * spacing));
+    assert!(
+        (0.5..3.0).contains(&per_cell),
+        "{} points for {n_tri} triangles: {per_cell:.2} per spacing² of area",
+        pts.len()
+    );
+    for p in &pts {
+        assert!(signed_distance(&dense, p).abs() < 1e-9, "{p}");
+    }
+
+    let (lo, hi) = (
+        Vector3::new(-0.03, -0.02, -0.05),
+        Vector3::new(0.03, 0.02, 0.05),
+    );
+    let (v, t) = cuboid(lo, hi);
+    let coarse = Shape::mesh("box".into(), v, t).unwrap();
+    let mesh_pts = surface_points(&coarse, spacing);
+    let prim = Shape::Box { size: hi - lo };
+    for q in surface_points(&prim, spacing) {
+        let near = mesh_pts
+            .iter()
+            .map(|p| (p.coords - q.coords).norm())
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            near <= 2.0 * spacing,
+            "box sample {q} is {near} m from the mesh's"
+        );
+    }
+    for p in &mesh_pts {
+        assert!(signed_distance(&coarse, p).abs() < 1e-9, "{p}");
+    }
+}

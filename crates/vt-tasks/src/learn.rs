@@ -70,6 +70,10 @@ impl Default for Exploration {
 /// noise is added as in every episode. It acts in the same action space as the actors and
 /// only during training: the evaluated policy is the actors alone.
 ///
+/// The prior's transitions are marked as demonstrations ([`vt_marl::Transition::demo`]), so
+/// that the learner's behaviour-cloning term ([`vt_marl::MaddpgConfig::demo_bc`]) keeps the
+/// actors near them where the critic agrees they are better.
+///
 /// Why: the lift is one action dimension of the arm agent and `R_l` pays only once the object
 /// rises, which needs every finger closed first. Without the prior, runs learnt to close the
 /// fingers but never to lift (measured: ball seed 2, rubber duck, water bottle, hammer: 0 %
@@ -81,7 +85,10 @@ pub struct Prior {
     /// Fraction of the episodes that follow the prior at the run's start; it falls linearly to
     /// 0 at `until` of the budget [0.3; 0 turns the prior off].
     pub fraction: f32,
-    /// Fraction of the env-step budget after which no episode follows the prior [0.5].
+    /// Fraction of the env-step budget after which no episode follows the prior [1: the
+    /// share falls over the whole budget. With 0.5 the actors forgot the lift once the prior
+    /// stopped (held-aside success 0 from 50 k steps on the bottle and the hammer; rubber duck
+    /// seed 0: 24 % of 50 with 0.5, 68 % with 1)].
     pub until: f32,
     /// Control steps of closing before the lift, drawn uniformly per episode from
     /// `[close_steps[0], close_steps[1]]` [100, 160; the open-loop probe lifts after 130].
@@ -100,7 +107,7 @@ impl Default for Prior {
     fn default() -> Self {
         Prior {
             fraction: 0.3,
-            until: 0.5,
+            until: 1.0,
             close_steps: [100, 160],
             lift: [0.6, 0.9],
             noise_scale: 0.25,
@@ -339,6 +346,7 @@ impl Feeder {
                 next_state: &log.states[(t + 1) * sd..(t + 2) * sd],
                 terminated: end && log.terminated,
                 episode_end: end,
+                demo: log.prior,
             })?;
             if s.is_some() {
                 last = s;

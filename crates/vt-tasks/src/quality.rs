@@ -81,7 +81,8 @@ pub struct TorqueScale {
 
 impl TorqueScale {
     /// The object's centre of mass and its largest distance to the object's surface (sampled
-    /// every 2 mm; exact for spheres, boxes and meshes, whose extreme points are samples).
+    /// every 2 mm; exact for spheres and boxes, whose extreme points are samples, within 3.5 mm
+    /// for meshes).
     pub fn of_object(object: &ObjectSpec) -> Result<Self> {
         let center = object.center_of_mass();
         let length = object

@@ -745,6 +745,43 @@ pub fn write_report(sweep: &SweepDir, out: &Path, ctx: &ReportContext) -> Result
     Ok(summary)
 }
 
+/// Which methods' runs trained with the exploration prior, and a warning when some did and
+/// others did not: the off-policy methods learn from the prior's episodes, the on-policy
+/// single-agent baselines cannot, so their rates are not a like-for-like comparison.
+fn prior_row(res: &SweepResults) -> String {
+    let mut with: Vec<String> = Vec::new();
+    let mut without: Vec<String> = Vec::new();
+    for m in res.methods() {
+        let runs: Vec<_> = res.runs.iter().filter(|r| r.key.method == m).collect();
+        let used: Vec<u64> = runs
+            .iter()
+            .filter_map(|r| r.prior_episodes)
+            .filter(|&n| n > 0)
+            .collect();
+        if used.is_empty() {
+            without.push(m.to_string());
+        } else {
+            with.push(format!(
+                "{m} ({} of {} runs, {} episodes)",
+                used.len(),
+                runs.len(),
+                used.iter().sum::<u64>()
+            ));
+        }
+    }
+    match (with.is_empty(), without.is_empty()) {
+        (true, _) => "no run used it".to_string(),
+        (false, true) => format!("used by {}", with.join(", ")),
+        (false, false) => format!(
+            "used by {}; not by {} — **not a like-for-like comparison**: the prior's \
+             close-then-lift episodes fill the off-policy (MADDPG) methods' replay; the \
+             on-policy single-agent baselines (NPG, PPO) cannot learn from them",
+            with.join(", "),
+            without.join(", ")
+        ),
+    }
+}
+
 /// A number with thin thousands separators (100 000).
 fn grouped(n: u64) -> String {
     let s = n.to_string();
@@ -821,6 +858,11 @@ fn index_markdown(
     let _ = writeln!(
         md,
         "| budget per run (grasp phase, config.toml) | {budget} |"
+    );
+    let _ = writeln!(
+        md,
+        "| exploration prior (metrics.csv `prior_episodes`) | {} |",
+        prior_row(res)
     );
     if let Some(a) = approach {
         let _ = writeln!(

@@ -184,6 +184,23 @@ pub fn env_steps_done(dir: &Path) -> u64 {
         .unwrap_or(0)
 }
 
+/// Training episodes that followed the exploration prior ([`crate::learn::Prior`]): the sum of
+/// the `prior_episodes` column of the run's `metrics.csv`, `None` without the file or the
+/// column (runs of versions before the prior).
+pub fn prior_episodes_done(dir: &Path) -> Option<u64> {
+    let text = std::fs::read_to_string(dir.join("metrics.csv")).ok()?;
+    let mut lines = text.lines();
+    let col = lines
+        .next()?
+        .split(',')
+        .position(|h| h == "prior_episodes")?;
+    Some(
+        lines
+            .filter_map(|l| l.split(',').nth(col)?.parse::<u64>().ok())
+            .sum(),
+    )
+}
+
 /// What `train.json` says.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 pub struct TrainSummary {
@@ -235,6 +252,8 @@ pub struct RunRecord {
     pub train: Option<TrainSummary>,
     /// `eval.json`, if evaluated.
     pub eval: Option<EvalSummary>,
+    /// Training episodes that followed the exploration prior ([`prior_episodes_done`]).
+    pub prior_episodes: Option<u64>,
 }
 
 impl RunRecord {
@@ -257,6 +276,7 @@ impl RunRecord {
         Ok(RunRecord {
             key: key.clone(),
             budget: budget(&dir)?,
+            prior_episodes: prior_episodes_done(&dir),
             dir,
             train,
             eval,

@@ -253,7 +253,10 @@ pub struct GraspTraining {
     /// env step, of the 27–40 ms per env step measured in training), gradient-norm clip
     /// 1, openai/maddpg's pre-activation regulariser at 1e-2 (at 0 every actor saturated at
     /// ±1 within 100 k steps: the thumb closed fully above the ball; 1e-2 with updates every
-    /// 4 steps: 64 % on the ball after 60 k steps)].
+    /// 4 steps: 64 % on the ball after 60 k steps), and a behaviour-cloning term on the
+    /// exploration prior's transitions with Nair et al.'s Q filter, `demo_bc` 1 (rubber duck,
+    /// seed 0, prior fading over the whole budget: 68 % of 50 without it, 96 % with it; the
+    /// actors kept lifting after the prior's episodes thinned out)].
     pub maddpg: MaddpgConfig,
     /// Exploration noise [`Exploration::default`].
     pub exploration: Exploration,
@@ -304,6 +307,7 @@ impl Default for GraspTraining {
                 gradient_steps: 1,
                 max_grad_norm: 1.0,
                 actor_reg: 1e-2,
+                demo_bc: 1.0,
                 ..MaddpgConfig::default()
             },
             exploration: Exploration::default(),
@@ -513,9 +517,11 @@ pub struct TrainReport {
     pub final_eval_success: Option<f64>,
     /// Whether it stopped before its budget (Ctrl-C).
     pub interrupted: bool,
-    /// Seconds spent in rollouts (physics and acting) and in updates.
+    /// Seconds spent in rollouts (physics and acting) by this process: a resumed run counts
+    /// from its resume (unlike `wall_s`, which continues the metrics' clock), so a `--resume` of
+    /// a finished run reports 0.
     pub rollout_s: f64,
-    /// Seconds spent feeding the learner (its updates).
+    /// Seconds spent feeding the learner (its updates), by this process (see `rollout_s`).
     pub update_s: f64,
 }
 
@@ -1045,12 +1051,14 @@ fn train_approach(
 }
 
 /// A folder of finished approach phases shared by runs (`vt-magic sweep` keeps one at
-/// `ROOT/approach`): `DIR/<object>/seed<S>/` holds a run's approach files (its NPG learner,
+/// `ROOT/approach`): `DIR/<object>/seed<S>-<K>/` holds a run's approach files (its NPG learner,
 /// `approach.csv`, the selected actor) and `key.toml`, the settings the approach depends on
-/// ([`ApproachCache::key`]). An entry is used only when its key equals the run's, and only once
-/// its `approach.csv` says the phase is done; it is written into a temporary folder and renamed
-/// into place, so a reader never sees half of one, and when two runs race the first rename
-/// wins (they trained the same approach: it is deterministic in its key).
+/// ([`ApproachCache::key`]); `<K>` is the key's 64-bit FNV-1a hash in hex, so two objects whose
+/// files share a stem, or one object under other approach settings, get entries of their own
+/// instead of retraining every time. An entry is used only when its key equals the run's, and
+/// only once its `approach.csv` says the phase is done; it is written into a temporary folder
+/// and renamed into place, so a reader never sees half of one, and when two runs race the first
+/// rename wins (they trained the same approach: it is deterministic in its key).
 pub struct ApproachCache {
     /// The entry's folder.
     pub dir: PathBuf,
@@ -1064,9 +1072,13 @@ impl ApproachCache {
         let object = Path::new(&cfg.object)
             .file_stem()
             .map_or_else(|| cfg.object.clone(), |s| s.to_string_lossy().into_owned());
+        let key = Self::key(cfg, setup);
+        let hash = vt_nets::tensor_checksum([("approach key", &[][..], key.as_bytes())]);
         ApproachCache {
-            dir: root.join(object).join(format!("seed{}", cfg.seed)),
-            key: Self::key(cfg, setup),
+            dir: root
+                .join(object)
+                .join(format!("seed{}-{hash:016x}", cfg.seed)),
+            key,
         }
     }
 

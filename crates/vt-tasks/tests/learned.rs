@@ -119,7 +119,13 @@ fn prior_episodes_close_every_finger_and_lift_after_the_closing() {
         (500..700).contains(&drawn),
         "{drawn} of 2000 at fraction 0.3"
     );
-    assert!((0..200u64).all(|s| prior.draw(s, 50_000, 100_000).is_none()));
+    assert!((0..200u64).all(|s| prior.draw(s, 100_000, 100_000).is_none()));
+    let half = Prior {
+        until: 0.5,
+        ..Prior::default()
+    };
+    assert!((0..200u64).all(|s| half.draw(s, 50_000, 100_000).is_none()));
+    assert!((0..200u64).any(|s| half.draw(s, 20_000, 100_000).is_some()));
     assert_eq!(prior.draw(7, 0, 10), prior.draw(7, 0, 10));
     let p = Prior {
         fraction: 1.0,
@@ -553,8 +559,22 @@ fn runs_share_the_approach_phase_through_the_cache() {
     a.grasp_training.env_steps = 100;
     let (da, ra, copied) = run("a", &a);
     assert!(!copied, "an empty cache has nothing to give");
-    let entry = cache.join("ball/seed0");
-    assert!(entry.join("key.toml").exists());
+    // The entries of one object and seed: `seed<S>-<hash of the key>`.
+    let entries = |seed: u64| -> Vec<std::path::PathBuf> {
+        let mut v: Vec<_> = std::fs::read_dir(cache.join("ball"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| {
+                let name = p.file_name().unwrap().to_string_lossy().into_owned();
+                name.starts_with(&format!("seed{seed}-")) && p.join("key.toml").exists()
+            })
+            .collect();
+        v.sort();
+        v
+    };
+    let first = entries(0);
+    assert_eq!(first.len(), 1, "{first:?}");
+    let entry = first[0].clone();
     let mut b = a.clone();
     b.method = Method::VtMagicMlp;
     b.grasp.max_steps = 40;
@@ -572,7 +592,7 @@ fn runs_share_the_approach_phase_through_the_cache() {
     c.seed = 1;
     let (_, _, copied) = run("c", &c);
     assert!(!copied, "another seed trains its own approach");
-    assert!(cache.join("ball/seed1/key.toml").exists());
+    assert_eq!(entries(1).len(), 1);
     let mut d = a.clone();
     d.approach.max_steps = 30;
     let (dd, _, copied) = run("d", &d);
@@ -581,7 +601,9 @@ fn runs_share_the_approach_phase_through_the_cache() {
         read(&dd.join("approach.csv")),
         read(&da.join("approach.csv"))
     );
-    // The entry stays the first run's.
+    // Other settings publish an entry of their own; the first entry stays the first run's.
+    assert_eq!(entries(0).len(), 2, "{:?}", entries(0));
+    assert!(entries(0).contains(&entry));
     assert_eq!(
         read(&entry.join("approach_policy.safetensors")),
         read(&da.join("approach_policy.safetensors"))
