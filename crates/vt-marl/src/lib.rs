@@ -18,7 +18,8 @@
 //!
 //! Single-agent tasks (the approach phase, SAPG/SAPPO baselines) implement [`Env`] and use
 //! [`Npg`] / [`Ppo`] (vt-nets' `GaussianPolicy`) with a [`VecEnv`] (`collect` then `update`),
-//! evaluated with [`evaluate`].
+//! evaluated with [`evaluate`]. Both learn from [`Demonstrations`] by DAPG
+//! (`set_demonstrations`, `behaviour_clone`; [`DapgConfig`]).
 //!
 //! # Networks
 //! There is one network stack: vt-nets. Learners hold `vt_nets::Network`s, step them with
@@ -38,6 +39,7 @@ mod agent;
 mod buffer;
 mod check;
 mod checkpoint;
+mod demos;
 mod env;
 mod error;
 mod maddpg;
@@ -58,6 +60,7 @@ pub use agent::{
 pub use buffer::{gae, ReplayBuffer, RolloutBuffer};
 pub use check::{check_env, check_parallel_env, CheckReport};
 pub use checkpoint::Checkpoint;
+pub use demos::{behaviour_clone, DapgConfig, Demonstrations};
 pub use env::{
     action_buffers, obs_buffers, validate_action, AgentSpec, BoxSpace, DummyEnv, DummyParallelEnv,
     Env, EnvSpec, ParallelEnv, ParallelEnvSpec, ParallelStep, SingleAgent, Step, TeamEnv,

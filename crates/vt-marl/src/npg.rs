@@ -21,6 +21,7 @@ use serde::{Deserialize, Serialize};
 use crate::agent::{Agent, Learner, Mode, UpdateStats};
 use crate::buffer::{gae, RolloutBuffer};
 use crate::checkpoint::Checkpoint;
+use crate::demos::{add_demo_gradient, behaviour_clone, DapgConfig, Demonstrations};
 use crate::env::{BoxSpace, Env, EnvSpec};
 use crate::error::{bad_config, MarlError, Result};
 use vt_nets::{
@@ -65,6 +66,9 @@ pub struct NpgConfig {
     pub baseline_epochs: usize,
     /// Seed (default: 1).
     pub seed: u64,
+    /// DAPG's settings, used once demonstrations are given ([`Npg::set_demonstrations`];
+    /// default: [`DapgConfig::default`]).
+    pub dapg: DapgConfig,
 }
 
 impl Default for NpgConfig {
@@ -86,6 +90,7 @@ impl Default for NpgConfig {
             baseline_batch: 64,
             baseline_epochs: 2,
             seed: 1,
+            dapg: DapgConfig::default(),
         }
     }
 }
@@ -102,6 +107,7 @@ pub struct Npg {
     env_steps: u64,
     iterations: u64,
     buf: RolloutBuffer,
+    demos: Option<Demonstrations>,
 }
 
 /// One sampled trajectory.
@@ -260,6 +266,7 @@ impl Npg {
             env_steps: 0,
             iterations: 0,
             buf: RolloutBuffer::new(0, 1, od, ad),
+            demos: None,
             spec: spec.clone(),
             cfg,
         })
@@ -275,6 +282,24 @@ impl Npg {
     /// The policy, mutably.
     pub fn policy_mut(&mut self) -> &mut GaussianPolicy {
         &mut self.policy
+    }
+    /// Gives the learner demonstrations (DAPG, [`crate::demos`]): every later
+    /// [`Npg::update`] adds their log-likelihood gradient at the weight
+    /// `cfg.dapg.weight(iteration)`. Not part of checkpoints: give them again after
+    /// [`Learner::load`](crate::Learner::load).
+    pub fn set_demonstrations(&mut self, demos: Demonstrations) -> Result<()> {
+        self.cfg.dapg.validate()?;
+        demos.check(self.spec.obs_dim, self.spec.action_space.dim())?;
+        self.demos = Some(demos);
+        Ok(())
+    }
+    /// DAPG's behaviour-cloning start on the demonstrations given ([`behaviour_clone`], seeded
+    /// from the config's seed); returns its last epoch's loss (0 without demonstrations).
+    pub fn behaviour_clone(&mut self) -> Result<f32> {
+        match &self.demos {
+            Some(d) => behaviour_clone(&mut self.policy, d, &self.cfg.dapg, self.cfg.seed),
+            None => Ok(0.0),
+        }
     }
     fn features(obs: &[f32], t: u32, out: &mut [f32]) {
         let od = obs.len();
@@ -457,6 +482,12 @@ impl Npg {
         let dlogp: Vec<f32> = adv.iter().map(|a| a / n_total as f32).collect();
         let mut g = vec![0.0f32; self.policy.num_params()];
         self.policy.log_prob_backward(&acts, &dlogp, &mut g)?;
+        // DAPG: the demonstrations at the constant advantage λ0·λ1^k (the natural step below
+        // uses the on-policy Fisher, as mjrl).
+        if let Some(d) = &self.demos {
+            let w = cfg.dapg.weight(self.iterations);
+            add_demo_gradient(&mut self.policy, d, w, n_total, &mut g)?;
+        }
         // Natural direction.
         let damping = cfg.cg_damping;
         let policy = &self.policy;

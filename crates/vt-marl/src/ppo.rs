@@ -4,6 +4,7 @@
 //! difference: on truncation the advantage bootstraps from V(final observation) (CleanRL treats a
 //! time limit as terminal), which is what issue 5 asks of every learner.
 
+use crate::demos::{add_demo_minibatch_gradient, behaviour_clone, DapgConfig, Demonstrations};
 use std::path::Path;
 
 use rand::{Rng, SeedableRng};
@@ -80,6 +81,9 @@ pub struct PpoConfig {
     pub parallel_envs: bool,
     /// Seed (default: 1).
     pub seed: u64,
+    /// DAPG's settings, used once demonstrations are given ([`Ppo::set_demonstrations`];
+    /// default: [`DapgConfig::default`]).
+    pub dapg: DapgConfig,
 }
 
 impl Default for PpoConfig {
@@ -110,6 +114,7 @@ impl Default for PpoConfig {
             clip_obs_reward: 10.0,
             parallel_envs: false,
             seed: 1,
+            dapg: DapgConfig::default(),
         }
     }
 }
@@ -136,6 +141,9 @@ pub struct Ppo {
     cur_obs: Vec<f32>,
     started: bool,
     tmp: Vec<f32>,
+    demos: Option<Demonstrations>,
+    /// Scratch of the demonstrations' minibatch: observations, actions, log-probabilities.
+    demo_mb: (Vec<f32>, Vec<f32>, Vec<f32>),
 }
 
 fn validate(cfg: &PpoConfig) -> Result<()> {
@@ -245,9 +253,39 @@ impl Ppo {
             cur_obs: vec![0.0; cfg.num_envs * od],
             started: false,
             tmp: Vec::new(),
+            demos: None,
+            demo_mb: Default::default(),
             spec: spec.clone(),
             cfg,
         })
+    }
+
+    /// Gives the learner demonstrations (DAPG, [`crate::demos`]): every later minibatch of
+    /// [`Ppo::update`] adds `w · mean(−log π(a|s))` over as many demonstrations, `w` =
+    /// `cfg.dapg.weight(iteration)` × demonstrations / batch. Needs `normalize_obs` off (the
+    /// demonstrations are raw observations). Not part of checkpoints: give them again after
+    /// [`Learner::load`](crate::Learner::load).
+    pub fn set_demonstrations(&mut self, demos: Demonstrations) -> Result<()> {
+        self.cfg.dapg.validate()?;
+        if self.cfg.normalize_obs {
+            return Err(bad_config(
+                "PpoConfig",
+                "normalize_obs",
+                true,
+                "must be false for demonstrations (they are raw observations)",
+            ));
+        }
+        demos.check(self.spec.obs_dim, self.spec.action_space.dim())?;
+        self.demos = Some(demos);
+        Ok(())
+    }
+    /// DAPG's behaviour-cloning start on the demonstrations given ([`behaviour_clone`], seeded
+    /// from the config's seed); returns its last epoch's loss (0 without demonstrations).
+    pub fn behaviour_clone(&mut self) -> Result<f32> {
+        match &self.demos {
+            Some(d) => behaviour_clone(&mut self.policy, d, &self.cfg.dapg, self.cfg.seed),
+            None => Ok(0.0),
+        }
     }
 
     /// The config.
@@ -394,6 +432,11 @@ impl Ppo {
         let (mut logp, mut dlogp) = (vec![0.0f32; m], vec![0.0f32; m]);
         let (mut v, mut dv) = (vec![0.0f32; m], vec![0.0f32; m]);
         let mut adv = vec![0.0f32; m];
+        // The demonstrations' minibatches, seeded per update (resume-safe without a checkpoint
+        // field).
+        let mut demo_rng = ChaCha8Rng::seed_from_u64(
+            cfg.seed ^ 0x64656d6f ^ self.iterations.wrapping_mul(0x9e37_79b9_7f4a_7c15),
+        );
         let (mut pg_sum, mut v_sum, mut kl_sum, mut clipfrac, mut count) =
             (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0usize);
         'epochs: for _ in 0..cfg.update_epochs {
@@ -442,6 +485,23 @@ impl Ppo {
                 kl_sum += kl;
                 self.policy
                     .log_prob_backward(&act, &dlogp, &mut self.policy_grad)?;
+                if let Some(d) = &self.demos {
+                    // DAPG: weight · mean(−log π) over m demonstrations, scaled by their share
+                    // of the samples as mjrl's `sample_coef`.
+                    let w = cfg.dapg.weight(self.iterations - 1) * d.len() as f32 / batch as f32;
+                    let (x, a, lp) = &mut self.demo_mb;
+                    add_demo_minibatch_gradient(
+                        &mut self.policy,
+                        d,
+                        w,
+                        m,
+                        &mut demo_rng,
+                        x,
+                        a,
+                        lp,
+                        &mut self.policy_grad,
+                    )?;
+                }
                 if cfg.ent_coef != 0.0 {
                     self.policy
                         .entropy_grad(-cfg.ent_coef, &mut self.policy_grad)?;

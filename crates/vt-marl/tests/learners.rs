@@ -811,3 +811,168 @@ fn demonstrations_pull_the_actor_out_of_a_flat_critic_and_the_q_filter_lets_it_p
     );
     Ok(())
 }
+
+/// A 1-D env whose reward is always 0: the observation is `[1, t/10]`, 10 steps an episode. A
+/// policy-gradient learner gets no signal from it, so whatever moves the policy comes from the
+/// demonstrations.
+struct Flat {
+    spec: vt_marl::EnvSpec,
+    t: usize,
+}
+
+impl Flat {
+    fn new() -> Self {
+        Flat {
+            spec: vt_marl::EnvSpec {
+                name: "Flat".into(),
+                obs_dim: 2,
+                action_space: vt_marl::BoxSpace {
+                    low: vec![-1.0],
+                    high: vec![1.0],
+                },
+                max_episode_steps: Some(10),
+            },
+            t: 0,
+        }
+    }
+}
+
+impl Env for Flat {
+    fn spec(&self) -> &vt_marl::EnvSpec {
+        &self.spec
+    }
+    fn reset(&mut self, _seed: Option<u64>, obs: &mut [f32]) -> vt_marl::Result<()> {
+        self.t = 0;
+        obs.copy_from_slice(&[1.0, 0.0]);
+        Ok(())
+    }
+    fn step(&mut self, _action: &[f32], obs: &mut [f32]) -> vt_marl::Result<vt_marl::Step> {
+        self.t += 1;
+        obs.copy_from_slice(&[1.0, self.t as f32 / 10.0]);
+        Ok(vt_marl::Step {
+            reward: 0.0,
+            terminated: false,
+            truncated: self.t >= 10,
+        })
+    }
+}
+
+/// Demonstrations of the action 0.6 on every state of [`Flat`].
+fn flat_demos() -> vt_marl::Demonstrations {
+    let mut d = vt_marl::Demonstrations::new(2, 1);
+    for t in 0..10 {
+        d.push(&[1.0, t as f32 / 10.0], &[0.6]).unwrap();
+    }
+    d
+}
+
+/// The policy mean at the demonstrated states.
+fn mean_at_demos(p: &vt_nets::GaussianPolicy) -> f32 {
+    let d = flat_demos();
+    let mut mu = vec![0.0f32; d.len()];
+    p.forward_into(d.obs(), d.len(), &mut mu).unwrap();
+    mu.iter().sum::<f32>() / mu.len() as f32
+}
+
+/// DAPG (issue 11: the single-agent baselines learn from the exploration prior): behaviour
+/// cloning moves the mean onto the demonstrations, and with no reward signal the augmented
+/// gradient alone pulls NPG's and PPO's policies towards them, while without demonstrations
+/// they stay where they started. A wrong sign or a dropped term fails it.
+#[test]
+fn dapg_demonstrations_pull_npg_and_ppo_towards_the_demonstrated_actions() {
+    let cfg = NpgConfig {
+        num_traj: 4,
+        // A weight at which the demonstrations outweigh the advantages' noise (the baseline's
+        // untrained values make advantages of spread 1 even without reward).
+        dapg: vt_marl::DapgConfig {
+            lambda0: 100.0,
+            lambda1: 1.0,
+            bc_epochs: 0,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let spec = Flat::new().spec.clone();
+    let mut envs = vec![Flat::new()];
+    // Behaviour cloning alone.
+    let mut bc = Npg::new(cfg.clone(), &spec).unwrap();
+    let before = mean_at_demos(bc.policy());
+    bc.set_demonstrations(flat_demos()).unwrap();
+    assert_eq!(bc.behaviour_clone().unwrap(), 0.0, "0 epochs: nothing");
+    let mut bc = Npg::new(
+        NpgConfig {
+            dapg: vt_marl::DapgConfig {
+                bc_epochs: 200,
+                ..cfg.dapg.clone()
+            },
+            ..cfg.clone()
+        },
+        &spec,
+    )
+    .unwrap();
+    bc.set_demonstrations(flat_demos()).unwrap();
+    let loss = bc.behaviour_clone().unwrap();
+    let after = mean_at_demos(bc.policy());
+    assert!(
+        before.abs() < 0.2 && (after - 0.6).abs() < 0.05 && loss < 1e-3,
+        "BC: mean {before} -> {after}, loss {loss}"
+    );
+    // The demonstrated actions do not vary: σ goes to the policy's lower bound (mjrl's
+    // `set_variance_with_data`); the NPG runs below keep σ = 1 (`bc_epochs` 0 leaves it).
+    let ls = bc.policy().log_std()[0];
+    assert_eq!(ls, NpgConfig::default().min_log_std, "log σ after cloning");
+    // NPG with and without demonstrations, no reward.
+    let mut npg_mean = |demos: bool| {
+        let mut l = Npg::new(cfg.clone(), &spec).unwrap();
+        if demos {
+            l.set_demonstrations(flat_demos()).unwrap();
+        }
+        for _ in 0..10 {
+            l.collect(&mut envs).unwrap();
+            l.update().unwrap();
+        }
+        mean_at_demos(l.policy())
+    };
+    let (with, without) = (npg_mean(true), npg_mean(false));
+    assert!(
+        (with - 0.6).abs() < 0.3 && (without - 0.6).abs() > 0.5,
+        "NPG: {with} with demonstrations, {without} without"
+    );
+    // PPO, the same.
+    let ppo_mean = |demos: bool| {
+        let pcfg = PpoConfig {
+            num_envs: 1,
+            num_steps: 20,
+            num_minibatches: 2,
+            normalize_obs: false,
+            normalize_reward: false,
+            learning_rate: 1e-2,
+            dapg: cfg.dapg.clone(),
+            ..Default::default()
+        };
+        let mut l = Ppo::new(pcfg, &spec).unwrap();
+        if demos {
+            l.set_demonstrations(flat_demos()).unwrap();
+        }
+        let mut venv = l.make_vec_env(|| Ok(Flat::new())).unwrap();
+        for _ in 0..20 {
+            l.collect(&mut venv).unwrap();
+            l.update().unwrap();
+        }
+        mean_at_demos(l.policy())
+    };
+    let (with, without) = (ppo_mean(true), ppo_mean(false));
+    assert!(
+        (with - 0.6).abs() < 0.2 && (without - 0.6).abs() > 0.4,
+        "PPO: {with} with demonstrations, {without} without"
+    );
+    // Observation normalisation and demonstrations do not mix: a typed error.
+    let mut l = Ppo::new(PpoConfig::default(), &spec).unwrap();
+    assert!(matches!(
+        l.set_demonstrations(flat_demos()),
+        Err(MarlError::BadConfig {
+            field: "normalize_obs",
+            ..
+        })
+    ));
+}

@@ -143,6 +143,18 @@ impl Prior {
         if u >= self.fraction_at(steps, budget) {
             return None;
         }
+        Some(self.episode(&mut rng))
+    }
+
+    /// A prior episode drawn from `seed` whatever the schedule (the single-agent methods'
+    /// demonstrations).
+    pub fn sample(&self, seed: u64) -> PriorEpisode {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x7072696f72);
+        let _: f32 = rng.gen();
+        self.episode(&mut rng)
+    }
+
+    fn episode(&self, rng: &mut ChaCha8Rng) -> PriorEpisode {
         let (c0, c1) = (
             self.close_steps[0].min(self.close_steps[1]),
             self.close_steps[0].max(self.close_steps[1]),
@@ -151,10 +163,10 @@ impl Prior {
             self.lift[0].min(self.lift[1]),
             self.lift[0].max(self.lift[1]),
         );
-        Some(PriorEpisode {
+        PriorEpisode {
             close_steps: rng.gen_range(c0..=c1),
             lift: (l0 + (l1 - l0) * rng.gen::<f32>()).clamp(-1.0, 1.0),
-        })
+        }
     }
 }
 
@@ -202,6 +214,14 @@ impl EpisodeLog {
         let a = self.acts.get(agent)?;
         let d = a.len() / self.len.max(1);
         a.get(t * d..(t + 1) * d).filter(|_| t < self.len)
+    }
+
+    /// The global state before control step `t` (`t = len`: the final one).
+    pub fn state(&self, t: usize) -> Option<&[f32]> {
+        let d = self.states.len() / (self.len + 1);
+        self.states
+            .get(t * d..(t + 1) * d)
+            .filter(|_| t <= self.len)
     }
 }
 

@@ -239,7 +239,8 @@ pub enum FingerNet {
 pub struct GraspTraining {
     /// Env-step budget of the grasp phase [100 000; on the ball (seed 1, 120 k steps) the
     /// held-aside success was 0 up to 80 k, 1.0 at 90 k and 100 k, 0.15 at 120 k, and the run
-    /// keeps the best evaluated actors; 120 k took 31.9 min on 2 cores, over the 30 min goal].
+    /// keeps the best evaluated actors; 120 k took 31.9 min on 2 cores, over the 30 min goal;
+    /// `stop_at` ends most runs sooner].
     pub env_steps: u64,
     /// Env copies played in parallel per round (one world per thread) [2: the machine's
     /// cores].
@@ -285,8 +286,24 @@ pub struct GraspTraining {
     /// Held-aside placements per periodic evaluation (seeds 2000..) [20: with 10, the 60 k
     /// actors' 0.5 held-aside became 0.64 on the 50 evaluation placements].
     pub eval_trials: usize,
+    /// Stop the grasp phase once a periodic held-aside evaluation reaches this success, as the
+    /// approach phase does (above 1: never; the budget runs out) [1.0: 20 of 20 held-aside
+    /// placements bound the success rate below by 0.86 at 95 % confidence (0.05^(1/20)), the
+    /// paper's average. Measured on the ball, seed 0 (2026-12-18, alone on 2 cores): without it the
+    /// run went on to 100 k steps in 2 035 s and its best actors (80 k, 20/20) scored 50 of 50;
+    /// stopped at its first 20/20 (10.6 k steps) it took 133 s and scored 50 of 50 as well,
+    /// shake test passed. The held-aside success swings (1.0 at 10 k, 0 at 20 k on that run),
+    /// so training on past a perfect score mostly finds it again].
+    pub stop_at: f64,
     /// A metrics row every this many env steps [2 000].
     pub log_every: u64,
+    /// Single-agent methods (`sapg`, `sappo`, `vt-sapg`, `vt-sappo`): episodes of the
+    /// exploration prior played before training, whose successful ones become DAPG's
+    /// demonstrations (behaviour cloning, then the augmented gradient: `npg.dapg`,
+    /// `ppo.dapg`; Rajeswaran et al. 2018). Their env steps count against the budget [60:
+    /// VT-MAGIC's prior plays ~15 % of its episodes, ~60 of a 100 k-step run; 0: the
+    /// baselines learn from their own episodes only, as the paper's].
+    pub demo_episodes: usize,
 }
 
 impl Default for GraspTraining {
@@ -327,7 +344,9 @@ impl Default for GraspTraining {
             checkpoint_every: 10_000,
             eval_every: 10_000,
             eval_trials: 20,
+            stop_at: 1.0,
             log_every: 2_000,
+            demo_episodes: 60,
         }
     }
 }
@@ -414,6 +433,12 @@ impl TrainConfig {
         }
         if g.checkpoint_every == 0 || g.log_every == 0 {
             return Err(bad("checkpoint_every/log_every", "must be > 0".into()));
+        }
+        if g.stop_at.is_nan() || g.stop_at < 0.0 {
+            return Err(bad(
+                "stop_at",
+                format!("{} must be ≥ 0 (above 1: never)", g.stop_at),
+            ));
         }
         let a = &self.approach_training;
         if a.select_every == 0 || a.select_seeds == 0 {
@@ -1082,21 +1107,32 @@ impl ApproachCache {
         }
     }
 
-    /// What the approach phase of `cfg` depends on, as text: the whole config (TOML) with the
-    /// method and the grasp phase's settings at their defaults, but the number of env copies
-    /// kept (they collect the approach's trajectories too); then the object and the reference
-    /// grasp as loaded, so that an edited object or grasp file makes another key.
+    /// What the approach phase of `cfg` depends on, as text: the object and its options, the
+    /// seed, the scene, the approach env and its training, and the number of env copies (they
+    /// collect the approach's trajectories too), as TOML; then the object and the reference
+    /// grasp as loaded, so that an edited object or grasp file makes another key. Only these: a
+    /// grasp-phase setting (or a new one, with its default) leaves the entries valid.
     pub fn key(cfg: &TrainConfig, setup: &Setup) -> String {
-        let config = TrainConfig {
-            method: Method::VtMagic,
-            grasp: GraspConfig::default(),
-            grasp_training: GraspTraining {
-                envs: cfg.grasp_training.envs,
-                ..GraspTraining::default()
-            },
-            ..cfg.clone()
+        #[derive(Serialize)]
+        struct Key<'a> {
+            object: &'a str,
+            object_options: &'a crate::MeshObjectOptions,
+            seed: u64,
+            envs: usize,
+            scene: &'a SceneConfig,
+            approach: &'a ApproachConfig,
+            approach_training: &'a ApproachTraining,
         }
-        .to_toml();
+        let key = Key {
+            object: &cfg.object,
+            object_options: &cfg.object_options,
+            seed: cfg.seed,
+            envs: cfg.grasp_training.envs,
+            scene: &cfg.scene,
+            approach: &cfg.approach,
+            approach_training: &cfg.approach_training,
+        };
+        let config = toml::to_string_pretty(&key).unwrap_or_else(|e| format!("# {e}"));
         format!(
             "{config}\n# object: {:?}\n# reference grasp: {:?}\n",
             setup.scene.object, setup.grasp
@@ -1222,6 +1258,14 @@ fn train_grasp(
     let mut interrupted = false;
     let mut eval_sim = setup.sim()?;
     while learner.env_steps() < g.env_steps {
+        if best_eval >= g.stop_at {
+            progress(Progress::Note(stopped_note(
+                best_eval,
+                g.stop_at,
+                learner.env_steps(),
+            )));
+            break;
+        }
         if stop.load(Ordering::Relaxed) {
             interrupted = true;
             break;
@@ -1425,8 +1469,44 @@ fn train_grasp_single(
     }
     let spec = envs[0].spec().clone();
     let mut agent = SingleAgent::new(cfg, kind, &spec)?;
+    let resuming = resume && run.grasp_learner().exists();
+    let (demos, demo_steps, demo_episodes) =
+        single_agent_demos(cfg, setup, approach.as_ref(), &spec)?;
+    if demos.is_none() && g.demo_episodes > 0 {
+        progress(Progress::Note(format!(
+            "DAPG: none of {} prior episodes succeeded ({demo_steps} env steps of the budget): \
+             no demonstrations",
+            g.demo_episodes
+        )));
+    }
+    if let Some(d) = demos {
+        let n = d.len();
+        let loss = match &mut agent {
+            SingleAgent::Npg(l) => {
+                l.set_demonstrations(d)?;
+                if resuming {
+                    0.0
+                } else {
+                    l.behaviour_clone()?
+                }
+            }
+            SingleAgent::Ppo(l) => {
+                l.set_demonstrations(d)?;
+                if resuming {
+                    0.0
+                } else {
+                    l.behaviour_clone()?
+                }
+            }
+        };
+        progress(Progress::Note(format!(
+            "DAPG: {demo_episodes} of {} prior episodes succeeded, {n} demonstrated steps \
+             ({demo_steps} env steps of the budget); behaviour-cloning loss {loss:.4}",
+            g.demo_episodes
+        )));
+    }
     let mut wall0 = 0.0;
-    if resume && run.grasp_learner().exists() {
+    if resuming {
         agent.learner_mut().load(&run.grasp_learner())?;
         wall0 = csv_truncate(&run.metrics(), agent.learner().env_steps())?;
         progress(Progress::Note(format!(
@@ -1443,7 +1523,8 @@ fn train_grasp_single(
     let header = metrics_header();
     let mut window = Window::default();
     let (mut rollout_s, mut update_s) = (0.0, 0.0);
-    let steps_now = |a: &SingleAgent| a.learner().env_steps();
+    // The demonstrations' env steps count against the budget.
+    let steps_now = |a: &SingleAgent| a.learner().env_steps() + demo_steps;
     let mut next_log = (steps_now(&agent) / g.log_every + 1) * g.log_every;
     let mut next_ckpt = (steps_now(&agent) / g.checkpoint_every + 1) * g.checkpoint_every;
     let mut next_eval = steps_now(&agent)
@@ -1455,6 +1536,14 @@ fn train_grasp_single(
     let mut eval_sim = setup.sim()?;
     let mut episodes = 0u64;
     while steps_now(&agent) < g.env_steps {
+        if best_eval >= g.stop_at {
+            progress(Progress::Note(stopped_note(
+                best_eval,
+                g.stop_at,
+                steps_now(&agent),
+            )));
+            break;
+        }
         if stop.load(Ordering::Relaxed) {
             interrupted = true;
             break;
@@ -1558,6 +1647,58 @@ fn train_grasp_single(
         rollout_s,
         update_s,
     })
+}
+
+/// DAPG's demonstrations for a single-agent method: `grasp_training.demo_episodes` episodes
+/// of the exploration prior (noise as in VT-MAGIC's prior episodes at the start), the global
+/// state and the 30 concatenated actions of every step of the successful ones. Returns them
+/// (none when no episode is asked for or none succeeded), the env steps played and the
+/// successful episodes. Deterministic in the run's seed (resume plays them again).
+fn single_agent_demos(
+    cfg: &TrainConfig,
+    setup: &Setup,
+    approach: &dyn Network,
+    spec: &vt_marl::EnvSpec,
+) -> Result<(Option<vt_marl::Demonstrations>, u64, usize)> {
+    let g = &cfg.grasp_training;
+    if g.demo_episodes == 0 {
+        return Ok((None, 0, 0));
+    }
+    let mut env = grasp_env(cfg, setup, Box::new(NetActor(approach.box_clone())))?;
+    let explore = &g.exploration;
+    let std = explore.std(0, g.env_steps) * explore.prior.noise_scale;
+    let mut demos = vt_marl::Demonstrations::new(spec.obs_dim, spec.action_space.dim());
+    let mut log = EpisodeLog::default();
+    let (mut steps, mut ok) = (0u64, 0usize);
+    let agents = vt_marl::ParallelEnv::spec(&env).agents.len();
+    let mut action = Vec::with_capacity(spec.action_space.dim());
+    for k in 0..g.demo_episodes as u64 {
+        // Episode indices from 2⁴⁰ on: never a training episode's.
+        let seed = train_seed(cfg.seed, (1 << 40) + k);
+        let prior = explore.prior.sample(seed);
+        crate::learn::play_episode(&mut env, &mut [], seed, std, explore, Some(prior), &mut log)?;
+        steps += log.len as u64;
+        if log.outcome != Some(GraspOutcome::Success) {
+            continue;
+        }
+        ok += 1;
+        for t in 0..log.len {
+            action.clear();
+            for i in 0..agents {
+                action.extend_from_slice(log.action(i, t).unwrap_or_default());
+            }
+            demos.push(log.state(t).unwrap_or_default(), &action)?;
+        }
+    }
+    Ok(((!demos.is_empty()).then_some(demos), steps, ok))
+}
+
+/// What the progress says when `grasp_training.stop_at` ends the grasp phase.
+fn stopped_note(best: f64, stop_at: f64, steps: u64) -> String {
+    format!(
+        "held-aside success {best:.2} reached stop_at {stop_at:.2} at {steps} env steps: \
+         the grasp phase is done"
+    )
 }
 
 /// The best held-aside success so far (from `selected.json` on resume; −1 before any), and a

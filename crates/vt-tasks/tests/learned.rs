@@ -68,6 +68,7 @@ fn tiny() -> TrainConfig {
     g.checkpoint_every = 200;
     g.log_every = 100;
     g.eval_every = 0;
+    g.demo_episodes = 1;
     g.maddpg.batch_size = 32;
     g.maddpg.learning_starts = 100;
     g.maddpg.update_every = 4;
@@ -390,6 +391,37 @@ fn training_is_deterministic_and_resumes_bit_for_bit() {
     );
 }
 
+/// `grasp_training.stop_at`: the grasp phase ends at the first held-aside evaluation that
+/// reaches it (0: the first evaluation), a resumed finished run trains no further, and above 1
+/// the budget runs out.
+#[test]
+fn the_grasp_phase_stops_once_the_held_aside_success_reaches_stop_at() {
+    let mut cfg = tiny();
+    cfg.grasp_training.eval_every = 200;
+    cfg.grasp_training.eval_trials = 1;
+    cfg.grasp_training.stop_at = 0.0;
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    let never = AtomicBool::new(false);
+    let ra = train(&a, &cfg, false, &never, &mut |_| {}).unwrap();
+    let sel: vt_tasks::train::Selected =
+        serde_json::from_str(&std::fs::read_to_string(a.join("selected.json")).unwrap()).unwrap();
+    assert!(
+        (200..600).contains(&ra.env_steps) && sel.env_steps == ra.env_steps,
+        "stopped at {} env steps, selected at {}",
+        ra.env_steps,
+        sel.env_steps
+    );
+    let ra2 = train(&a, &cfg, true, &never, &mut |_| {}).unwrap();
+    assert_eq!(
+        ra2.env_steps, ra.env_steps,
+        "a resumed finished run trains no further"
+    );
+    cfg.grasp_training.stop_at = 1.5;
+    let rb = train(&b, &cfg, false, &never, &mut |_| {}).unwrap();
+    assert!(rb.env_steps >= 600, "{rb:?}");
+}
+
 #[test]
 fn bad_inputs_are_typed_errors_naming_the_file_and_field() {
     let tmp = tempfile::tempdir().unwrap();
@@ -578,6 +610,8 @@ fn runs_share_the_approach_phase_through_the_cache() {
     let mut b = a.clone();
     b.method = Method::VtMagicMlp;
     b.grasp.max_steps = 40;
+    b.grasp_training.stop_at = 0.5;
+    b.grasp_training.maddpg.demo_bc = 0.0;
     let (db, rb, copied) = run("b", &b);
     assert!(copied, "same object, seed and approach settings");
     for f in [
@@ -630,8 +664,25 @@ fn every_method_trains_a_tiny_run_and_its_policy_evaluates() {
         cfg.grasp_training.ppo.update_epochs = 1;
         cfg.grasp_training.ppo.hidden = vec![16];
         let dir = tmp.path().join(m.name());
-        let r = train(&dir, &cfg, false, &never, &mut |_| {}).unwrap();
+        let mut notes = Vec::new();
+        let r = train(&dir, &cfg, false, &never, &mut |p| {
+            if let Progress::Note(n) = p {
+                notes.push(n);
+            }
+        })
+        .unwrap();
         assert!(r.env_steps >= 300, "{}: {r:?}", m.name());
+        // The single-agent methods play the prior's episodes for DAPG first (the tiny run's
+        // 60-step episodes never reach the lift: no demonstrations), the others do not.
+        let dapg = notes
+            .iter()
+            .any(|n| n.starts_with("DAPG: none of 1 prior episodes"));
+        assert_eq!(
+            dapg,
+            matches!(m.family(), Family::Single { .. }),
+            "{}: {notes:?}",
+            m.name()
+        );
         let (on_disk, _, actors) = load_run(&dir).unwrap();
         assert_eq!(on_disk.method, m);
         // Every method's metrics end in the team return (the report's learning curves).
