@@ -230,6 +230,70 @@ fn report_tables_give_mean_spread_and_seeds_and_dashes_for_missing_runs() {
     );
 }
 
+/// The report's prior row: the single-agent baselines learn from the prior by DAPG (the
+/// `demo_episodes` of their config.toml), so a sweep whose every method used the prior is like
+/// for like; a run of a version before DAPG (no such field) counts as not using it.
+#[test]
+fn report_counts_dapg_demonstrations_as_learning_from_the_prior() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = tmp.path().join("sweep");
+    let ok: &[Shake] = &[("x", false, 0.1, 12)];
+    for (m, seed) in [("vt-magic", 0), ("sapg", 0), ("sapg", 1)] {
+        fake_run(
+            &sweep.join(m).join("ball").join(format!("seed{seed}")),
+            "ball",
+            10.0,
+            Some((1.0, ok)),
+        );
+    }
+    let dir = sweep.join("vt-magic/ball/seed0");
+    let csv = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+    let mut lines = csv.lines();
+    let mut with_prior = format!(
+        "{},team_return,prior_episodes,prior_success\n",
+        lines.next().unwrap()
+    );
+    for l in lines {
+        with_prior += &format!("{l},1.0,4,1\n");
+    }
+    write(&dir.join("metrics.csv"), &with_prior);
+    write(
+        &sweep.join("sapg/ball/seed0/config.toml"),
+        "seed = 0\n[grasp_training]\nenv_steps = 600\ndemo_episodes = 60\n",
+    );
+    let report = |docs: &str| {
+        let docs = tmp.path().join(docs);
+        let out = vt_magic(&[
+            "report",
+            "--sweep",
+            sweep.to_str().unwrap(),
+            "--out",
+            docs.to_str().unwrap(),
+            "--no-figure",
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        std::fs::read_to_string(docs.join("index.md")).unwrap()
+    };
+    // sapg's seed 1 predates DAPG; its seed 0 used it, so sapg counts as using the prior.
+    let index = report("a");
+    assert!(
+        index.contains(
+            "used by vt-magic (1 of 1 runs, 8 episodes), sapg (1 of 2 runs, 60 episodes played \
+             first, DAPG) |"
+        ),
+        "{index}"
+    );
+    assert!(!index.contains("not by"), "{index}");
+    std::fs::remove_dir_all(sweep.join("vt-magic")).unwrap();
+    std::fs::remove_dir_all(sweep.join("sapg/ball/seed0")).unwrap();
+    let index = report("b");
+    assert!(index.contains("no run used it"), "{index}");
+}
+
 #[test]
 fn sweep_trains_evaluates_reports_a_failed_run_and_does_not_retrain() {
     let tmp = tempfile::tempdir().unwrap();

@@ -12,6 +12,7 @@ use crate::eval::pretty;
 use crate::io::write_atomic;
 use crate::plot::{csv_columns, image_grid, line_chart, Panel, Series, Tile};
 use crate::sweep::{RunRecord, SweepDir, SWEEP_JSON};
+use crate::train::{Family, Method};
 use crate::{Part, Result, PAPER_OBJECTS};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -745,27 +746,36 @@ pub fn write_report(sweep: &SweepDir, out: &Path, ctx: &ReportContext) -> Result
     Ok(summary)
 }
 
-/// Which methods' runs trained with the exploration prior, and a warning when some did and
-/// others did not: the off-policy methods learn from the prior's episodes, the on-policy
-/// single-agent baselines cannot, so their rates are not a like-for-like comparison.
+/// Which methods' runs learnt from the exploration prior, and a warning when some did and
+/// others did not: the multi-agent (off-policy) methods play its episodes among their own and
+/// replay them; the single-agent (on-policy) baselines play them first as DAPG's
+/// demonstrations (`grasp_training.demo_episodes`; runs before DAPG did not).
 fn prior_row(res: &SweepResults) -> String {
     let mut with: Vec<String> = Vec::new();
     let mut without: Vec<String> = Vec::new();
     for m in res.methods() {
         let runs: Vec<_> = res.runs.iter().filter(|r| r.key.method == m).collect();
+        let single = Method::parse(&m).is_ok_and(|m| matches!(m.family(), Family::Single { .. }));
         let used: Vec<u64> = runs
             .iter()
-            .filter_map(|r| r.prior_episodes)
+            .filter_map(|r| {
+                if single {
+                    r.demo_episodes
+                } else {
+                    r.prior_episodes
+                }
+            })
             .filter(|&n| n > 0)
             .collect();
         if used.is_empty() {
             without.push(m.to_string());
         } else {
             with.push(format!(
-                "{m} ({} of {} runs, {} episodes)",
+                "{m} ({} of {} runs, {} episodes{})",
                 used.len(),
                 runs.len(),
-                used.iter().sum::<u64>()
+                used.iter().sum::<u64>(),
+                if single { " played first, DAPG" } else { "" }
             ));
         }
     }
@@ -774,8 +784,7 @@ fn prior_row(res: &SweepResults) -> String {
         (false, true) => format!("used by {}", with.join(", ")),
         (false, false) => format!(
             "used by {}; not by {} — **not a like-for-like comparison**: the prior's \
-             close-then-lift episodes fill the off-policy (MADDPG) methods' replay; the \
-             on-policy single-agent baselines (NPG, PPO) cannot learn from them",
+             close-then-lift episodes taught the first, not the second",
             with.join(", "),
             without.join(", ")
         ),

@@ -201,6 +201,20 @@ pub fn prior_episodes_done(dir: &Path) -> Option<u64> {
     )
 }
 
+/// Episodes of the exploration prior a single-agent run played for DAPG's demonstrations
+/// (`grasp_training.demo_episodes` of its `config.toml`; 0 when the field is absent: runs of
+/// versions before DAPG), `None` without the file or for an unreadable one.
+pub fn demo_episodes_played(dir: &Path) -> Option<u64> {
+    let table: toml::Table = toml::from_str(&read(&dir.join("config.toml")).ok()?).ok()?;
+    let n = table
+        .get("grasp_training")
+        .and_then(|g| g.get("demo_episodes"))
+        .map_or(Some(0), |v| {
+            v.as_integer().and_then(|i| u64::try_from(i).ok())
+        });
+    n
+}
+
 /// What `train.json` says.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 pub struct TrainSummary {
@@ -254,6 +268,8 @@ pub struct RunRecord {
     pub eval: Option<EvalSummary>,
     /// Training episodes that followed the exploration prior ([`prior_episodes_done`]).
     pub prior_episodes: Option<u64>,
+    /// The prior's episodes played for DAPG ([`demo_episodes_played`]; single-agent methods).
+    pub demo_episodes: Option<u64>,
 }
 
 impl RunRecord {
@@ -277,6 +293,7 @@ impl RunRecord {
             key: key.clone(),
             budget: budget(&dir)?,
             prior_episodes: prior_episodes_done(&dir),
+            demo_episodes: demo_episodes_played(&dir),
             dir,
             train,
             eval,
