@@ -65,6 +65,21 @@ fn fake_run(dir: &Path, object: &str, wall_s: f64, eval: Eval) {
     );
 }
 
+/// Gives a [`fake_run`]'s metrics.csv today's last columns (team return, prior episodes, prior
+/// successes), row k having `prior_episodes[k]` episodes of the exploration prior.
+fn add_prior_columns(run: &Path, prior_episodes: &[u64]) {
+    let csv = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
+    let mut lines = csv.lines();
+    let mut out = format!(
+        "{},team_return,prior_episodes,prior_success\n",
+        lines.next().unwrap()
+    );
+    for (l, p) in lines.zip(prior_episodes) {
+        out += &format!("{l},1.0,{p},0\n");
+    }
+    write(&run.join("metrics.csv"), &out);
+}
+
 /// A CSV's row whose first fields are `key`, as fields.
 fn csv_row(text: &str, key: &[&str]) -> Vec<String> {
     text.lines()
@@ -121,16 +136,7 @@ fn report_tables_give_mean_spread_and_seeds_and_dashes_for_missing_runs() {
         );
     }
     // One VT-MAGIC run trained with the exploration prior (metrics of today's layout).
-    let csv = std::fs::read_to_string(sweep.join("vt-magic/ball/seed0/metrics.csv")).unwrap();
-    let mut lines = csv.lines();
-    let mut with_prior = format!(
-        "{},team_return,prior_episodes,prior_success\n",
-        lines.next().unwrap()
-    );
-    for (l, p) in lines.zip([2, 1]) {
-        with_prior += &format!("{l},1.0,{p},0\n");
-    }
-    write(&sweep.join("vt-magic/ball/seed0/metrics.csv"), &with_prior);
+    add_prior_columns(&sweep.join("vt-magic/ball/seed0"), &[2, 1]);
 
     let docs = tmp.path().join("docs");
     let out = vt_magic(&[
@@ -246,17 +252,7 @@ fn report_counts_dapg_demonstrations_as_learning_from_the_prior() {
             Some((1.0, ok)),
         );
     }
-    let dir = sweep.join("vt-magic/ball/seed0");
-    let csv = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
-    let mut lines = csv.lines();
-    let mut with_prior = format!(
-        "{},team_return,prior_episodes,prior_success\n",
-        lines.next().unwrap()
-    );
-    for l in lines {
-        with_prior += &format!("{l},1.0,4,1\n");
-    }
-    write(&dir.join("metrics.csv"), &with_prior);
+    add_prior_columns(&sweep.join("vt-magic/ball/seed0"), &[4, 4]);
     write(
         &sweep.join("sapg/ball/seed0/config.toml"),
         "seed = 0\n[grasp_training]\nenv_steps = 600\ndemo_episodes = 60\n",

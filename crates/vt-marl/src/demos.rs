@@ -241,9 +241,10 @@ pub(crate) fn add_demo_gradient(
     if n == 0 || weight == 0.0 {
         return Ok(());
     }
-    let mut logp = vec![0.0f32; n];
-    policy.log_prob_train(&demos.obs, &demos.actions, n, &mut logp)?;
-    let d = vec![weight / n_on.max(1) as f32; n];
+    let mut d = vec![0.0f32; n];
+    policy.log_prob_train(&demos.obs, &demos.actions, n, &mut d)?;
+    // The log-probabilities are not needed: the buffer becomes the backward's constant weights.
+    d.fill(weight / n_on.max(1) as f32);
     policy.log_prob_backward(&demos.actions, &d, grad)?;
     Ok(())
 }
@@ -276,7 +277,9 @@ pub(crate) fn add_demo_minibatch_gradient(
         a[r * ad..(r + 1) * ad].copy_from_slice(&demos.actions[i * ad..(i + 1) * ad]);
     }
     policy.log_prob_train(x, a, m, logp)?;
-    let d = vec![-weight / m as f32; m];
-    policy.log_prob_backward(a, &d, grad)?;
+    // The log-probabilities are not needed: the scratch becomes the backward's constant weights
+    // (no allocation per minibatch).
+    logp.fill(-weight / m as f32);
+    policy.log_prob_backward(a, logp, grad)?;
     Ok(())
 }

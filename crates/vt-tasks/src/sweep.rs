@@ -206,13 +206,13 @@ pub fn prior_episodes_done(dir: &Path) -> Option<u64> {
 /// versions before DAPG), `None` without the file or for an unreadable one.
 pub fn demo_episodes_played(dir: &Path) -> Option<u64> {
     let table: toml::Table = toml::from_str(&read(&dir.join("config.toml")).ok()?).ok()?;
-    let n = table
+    match table
         .get("grasp_training")
         .and_then(|g| g.get("demo_episodes"))
-        .map_or(Some(0), |v| {
-            v.as_integer().and_then(|i| u64::try_from(i).ok())
-        });
-    n
+    {
+        None => Some(0),
+        Some(v) => v.as_integer().and_then(|i| u64::try_from(i).ok()),
+    }
 }
 
 /// What `train.json` says.

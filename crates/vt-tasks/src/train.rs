@@ -1432,6 +1432,29 @@ impl SingleAgent {
             SingleAgent::Ppo(l) => l.as_mut(),
         }
     }
+    /// Gives the learner DAPG's demonstrations, and with `clone` behaviour-clones onto them
+    /// first (a resumed run's checkpoint already holds the cloned start); returns the cloning
+    /// loss (0 without it).
+    fn learn_from(&mut self, demos: vt_marl::Demonstrations, clone: bool) -> Result<f32> {
+        Ok(match self {
+            SingleAgent::Npg(l) => {
+                l.set_demonstrations(demos)?;
+                if clone {
+                    l.behaviour_clone()?
+                } else {
+                    0.0
+                }
+            }
+            SingleAgent::Ppo(l) => {
+                l.set_demonstrations(demos)?;
+                if clone {
+                    l.behaviour_clone()?
+                } else {
+                    0.0
+                }
+            }
+        })
+    }
     /// The deterministic actor (the Gaussian policy's mean).
     fn policy(&self) -> Box<dyn Network> {
         match self {
@@ -1481,24 +1504,7 @@ fn train_grasp_single(
     }
     if let Some(d) = demos {
         let n = d.len();
-        let loss = match &mut agent {
-            SingleAgent::Npg(l) => {
-                l.set_demonstrations(d)?;
-                if resuming {
-                    0.0
-                } else {
-                    l.behaviour_clone()?
-                }
-            }
-            SingleAgent::Ppo(l) => {
-                l.set_demonstrations(d)?;
-                if resuming {
-                    0.0
-                } else {
-                    l.behaviour_clone()?
-                }
-            }
-        };
+        let loss = agent.learn_from(d, !resuming)?;
         progress(Progress::Note(format!(
             "DAPG: {demo_episodes} of {} prior episodes succeeded, {n} demonstrated steps \
              ({demo_steps} env steps of the budget); behaviour-cloning loss {loss:.4}",
