@@ -870,7 +870,8 @@ fn index_markdown(
     );
     let _ = writeln!(
         md,
-        "| exploration prior (metrics.csv `prior_episodes`) | {} |",
+        "| exploration prior (multi-agent: metrics.csv `prior_episodes`; single-agent: config.toml \
+         `grasp_training.demo_episodes`) | {} |",
         prior_row(res)
     );
     if let Some(a) = approach {
