@@ -411,3 +411,102 @@ fn sweep_trains_evaluates_reports_a_failed_run_and_does_not_retrain() {
         "a finished run is not trained or evaluated again"
     );
 }
+
+#[test]
+fn a_run_another_process_trains_is_left_to_it_by_sweep_and_refused_by_train() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tmp.path().join("tiny.toml");
+    write(&cfg, &tiny_config(200, 100, 100));
+    let out = tmp.path().join("sweep");
+    let run = out.join("vt-magic/ball/seed0");
+    // This test process plays the other trainer: alive, on this machine.
+    let lock = vt_tasks::RunLock::acquire(&run).unwrap();
+    let holder = format!("pid {}", std::process::id());
+    let (out_s, cfg_s, run_s) = (
+        out.to_str().unwrap(),
+        cfg.to_str().unwrap(),
+        run.to_str().unwrap(),
+    );
+    let sweep = vt_magic(&[
+        "sweep",
+        "--methods",
+        "vt-magic",
+        "--objects",
+        "ball",
+        "--seeds",
+        "0",
+        "--out",
+        out_s,
+        "--config",
+        cfg_s,
+        "--trials",
+        "2",
+        "--jobs",
+        "1",
+        "--json",
+    ]);
+    let err = String::from_utf8_lossy(&sweep.stderr);
+    assert!(sweep.status.success(), "{err}");
+    assert!(
+        err.contains("vt-magic/ball/seed0: being trained by") && err.contains(&holder),
+        "{err}"
+    );
+    let v: serde_json::Value = serde_json::from_slice(&sweep.stdout).unwrap();
+    assert_eq!(
+        v["locked"],
+        serde_json::json!(["vt-magic/ball/seed0"]),
+        "{v}"
+    );
+    assert_eq!(v["finished"], 0, "{v}");
+    assert!(
+        !run.join("config.toml").exists(),
+        "the sweep wrote into a locked run"
+    );
+
+    // By hand: a one-line error naming the lock file and its holder, nothing written.
+    let train = vt_magic(&[
+        "train", "--object", "ball", "--seed", "0", "--out", run_s, "--config", cfg_s, "--json",
+    ]);
+    let err = String::from_utf8_lossy(&train.stderr);
+    assert_eq!(train.status.code(), Some(2), "{err}");
+    let last = err.trim().lines().last().unwrap();
+    assert!(
+        last.contains(".train.lock") && last.contains(&holder),
+        "{last}"
+    );
+    assert!(!run.join("config.toml").exists());
+    let files: Vec<_> = std::fs::read_dir(&run).unwrap().collect();
+    assert_eq!(files.len(), 1, "only the lock: {files:?}");
+
+    // Released: the sweep trains and evaluates the run.
+    drop(lock);
+    let again = vt_magic(&[
+        "sweep",
+        "--methods",
+        "vt-magic",
+        "--objects",
+        "ball",
+        "--seeds",
+        "0",
+        "--out",
+        out_s,
+        "--config",
+        cfg_s,
+        "--trials",
+        "2",
+        "--jobs",
+        "1",
+        "--json",
+    ]);
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&again.stdout).unwrap();
+    assert_eq!(
+        (v["finished"].as_u64(), v["locked"].as_array().map(Vec::len)),
+        (Some(1), Some(0))
+    );
+    assert!(run.join("eval.json").exists() && !run.join(vt_tasks::RunLock::FILE).exists());
+}

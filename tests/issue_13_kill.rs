@@ -90,6 +90,16 @@ fn all_files_load(dir: &Path) -> u64 {
                     "curve.png is cut short"
                 );
             }
+            // The killed trainer's claim on the directory: stale once it is gone.
+            ".train.lock" => {
+                let text = std::fs::read_to_string(&path).unwrap();
+                assert!(text.starts_with("pid "), "{text}");
+                assert_eq!(
+                    vt_tasks::RunLock::holder(dir),
+                    None,
+                    "a dead holder: {text}"
+                );
+            }
             // A write the kill interrupted leaves its temporary (never read by anything).
             n if n.starts_with('.') && n.contains(".tmp") => {}
             other => panic!("unexpected file {other} in the run directory"),
@@ -134,6 +144,10 @@ fn a_run_killed_with_sigkill_resumes_where_its_checkpoint_was() {
     let status = child.wait().unwrap();
     assert!(!status.success(), "{status}");
 
+    assert!(
+        out.join(vt_tasks::RunLock::FILE).exists(),
+        "a killed trainer cannot remove its lock"
+    );
     let at_kill = all_files_load(&out);
     let before = std::fs::read_to_string(out.join("metrics.csv")).unwrap_or_default();
     let before_rows = if before.is_empty() {
@@ -156,6 +170,8 @@ fn a_run_killed_with_sigkill_resumes_where_its_checkpoint_was() {
         "resume failed: {}",
         String::from_utf8_lossy(&done.stderr)
     );
+    // The resumed trainer took the stale lock over and released it.
+    assert!(!out.join(vt_tasks::RunLock::FILE).exists());
     let end = all_files_load(&out);
     assert!(end >= BUDGET, "resumed run stopped at {end}");
     let after = std::fs::read_to_string(out.join("metrics.csv")).unwrap();

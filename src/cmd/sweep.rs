@@ -4,7 +4,8 @@
 //! (eval.json: finished; train.json: trained; config.toml: interrupted, resumed with
 //! `--resume`), so a sweep started again after a kill or a crash continues where each run's last
 //! checkpoint was. Children are separate processes so that runs share no memory and a crash
-//! of one is the failure of that run only.
+//! of one is the failure of that run only. A run another process is training (its
+//! `vt_tasks::RunLock`) is left to that process, so sweeps of overlapping grids share the work.
 
 use anyhow::Context as _;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -330,12 +331,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .collect();
     let mut slots: Vec<Slot> = Vec::new();
     let mut failed: Vec<Failed> = Vec::new();
+    // Runs another process is training (`vt_tasks::RunLock`): not started here.
+    let mut locked: Vec<usize> = Vec::new();
     let mut stop_sent = false;
     let say = |msg: String| bar.suspend(|| eprintln!("{msg}"));
     loop {
         let stopping = stop.load(Ordering::SeqCst);
         while slots.len() < jobs && !stopping {
             let Some(i) = queue.pop_front() else { break };
+            if let Some(holder) = vt_tasks::RunLock::holder(&runs[i].dir) {
+                say(format!(
+                    "{}: being trained by {holder}; left to it",
+                    runs[i].key
+                ));
+                locked.push(i);
+                continue;
+            }
             let phase = if runs[i].state == RunState::Trained {
                 Phase::Eval
             } else {
@@ -471,10 +482,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .count();
     let stopped = stop.load(Ordering::SeqCst);
     eprintln!(
-        "sweep {}: {finished} of {} runs finished, {} failed{}",
+        "sweep {}: {finished} of {} runs finished, {} failed{}{}",
         args.out.display(),
         runs.len(),
         failed.len(),
+        if locked.is_empty() {
+            String::new()
+        } else {
+            format!(", {} left to the processes training them", locked.len())
+        },
         if stopped { ", stopped" } else { "" }
     );
     if args.json {
@@ -496,6 +512,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 "runs": runs.len(),
                 "finished": finished,
                 "failed": f,
+                "locked": locked.iter().map(|&i| runs[i].key.to_string()).collect::<Vec<_>>(),
                 "stopped": stopped,
             })
         );

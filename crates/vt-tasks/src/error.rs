@@ -34,6 +34,16 @@ pub enum TaskError {
         /// The OS error.
         source: std::io::Error,
     },
+    /// A run directory is being trained by another process ([`crate::RunLock`]).
+    #[error(
+        "{path:?}: the run is being trained by {holder}; if that process is gone, delete this file"
+    )]
+    Locked {
+        /// The lock file.
+        path: PathBuf,
+        /// Who holds it: `pid <pid> host <host>`.
+        holder: String,
+    },
     /// A configuration or data file is invalid.
     #[error("{path:?}: {element}: {message}")]
     Config {

@@ -46,7 +46,7 @@ pub use grasp_env::{
     aim_commander, grasp_commander, reference_posture, GraspConfig, GraspEnv, GraspOutcome,
 };
 pub use hand::{Finger, HandLayout, Part};
-pub use io::write_atomic;
+pub use io::{write_atomic, RunLock};
 pub use policy::{LearnedPolicy, Phase};
 pub use runner::{
     eval_config_for, eval_scripted, grasp_path, object_com, object_points, select_by_physics,

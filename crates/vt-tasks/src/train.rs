@@ -900,6 +900,8 @@ pub fn train_with(
     let cfg = &cfg.resolved();
     cfg.validate()?;
     let run = RunDir(dir.to_path_buf());
+    // Held to the end: a second trainer of this directory stops here, having written nothing.
+    let _lock = crate::RunLock::acquire(dir)?;
     let t0 = std::time::Instant::now();
     if resume {
         let on_disk = TrainConfig::load(&run.config())?;
