@@ -57,6 +57,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             r.method, r.object, r.env_steps_per_s, r.updates_per_s, r.env_steps, r.wall_s,
             r.rollout_s, r.update_s, args.threads
         );
+        if let (Some(f), Some(rate)) = (r.update_flops_per_env_step, r.update_gflop_per_s) {
+            println!(
+                "updates: {:.1} MFLOP per env step at {rate:.1} GFLOP/s",
+                f / 1e6
+            );
+        }
     }
     Ok(())
 }

@@ -492,6 +492,34 @@ impl Maddpg {
     pub fn updates(&self) -> u64 {
         self.updates
     }
+    /// Floating-point operations of one update round (one gradient step of every agent), from
+    /// the networks' [`Network::flops_per_sample`], averaged over the policy delay; `None` if
+    /// a network does not count them. Per agent and sample: the target actor's forward, each
+    /// target critic's forward and each critic's training step, and every `policy_delay`
+    /// rounds the actor's training step with its critic's forward (twice with `demo_bc`: the
+    /// Q filter) and its backward to the action only (counted as half a backward). Adam and
+    /// the soft updates (a few operations per parameter, not per sample) are left out. Why:
+    /// the round's time against its arithmetic says how far the learner is from the machine's
+    /// floating-point rate (`vt-magic bench-train`).
+    pub fn update_flops(&self) -> Option<f64> {
+        let b = self.cfg.batch_size as f64;
+        let delay = self.cfg.policy_delay.max(1) as f64;
+        let mut total = 0.0;
+        for a in &self.agents {
+            let actor = a.actor.flops_per_sample()?;
+            let critic = a.critics.first()?.flops_per_sample()?;
+            let nc = a.critics.len() as f64;
+            let critic_fwds = if self.cfg.demo_bc > 0.0 { 2.0 } else { 1.0 };
+            let per_sample = actor.forward as f64
+                + nc * (critic.forward + critic.training()) as f64
+                + (actor.training() as f64
+                    + critic_fwds * critic.forward as f64
+                    + 0.5 * critic.backward as f64)
+                    / delay;
+            total += b * per_sample;
+        }
+        Some(total)
+    }
     /// Agent i's actor.
     pub fn actor(&self, i: usize) -> &dyn Network {
         self.agents[i].actor.as_ref()
@@ -616,12 +644,30 @@ impl Maddpg {
             self.replay.gather(nf + 3, &idx, &mut self.s.demo)?;
         }
         self.s.idx = idx;
-        // Target actions (with TD3 smoothing), sequentially: the smoothing noise comes from the
-        // learner's one generator in agent order.
-        for (i, a) in self.agents.iter_mut().enumerate() {
-            a.actor_target
-                .forward_into(&self.s.next_obs[i], b, &mut self.s.next_act[i])?;
-            for v in self.s.next_act[i].iter_mut() {
+        // Target actions: the agents' forward passes are independent, so with
+        // `parallel_updates` they run on rayon's pool (five fusion actors at batch 256 were
+        // ~a quarter of a grasp round, one after the other); then the TD3 smoothing,
+        // sequentially: its noise comes from the learner's one generator in agent order.
+        let (agents, s) = (&self.agents, &mut self.s);
+        let forward = |((a, x), y): ((&AgentNets, &Vec<f32>), &mut Vec<f32>)| {
+            a.actor_target.forward_into(x, b, y)
+        };
+        if self.cfg.parallel_updates && n > 1 {
+            use rayon::prelude::*;
+            agents
+                .par_iter()
+                .zip(s.next_obs.par_iter())
+                .zip(s.next_act.par_iter_mut())
+                .try_for_each(forward)?;
+        } else {
+            agents
+                .iter()
+                .zip(s.next_obs.iter())
+                .zip(s.next_act.iter_mut())
+                .try_for_each(forward)?;
+        }
+        for act in &mut self.s.next_act {
+            for v in act.iter_mut() {
                 if self.cfg.target_noise > 0.0 {
                     let z: f32 = self.rng.sample(StandardNormal);
                     let c = self.cfg.target_noise_clip;

@@ -976,3 +976,40 @@ fn dapg_demonstrations_pull_npg_and_ppo_towards_the_demonstrated_actions() {
         })
     ));
 }
+
+/// `Maddpg::update_flops`, counted by hand for one agent (obs 3, action 2, state 4, one hidden
+/// layer of 16): actor 3 → 16 → 2 forward 2·3·16 + 2·16 + 2·16·2 + 2·2 = 196 FLOPs, backward
+/// 392; centralised critic 6 → 16 → 1 forward 258, backward 516. Per sample: target actor 196,
+/// target critic 258, critic step 774, and every `policy_delay` rounds the actor step 588 +
+/// critic forward 258 + half its backward 258.
+#[test]
+fn maddpg_counts_the_arithmetic_of_an_update_round() -> anyhow::Result<()> {
+    use vt_marl::{AgentSpec, BoxSpace, ParallelEnvSpec};
+    let spec = ParallelEnvSpec {
+        name: "count".into(),
+        agents: vec![AgentSpec {
+            name: "a".into(),
+            obs_dim: 3,
+            action_space: BoxSpace::symmetric(2, 1.0),
+        }],
+        state_dim: 4,
+        max_episode_steps: Some(1),
+    };
+    let flops = |policy_delay: u64, batch_size: usize| -> anyhow::Result<f64> {
+        let cfg = MaddpgConfig {
+            hidden: vec![16],
+            policy_delay,
+            batch_size,
+            demo_bc: 0.0,
+            twin_critics: false,
+            ..MaddpgConfig::default()
+        };
+        Ok(Maddpg::new(cfg, &spec)?.update_flops().unwrap())
+    };
+    let per_round = 196.0 + 258.0 + 774.0;
+    let actor_step = 588.0 + 258.0 + 258.0;
+    assert_eq!(flops(1, 64)?, 64.0 * (per_round + actor_step));
+    assert_eq!(flops(2, 64)?, 64.0 * (per_round + actor_step / 2.0));
+    assert_eq!(flops(2, 128)?, 2.0 * flops(2, 64)?);
+    Ok(())
+}

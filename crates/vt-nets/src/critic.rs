@@ -144,6 +144,9 @@ impl<E: Float> Network<E> for Critic<E> {
     fn kind(&self) -> &'static str {
         "critic"
     }
+    fn flops_per_sample(&self) -> Option<crate::Flops> {
+        self.mlp.flops_per_sample()
+    }
     fn in_dim(&self) -> usize {
         self.obs_dim + self.act_dim
     }

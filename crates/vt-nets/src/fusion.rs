@@ -1119,6 +1119,9 @@ impl<E: Float> Network<E> for FusionActor<E> {
     fn kind(&self) -> &'static str {
         "fusion_actor"
     }
+    fn flops_per_sample(&self) -> Option<crate::Flops> {
+        Some(self.cfg.flops_per_sample())
+    }
     fn in_dim(&self) -> usize {
         self.arch.in_dim()
     }

@@ -543,6 +543,10 @@ impl<E: Float> Network<E> for GaussianPolicy<E> {
     fn kind(&self) -> &'static str {
         "gaussian_policy"
     }
+    /// The mean's MLP (the state-independent log σ costs nothing per sample).
+    fn flops_per_sample(&self) -> Option<crate::Flops> {
+        Some(self.arch.flops_per_sample())
+    }
     fn in_dim(&self) -> usize {
         self.arch.in_dim()
     }

@@ -93,12 +93,7 @@ impl MlpConfig {
         let mut dims = vec![self.in_dim];
         dims.extend(&self.hidden);
         dims.push(self.out_dim);
-        let mut f = Flops::default();
-        for w in dims.windows(2) {
-            f.add_matmul(w[0], w[1]);
-            f.add_elementwise(2 * w[1]);
-        }
-        f
+        Flops::of_layers(&dims)
     }
 }
 
@@ -134,6 +129,16 @@ impl Flops {
         self.forward += n;
         self.backward += 2 * n;
     }
+    /// Of an MLP with these layer widths (input first): per layer `2·in·out` (product), `out`
+    /// (bias) and `out` (activation).
+    pub(crate) fn of_layers(dims: &[usize]) -> Flops {
+        let mut f = Flops::default();
+        for w in dims.windows(2) {
+            f.add_matmul(w[0], w[1]);
+            f.add_elementwise(2 * w[1]);
+        }
+        f
+    }
 }
 
 /// The layer structure of an MLP whose parameters live at `offset` in some flat vector.
@@ -158,6 +163,11 @@ pub(crate) struct MlpCache<E> {
 }
 
 impl MlpArch {
+    /// [`MlpConfig::flops_per_sample`] of this layer structure.
+    pub fn flops_per_sample(&self) -> Flops {
+        Flops::of_layers(&self.dims)
+    }
+
     pub(crate) fn add_to<E: Float, R: rand::Rng>(
         cfg: &MlpConfig,
         prefix: &str,
@@ -439,6 +449,9 @@ impl<E: Float> Mlp<E> {
 impl<E: Float> Network<E> for Mlp<E> {
     fn kind(&self) -> &'static str {
         self.kind
+    }
+    fn flops_per_sample(&self) -> Option<Flops> {
+        Some(self.arch.flops_per_sample())
     }
     fn in_dim(&self) -> usize {
         self.arch.in_dim()

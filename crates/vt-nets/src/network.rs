@@ -77,6 +77,14 @@ pub trait Network<E: Float = f32>: Send + Sync + std::fmt::Debug {
         })
     }
 
+    /// Floating-point operations per sample, counted analytically from the architecture
+    /// ([`crate::Flops`]), or `None` for a network that does not count them. Learners add these
+    /// up into the arithmetic of an update, so a benchmark can say how close to the machine's
+    /// floating-point rate a training loop runs.
+    fn flops_per_sample(&self) -> Option<crate::Flops> {
+        None
+    }
+
     /// Single-observation forward (acting): `obs.len() == in_dim`, `out.len() == out_dim`.
     fn act(&self, obs: &[E], out: &mut [E]) -> Result<()> {
         self.forward_into(obs, 1, out)

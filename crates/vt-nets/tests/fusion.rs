@@ -232,3 +232,25 @@ fn gradients_across_tile_boundaries_match_finite_differences() {
     let x = inputs(&c, 70, &gates);
     check_network(&mut net, 70, 4, 17, Some(&x)).unwrap();
 }
+
+/// The networks' `Network::flops_per_sample` is their config's count, so a learner summing
+/// them (MADDPG's `update_flops`) sums what the FLOP table of the README says.
+#[test]
+fn networks_report_their_configs_flop_counts() {
+    use vt_nets::{FusionActorConfig, MlpConfig, Network};
+    let m = MlpConfig {
+        in_dim: 21,
+        hidden: vec![92, 92],
+        out_dim: 4,
+        ..MlpConfig::default()
+    };
+    let net = m.build::<f32>(0).unwrap();
+    assert_eq!(net.flops_per_sample(), Some(m.flops_per_sample()));
+    assert_eq!(
+        m.flops_per_sample().forward_matmul,
+        2 * (21 * 92 + 92 * 92 + 92 * 4)
+    );
+    let f = FusionActorConfig::default();
+    let actor = f.build::<f32>(0).unwrap();
+    assert_eq!(actor.flops_per_sample(), Some(f.flops_per_sample()));
+}

@@ -548,6 +548,9 @@ pub struct TrainReport {
     pub rollout_s: f64,
     /// Seconds spent feeding the learner (its updates), by this process (see `rollout_s`).
     pub update_s: f64,
+    /// Floating-point work of this process's updates (GFLOP, counted from the networks'
+    /// architectures: `vt_marl::Maddpg::update_flops`); `None` for the single-agent methods.
+    pub update_gflop: Option<f64>,
 }
 
 /// The files of a run directory.
@@ -1247,6 +1250,7 @@ fn train_grasp(
     let header = metrics_header();
     let mut window = Window::default();
     let (mut rollout_s, mut update_s) = (0.0, 0.0);
+    let updates0 = learner.updates();
     let mut next_log = (learner.env_steps() / g.log_every + 1) * g.log_every;
     let mut next_ckpt = (learner.env_steps() / g.checkpoint_every + 1) * g.checkpoint_every;
     let mut next_eval = learner
@@ -1357,6 +1361,9 @@ fn train_grasp(
             interrupted,
             rollout_s,
             update_s,
+            update_gflop: learner
+                .update_flops()
+                .map(|f| f * (learner.updates() - updates0) as f64 / 1e9),
         },
         actors,
     ))
@@ -1654,6 +1661,7 @@ fn train_grasp_single(
         interrupted,
         rollout_s,
         update_s,
+        update_gflop: None,
     })
 }
 
@@ -1945,6 +1953,14 @@ pub struct BenchTrainReport {
     pub rollout_s: f64,
     /// See `rollout_s`.
     pub update_s: f64,
+    /// Floating-point work of the updates per grasp-phase env step (FLOPs, counted from the
+    /// networks' architectures; `None` for the single-agent methods): the arithmetic floor of
+    /// a training step at the method's update schedule.
+    pub update_flops_per_env_step: Option<f64>,
+    /// The updates' arithmetic rate, `update_gflop / update_s` (GFLOP/s): against the machine's
+    /// (the matched MLP's training step in `bench-nets`, ~50 GFLOP/s a core on AVX2), how far
+    /// the updates are from their floor.
+    pub update_gflop_per_s: Option<f64>,
 }
 
 /// Trains the grasp phase of `cfg`'s method for about `seconds` of wall time from an
@@ -2013,6 +2029,8 @@ pub fn bench_train(cfg: &TrainConfig, seconds: f64) -> Result<BenchTrainReport> 
         wall_s: wall,
         rollout_s: r.rollout_s,
         update_s: r.update_s,
+        update_flops_per_env_step: r.update_gflop.map(|g| g * 1e9 / r.env_steps.max(1) as f64),
+        update_gflop_per_s: r.update_gflop.map(|g| g / r.update_s.max(1e-9)),
     })
 }
 
