@@ -448,7 +448,9 @@ fn a_run_another_process_trains_is_left_to_it_by_sweep_and_refused_by_train() {
     let err = String::from_utf8_lossy(&sweep.stderr);
     assert!(sweep.status.success(), "{err}");
     assert!(
-        err.contains("vt-magic/ball/seed0: being trained by") && err.contains(&holder),
+        err.contains("vt-magic/ball/seed0: being trained by")
+            && err.contains(&holder)
+            && err.contains(".train.lock"),
         "{err}"
     );
     let v: serde_json::Value = serde_json::from_slice(&sweep.stdout).unwrap();

@@ -341,8 +341,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let Some(i) = queue.pop_front() else { break };
             if let Some(holder) = vt_tasks::RunLock::holder(&runs[i].dir) {
                 say(format!(
-                    "{}: being trained by {holder}; left to it",
-                    runs[i].key
+                    "{}: being trained by {holder}; left to it (if that process is gone, \
+                     delete {})",
+                    runs[i].key,
+                    runs[i].dir.join(vt_tasks::RunLock::FILE).display()
                 ));
                 locked.push(i);
                 continue;
