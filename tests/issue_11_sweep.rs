@@ -427,24 +427,27 @@ fn a_run_another_process_trains_is_left_to_it_by_sweep_and_refused_by_train() {
         cfg.to_str().unwrap(),
         run.to_str().unwrap(),
     );
-    let sweep = vt_magic(&[
-        "sweep",
-        "--methods",
-        "vt-magic",
-        "--objects",
-        "ball",
-        "--seeds",
-        "0",
-        "--out",
-        out_s,
-        "--config",
-        cfg_s,
-        "--trials",
-        "2",
-        "--jobs",
-        "1",
-        "--json",
-    ]);
+    let sweep_ball = || {
+        vt_magic(&[
+            "sweep",
+            "--methods",
+            "vt-magic",
+            "--objects",
+            "ball",
+            "--seeds",
+            "0",
+            "--out",
+            out_s,
+            "--config",
+            cfg_s,
+            "--trials",
+            "2",
+            "--jobs",
+            "1",
+            "--json",
+        ])
+    };
+    let sweep = sweep_ball();
     let err = String::from_utf8_lossy(&sweep.stderr);
     assert!(sweep.status.success(), "{err}");
     assert!(
@@ -482,24 +485,7 @@ fn a_run_another_process_trains_is_left_to_it_by_sweep_and_refused_by_train() {
 
     // Released: the sweep trains and evaluates the run.
     drop(lock);
-    let again = vt_magic(&[
-        "sweep",
-        "--methods",
-        "vt-magic",
-        "--objects",
-        "ball",
-        "--seeds",
-        "0",
-        "--out",
-        out_s,
-        "--config",
-        cfg_s,
-        "--trials",
-        "2",
-        "--jobs",
-        "1",
-        "--json",
-    ]);
+    let again = sweep_ball();
     assert!(
         again.status.success(),
         "{}",

@@ -1445,23 +1445,16 @@ impl SingleAgent {
     /// first (a resumed run's checkpoint already holds the cloned start); returns the cloning
     /// loss (0 without it).
     fn learn_from(&mut self, demos: vt_marl::Demonstrations, clone: bool) -> Result<f32> {
+        match self {
+            SingleAgent::Npg(l) => l.set_demonstrations(demos)?,
+            SingleAgent::Ppo(l) => l.set_demonstrations(demos)?,
+        }
+        if !clone {
+            return Ok(0.0);
+        }
         Ok(match self {
-            SingleAgent::Npg(l) => {
-                l.set_demonstrations(demos)?;
-                if clone {
-                    l.behaviour_clone()?
-                } else {
-                    0.0
-                }
-            }
-            SingleAgent::Ppo(l) => {
-                l.set_demonstrations(demos)?;
-                if clone {
-                    l.behaviour_clone()?
-                } else {
-                    0.0
-                }
-            }
+            SingleAgent::Npg(l) => l.behaviour_clone()?,
+            SingleAgent::Ppo(l) => l.behaviour_clone()?,
         })
     }
     /// The deterministic actor (the Gaussian policy's mean).
@@ -1954,8 +1947,9 @@ pub struct BenchTrainReport {
     /// See `rollout_s`.
     pub update_s: f64,
     /// Floating-point work of the updates per grasp-phase env step (FLOPs, counted from the
-    /// networks' architectures; `None` for the single-agent methods): the arithmetic floor of
-    /// a training step at the method's update schedule.
+    /// networks' architectures; `None` for the single-agent methods), averaged over the measured
+    /// steps (the first batch's steps have no update): the arithmetic floor of a training step
+    /// at the method's update schedule.
     pub update_flops_per_env_step: Option<f64>,
     /// The updates' arithmetic rate, `update_gflop / update_s` (GFLOP/s): against the machine's
     /// (the matched MLP's training step in `bench-nets`, ~50 GFLOP/s a core on AVX2), how far
