@@ -11,19 +11,22 @@ use vt_tasks::train::{train_with, Method, Progress, TrainConfig};
 /// Arguments of `vt-magic train`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The method: vt-magic, vt-magic-nf, vt-magic-mlp, sapg, sappo, vt-sapg, vt-sappo.
-    #[arg(long, default_value = "vt-magic")]
-    pub method: String,
+    /// The method: vt-magic, vt-magic-nf, vt-magic-mlp, sapg, sappo, vt-sapg, vt-sappo
+    /// [default: the `--config` file's, else vt-magic].
+    #[arg(long)]
+    pub method: Option<String>,
     /// Object name (assets/objects/<name>.toml), or a path to an object TOML, a mesh or an
-    /// object URDF (its generated object file is written into the run directory).
-    #[arg(long, default_value = "ball")]
-    pub object: String,
+    /// object URDF (its generated object file is written into the run directory) [default: the
+    /// `--config` file's, else ball].
+    #[arg(long)]
+    pub object: Option<String>,
     /// How a mesh or URDF object is made (give the same as to `grasps synth`).
     #[command(flatten)]
     pub mesh: super::MeshArgs,
-    /// The run's seed (network initialisation, exploration, training placements).
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    /// The run's seed (network initialisation, exploration, training placements) [default: the
+    /// `--config` file's, else 0].
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// The run directory.
     #[arg(long)]
     pub out: PathBuf,
@@ -48,9 +51,10 @@ pub struct Args {
     pub json: bool,
 }
 
-/// Runs the subcommand.
-pub fn run(args: Args) -> anyhow::Result<()> {
-    let cfg = if args.resume {
+/// The run's config: the run's own with `--resume`, else `--config`'s (or the defaults) with
+/// what the command line gives on top.
+fn config_of(args: &Args) -> anyhow::Result<TrainConfig> {
+    Ok(if args.resume {
         anyhow::ensure!(
             args.config.is_none(),
             "--resume continues with the run's own config.toml; drop --config"
@@ -67,15 +71,31 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             Some(p) => TrainConfig::load(p)?,
             None => TrainConfig::default(),
         };
-        c.method = Method::parse(&args.method)?;
-        c.object = args.object.clone();
-        c.object_options = args.mesh.options();
-        c.seed = args.seed;
+        // What the command line gives overrides the file; what it leaves out keeps the file's
+        // value (a config written for the watch trains the watch).
+        if let Some(m) = &args.method {
+            c.method = Method::parse(m)?;
+        }
+        if let Some(o) = &args.object {
+            c.object = o.clone();
+        }
+        let mesh = args.mesh.options();
+        if mesh != vt_tasks::MeshObjectOptions::default() {
+            c.object_options = mesh;
+        }
+        if let Some(s) = args.seed {
+            c.seed = s;
+        }
         if let Some(s) = args.steps {
             c.grasp_training.env_steps = s;
         }
         c
-    };
+    })
+}
+
+/// Runs the subcommand.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let cfg = config_of(&args)?;
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = stop.clone();
@@ -175,4 +195,58 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: Args,
+    }
+
+    fn config(argv: &[&str]) -> TrainConfig {
+        let cli =
+            Cli::try_parse_from(std::iter::once("train").chain(argv.iter().copied())).unwrap();
+        config_of(&cli.args).unwrap()
+    }
+
+    #[test]
+    fn the_config_files_method_object_and_seed_stand_unless_the_command_line_gives_them() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("watch.toml");
+        std::fs::write(
+            &file,
+            "method = \"vt-magic-nf\"\nobject = \"watch\"\nseed = 7\n[grasp]\nfinger_lift_share = 0.5\n",
+        )
+        .unwrap();
+        let (f, out) = (file.to_str().unwrap(), dir.path().join("run"));
+        let out = out.to_str().unwrap();
+        let c = config(&["--out", out, "--config", f]);
+        assert_eq!(
+            (
+                c.method,
+                c.object.as_str(),
+                c.seed,
+                c.grasp.finger_lift_share
+            ),
+            (Method::VtMagicNf, "watch", 7, 0.5)
+        );
+        let c = config(&[
+            "--out", out, "--config", f, "--object", "hammer", "--seed", "2",
+        ]);
+        assert_eq!(
+            (c.method, c.object.as_str(), c.seed),
+            (Method::VtMagicNf, "hammer", 2)
+        );
+        let c = config(&["--out", out, "--method", "sappo"]);
+        assert_eq!(
+            (c.method, c.object.as_str(), c.seed),
+            (Method::Sappo, "ball", 0),
+            "without a file: the defaults"
+        );
+    }
 }

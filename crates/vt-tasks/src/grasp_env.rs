@@ -64,6 +64,13 @@ pub struct GraspConfig {
     pub alpha6: f64,
     /// α7 of `R_l` [0.1].
     pub alpha7: f64,
+    /// Share of the lift term a finger is paid besides Eq. 5: each finger's reward gains
+    /// `finger_lift_share · (R_l(h) − R_l(0))`, zero at rest [0: the paper's Eq. 5, fingers paid
+    /// for their targets only]. Why it exists: with Eq. 5 alone a finger at its target is paid
+    /// the same whether it squeezes or not, so nothing asks the fingers for the grip a lift
+    /// needs; on the watch and the hammer the arm then learnt not to lift (held-aside success 0
+    /// from 20 k steps) although the prior's squeeze-and-lift episodes succeed.
+    pub finger_lift_share: f64,
     /// On termination each agent's reward of the terminal step `r` is added once more,
     /// discounted, for every step left to the limit — `r·(γ + … + γ^left)`, the value of the
     /// terminal state if it lasted until the limit [true]: a bonus on a stable grasp, a
@@ -109,6 +116,7 @@ impl Default for GraspConfig {
             alpha5: 50.0,
             alpha6: 12.0,
             alpha7: 0.1,
+            finger_lift_share: 0.0,
             terminal_value: true,
             terminal_gamma: 0.98,
             knocked_away_m: 0.12,
@@ -145,6 +153,7 @@ impl GraspConfig {
             ("alpha5", self.alpha5),
             ("alpha6", self.alpha6),
             ("alpha7", self.alpha7),
+            ("finger_lift_share", self.finger_lift_share),
             ("knocked_away_m", self.knocked_away_m),
             ("terminal_gamma", self.terminal_gamma),
         ] {
@@ -179,6 +188,13 @@ impl GraspConfig {
     /// `R_l` (Eq. 7) at rise `h` (m).
     pub fn lift_reward(&self, h: f64) -> f64 {
         -self.alpha5 * h * h + self.alpha6 * h + self.alpha7
+    }
+
+    /// A finger's reward: Eq. 5 at fingertip distance `d` (m) plus its share of the lift at
+    /// rise `h` (m) ([`GraspConfig::finger_lift_share`]).
+    pub fn finger_team_reward(&self, d: f64, h: f64) -> f64 {
+        self.finger_reward(d)
+            + self.finger_lift_share * (self.lift_reward(h) - self.lift_reward(0.0))
     }
 
     /// The arm's and the wrist's reward (Eq. 6): grasp-point distance `d` (m), palm rotation
@@ -450,7 +466,7 @@ impl<S: Simulator> GraspEnv<S> {
         out[1] = arm;
         for f in 0..5 {
             let di = self.observer.tip_error(obs, f).norm() as f64;
-            out[2 + f] = self.cfg.finger_reward(di) as f32;
+            out[2 + f] = self.cfg.finger_team_reward(di, h) as f32;
         }
     }
 }
