@@ -63,11 +63,15 @@ fn act_us(net: &dyn Network, obs: &[f32], out: &mut [f32], n: usize) -> f64 {
     t0.elapsed().as_secs_f64() * 1e6 / n as f64
 }
 
-fn main() {
-    let reps: usize = std::env::args()
-        .nth(1)
-        .map(|s| s.parse().expect("reps"))
-        .unwrap_or(30);
+fn main() -> anyhow::Result<()> {
+    let reps: usize = match std::env::args().nth(1) {
+        Some(s) => s.parse().map_err(|e| {
+            anyhow::anyhow!(
+                "reps: {s:?} is not a count ({e}); usage: bench_fusion [reps] [fusion|mlp]"
+            )
+        })?,
+        None => 30,
+    };
     let batch = 256;
     let fcfg = FusionActorConfig::default();
     let mcfg = matched_mlp_config(&fcfg);
@@ -97,12 +101,13 @@ fn main() {
     if let Some(which) = std::env::args().nth(2) {
         let (net, st): (&mut dyn Network, &mut Step) = match which.as_str() {
             "fusion" => (&mut fusion, &mut sf),
-            _ => (&mut mlp, &mut sm),
+            "mlp" => (&mut mlp, &mut sm),
+            other => anyhow::bail!("{other:?}: expected fusion or mlp"),
         };
         for _ in 0..reps {
             st.run(net, batch);
         }
-        return;
+        return Ok(());
     }
     for _ in 0..3 {
         sf.run(&mut fusion, batch);
@@ -149,4 +154,5 @@ fn main() {
         median(inm),
         median(ri)
     );
+    Ok(())
 }
