@@ -103,6 +103,11 @@ pub struct MaddpgConfig {
     /// the pull only where the critic agrees the demonstration is better. On, the replay stores
     /// one more field (the demonstration flag).
     pub demo_bc: f32,
+    /// Apply [`MaddpgConfig::demo_bc`] only where the critic values the demonstrated action
+    /// above the actor's (Nair et al.'s Q filter) (default: true). Off, every demonstration row
+    /// of the minibatch is cloned (TD3+BC's unfiltered term): for critics that over-estimate
+    /// the actors' own actions, which switches the filtered term off where it is needed.
+    pub demo_q_filter: bool,
     /// Exploration noise (default: Gaussian σ = 0.1, no decay).
     pub noise: NoiseConfig,
     /// Centralised (MADDPG) or local (independent DDPG) critics (default: Centralised).
@@ -141,6 +146,7 @@ impl Default for MaddpgConfig {
             actor_reg: 0.0,
             normalise_q: false,
             demo_bc: 0.0,
+            demo_q_filter: true,
             noise: NoiseConfig::default(),
             critic: CriticInput::Centralised,
             twin_critics: false,
@@ -918,7 +924,7 @@ impl UpdateCtx<'_> {
                 let k = cfg.demo_bc * q_scale / b as f32;
                 let a_demo = &self.s.act[i];
                 for r in 0..b {
-                    if self.s.demo[r] > 0.5 && w.q_demo[r] > w.q[r] {
+                    if self.s.demo[r] > 0.5 && (!cfg.demo_q_filter || w.q_demo[r] > w.q[r]) {
                         for c in r * ad..(r + 1) * ad {
                             w.g_mu[c] += k * (w.mu[c] - a_demo[c]);
                         }

@@ -741,7 +741,8 @@ fn parallel_agent_updates_match_sequential_bit_for_bit() -> anyhow::Result<()> {
 /// starts, Q(s, a) = 1 + 5·relu(a − 0.6), with every other transition a demonstration of
 /// a = 0.9. Without the term the actor gets no gradient and stays near its start (−0.04); with
 /// it the demonstrations pull it into the rising part, and the Q filter lets the critic take
-/// it past the demonstration to 0.99 (without the filter it stays at 0.94).
+/// it past the demonstration to 0.99 (without the filter, `demo_q_filter = false`, it stays
+/// near the demonstration, 0.94).
 #[test]
 fn demonstrations_pull_the_actor_out_of_a_flat_critic_and_the_q_filter_lets_it_pass_them(
 ) -> anyhow::Result<()> {
@@ -756,13 +757,14 @@ fn demonstrations_pull_the_actor_out_of_a_flat_critic_and_the_q_filter_lets_it_p
         state_dim: 1,
         max_episode_steps: Some(1),
     };
-    let final_action = |demo_bc: f32| -> anyhow::Result<f32> {
+    let final_action = |demo_bc: f32, demo_q_filter: bool| -> anyhow::Result<f32> {
         let cfg = MaddpgConfig {
             critic_lr: 1e-12, // (Adam needs lr > 0: a step of 1e-12 keeps Q fixed)
             actor_lr: 1e-3,
             random_warmup: false,
             learning_starts: 64,
             demo_bc,
+            demo_q_filter,
             ..small_ddpg(3)
         };
         let actor = mlp(1, &[16], 1, Activation::Relu, Activation::Tanh, 5);
@@ -802,12 +804,17 @@ fn demonstrations_pull_the_actor_out_of_a_flat_critic_and_the_q_filter_lets_it_p
         l.act_all(&obs, Mode::Eval, &mut acts)?;
         Ok(acts[0][0])
     };
-    let (without, again, with) = (final_action(0.0)?, final_action(0.0)?, final_action(100.0)?);
+    let (without, again) = (final_action(0.0, true)?, final_action(0.0, true)?);
+    let (with, unfiltered) = (final_action(100.0, true)?, final_action(100.0, false)?);
     assert_eq!(without, again, "deterministic");
     assert!(without < 0.5, "no gradient in the flat part: {without}");
     assert!(
         with > 0.97,
         "pulled to the demonstration, then past it by the critic: {with}"
+    );
+    assert!(
+        (0.85..0.97).contains(&unfiltered),
+        "without the filter the cloning holds it near the demonstration: {unfiltered}"
     );
     Ok(())
 }

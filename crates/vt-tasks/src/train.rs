@@ -1112,10 +1112,11 @@ impl ApproachCache {
         }
     }
 
-    /// What the approach phase of `cfg` depends on, as text: the object and its options, the
+    /// What the approach phase of `cfg` depends on, as text: the object's name and options, the
     /// seed, the scene, the approach env and its training, and the number of env copies (they
     /// collect the approach's trajectories too), as TOML; then the object and the reference
-    /// grasp as loaded, so that an edited object or grasp file makes another key. Only these: a
+    /// grasp as loaded, so that an edited object or grasp file makes another key (but not the
+    /// path the object was found at: a name or the file's path are the same object). Only these: a
     /// grasp-phase setting (or a new one, with its default) leaves the entries valid.
     pub fn key(cfg: &TrainConfig, setup: &Setup) -> String {
         #[derive(Serialize)]
@@ -1128,8 +1129,13 @@ impl ApproachCache {
             approach: &'a ApproachConfig,
             approach_training: &'a ApproachTraining,
         }
+        // The object as loaded, without the path it was read from: `watch`, resolved against
+        // the working directory or the compiled-in assets, or the file's full path are one
+        // object (keyed by the path, sweeps started from two folders trained the approach twice).
+        let mut object = setup.scene.object.clone();
+        object.source = PathBuf::new();
         let key = Key {
-            object: &cfg.object,
+            object: &object.name,
             object_options: &cfg.object_options,
             seed: cfg.seed,
             envs: cfg.grasp_training.envs,
@@ -1139,8 +1145,8 @@ impl ApproachCache {
         };
         let config = toml::to_string_pretty(&key).unwrap_or_else(|e| format!("# {e}"));
         format!(
-            "{config}\n# object: {:?}\n# reference grasp: {:?}\n",
-            setup.scene.object, setup.grasp
+            "{config}\n# object: {object:?}\n# reference grasp: {:?}\n",
+            setup.grasp
         )
     }
 

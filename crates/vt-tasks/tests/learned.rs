@@ -637,6 +637,13 @@ fn runs_share_the_approach_phase_through_the_cache() {
         assert_eq!(read(&da.join(f)), read(&db.join(f)), "{f}");
     }
     assert_eq!(ra.approach_env_steps, rb.approach_env_steps);
+    // The same object named by its file's path is the same object.
+    let mut by_path = a.clone();
+    by_path.object = vt_tasks::asset_path("objects/ball.toml")
+        .to_string_lossy()
+        .into_owned();
+    let (_, _, copied) = run("by_path", &by_path);
+    assert!(copied, "the object's path is not part of the key");
     let mut c = a.clone();
     c.seed = 1;
     let (_, _, copied) = run("c", &c);
