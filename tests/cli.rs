@@ -270,3 +270,50 @@ fn a_users_mesh_and_object_urdf_go_through_synth_and_scripted_with_no_code() {
     ));
     assert!(err.contains("--mass") && err.contains("ball"), "{err}");
 }
+
+#[test]
+fn demo_evaluates_the_shipped_policies_side_by_side_as_eval_does_one_by_one() {
+    // The main job on two objects and 3 trials each: the objects are evaluated in parallel, and
+    // each one's report is the one `vt-magic eval` gives on the same shipped run alone.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let demo = vt_magic(&[
+        "demo",
+        "--object",
+        "ball,rubber_duck",
+        "--trials",
+        "3",
+        "--out",
+        out,
+    ]);
+    assert!(
+        demo.status.success(),
+        "{}",
+        String::from_utf8_lossy(&demo.stderr)
+    );
+    let tables = String::from_utf8_lossy(&demo.stdout);
+    assert!(
+        tables.contains("ball") && tables.contains("rubber_duck"),
+        "{tables}"
+    );
+    for name in ["ball", "rubber_duck"] {
+        let run = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("assets/policies/{name}"));
+        let alone = json(&vt_magic(&[
+            "eval",
+            "--run",
+            run.to_str().unwrap(),
+            "--trials",
+            "3",
+            "--json",
+        ]));
+        let side: serde_json::Value = serde_json::from_slice(
+            &std::fs::read(dir.path().join(format!("{name}.json"))).unwrap(),
+        )
+        .unwrap();
+        let (a, s) = (&alone["objects"][name], &side["objects"][name]);
+        assert_eq!(a["trials"], 3, "{alone}");
+        for field in ["success_rate", "failures", "shake", "approach_success_rate"] {
+            assert_eq!(a[field], s[field], "{name} {field}");
+        }
+    }
+}

@@ -4,6 +4,9 @@
 //! tables; with `--train` it first trains them from scratch into `--out` (resuming a run
 //! found there). It prints what it did and where the results are.
 
+use anyhow::Context;
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use rayon::prelude::*;
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use vt_tasks::eval::{EvalConfig, ShakeConfig};
@@ -63,7 +66,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         ..Default::default()
     };
     let shake = ShakeConfig::default();
-    let mut reports = Vec::new();
+    // Training (with `--train`) one object after another: it uses every core itself.
+    let mut dirs = Vec::new();
     for name in &objects {
         let dir = if args.train {
             let dir = args.out.join(name);
@@ -96,19 +100,46 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         } else {
             vt_tasks::asset_path(format!("policies/{name}"))
         };
-        eprintln!(
-            "evaluating {} ({} trials and the shake test)",
-            dir.display(),
-            args.trials
-        );
-        let r = eval_run(&dir, &eval, Some(&shake), &mut |_| {})?;
-        let path = args.out.join(format!("{name}.json"));
-        vt_tasks::write_atomic(
-            &path,
-            serde_json::to_string_pretty(&super::report_json(&r, true, true))?.as_bytes(),
-        )?;
-        reports.extend(r.objects);
+        dirs.push((name.clone(), dir));
     }
+    // Evaluating the objects side by side, one simulator each: the evaluation of one object is
+    // sequential (one world), and the objects are independent, so the cores share them. The
+    // results are the same as one after another (each trial is seeded by its index).
+    eprintln!(
+        "evaluating {} object(s): {} trials each and the shake test",
+        dirs.len(),
+        args.trials
+    );
+    let mp = MultiProgress::with_draw_target(indicatif::ProgressDrawTarget::stderr());
+    let style =
+        ProgressStyle::with_template("{prefix:>14} [{bar:30}] {pos}/{len} trials {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> ");
+    let t0 = std::time::Instant::now();
+    let done: Vec<anyhow::Result<vt_tasks::EvalReport>> = dirs
+        .par_iter()
+        .map(|(name, dir)| {
+            let bar = mp.add(ProgressBar::new(args.trials as u64));
+            bar.set_style(style.clone());
+            bar.set_prefix(name.clone());
+            let r = eval_run(dir, &eval, Some(&shake), &mut |k| {
+                bar.set_position(k as u64)
+            })
+            .with_context(|| format!("evaluating {}", dir.display()))?;
+            bar.finish();
+            let path = args.out.join(format!("{name}.json"));
+            vt_tasks::write_atomic(
+                &path,
+                serde_json::to_string_pretty(&super::report_json(&r, true, true))?.as_bytes(),
+            )?;
+            Ok(r)
+        })
+        .collect();
+    let mut reports = Vec::new();
+    for r in done {
+        reports.extend(r?.objects);
+    }
+    eprintln!("evaluated in {:.0} s", t0.elapsed().as_secs_f64());
     let (t1, t2) = vt_tasks::eval::markdown_tables("VT-MAGIC", &reports);
     println!("{t1}\n{t2}");
     for (name, r) in &reports {
