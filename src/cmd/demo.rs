@@ -5,7 +5,7 @@
 //! found there). It prints what it did and where the results are.
 
 use anyhow::Context;
-use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use indicatif::{MultiProgress, ProgressBar};
 use rayon::prelude::*;
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
@@ -111,10 +111,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         args.trials
     );
     let mp = MultiProgress::with_draw_target(indicatif::ProgressDrawTarget::stderr());
-    let style =
-        ProgressStyle::with_template("{prefix:>14} [{bar:30}] {pos}/{len} trials {elapsed}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> ");
+    let style = super::bar_style("{prefix:>14} [{bar:30}] {pos}/{len} trials {elapsed}");
     let t0 = std::time::Instant::now();
     let done: Vec<anyhow::Result<vt_tasks::EvalReport>> = dirs
         .par_iter()

@@ -2,7 +2,6 @@
 //! harness, seeds and success definition of `eval-scripted`; the JSON shape of
 //! `scripted --json` plus the paper's Markdown tables.
 
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 use vt_tasks::eval::{EvalConfig, ShakeConfig};
 
@@ -68,14 +67,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         return Ok(());
     }
     let shake = ShakeConfig::default();
-    let bar = ProgressBar::with_draw_target(
-        Some(args.trials as u64),
-        indicatif::ProgressDrawTarget::stderr(),
-    );
-    bar.set_style(
-        ProgressStyle::with_template("eval [{bar:30}] {pos}/{len} trials {elapsed}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
+    let bar = super::progress_bar(
+        args.trials as u64,
+        "eval [{bar:30}] {pos}/{len} trials {elapsed}",
     );
     let report = vt_tasks::train::eval_run(
         &args.run,

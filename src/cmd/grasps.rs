@@ -271,16 +271,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let specs: Vec<_> = objects.iter().zip(&resolved).collect();
             // Objects in parallel on rayon's pool (each search is single-threaded and
             // independent, so the files are the same as one at a time).
-            let bar = indicatif::ProgressBar::with_draw_target(
-                Some(objects.len() as u64),
-                indicatif::ProgressDrawTarget::stderr(),
-            );
-            bar.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "grasps synth [{bar:30}] {pos}/{len} objects {elapsed} {msg}",
-                )
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-                .progress_chars("=> "),
+            let bar = super::progress_bar(
+                objects.len() as u64,
+                "grasps synth [{bar:30}] {pos}/{len} objects {elapsed} {msg}",
             );
             let job = SynthJob {
                 model: &model,

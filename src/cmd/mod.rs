@@ -14,6 +14,24 @@ pub mod scripted;
 pub mod sweep;
 pub mod train;
 
+/// The progress-bar look every long command shares: `template` in indicatif's syntax, drawn
+/// with `=> ` (falls back to indicatif's default bar if the template does not parse).
+pub fn bar_style(template: &str) -> indicatif::ProgressStyle {
+    indicatif::ProgressStyle::with_template(template)
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .progress_chars("=> ")
+}
+
+/// A progress bar of `len` steps on standard error in [`bar_style`]'s look.
+pub fn progress_bar(len: u64, template: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::with_draw_target(
+        Some(len),
+        indicatif::ProgressDrawTarget::stderr(),
+    );
+    bar.set_style(bar_style(template));
+    bar
+}
+
 /// This process's command line, the binary named `vt-magic` (for the records of sweeps and
 /// reports).
 pub fn command_line() -> String {

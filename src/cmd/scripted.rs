@@ -1,7 +1,7 @@
 //! `vt-magic scripted` and `vt-magic eval-scripted`: the scripted grasp executor on the
 //! reference grasps, with the paper's success rate and (optionally) shake test.
 
-use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use indicatif::{MultiProgress, ProgressBar};
 use std::path::PathBuf;
 use vt_tasks::eval::{EvalConfig, ShakeConfig};
 use vt_tasks::scripted::ScriptConfig;
@@ -71,10 +71,7 @@ pub fn run(args: Args, with_tables: bool) -> anyhow::Result<()> {
     };
     let shake = ShakeConfig::default();
     let mp = MultiProgress::with_draw_target(indicatif::ProgressDrawTarget::stderr());
-    let style =
-        ProgressStyle::with_template("{prefix:>14} [{bar:30}] {pos}/{len} trials {elapsed}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> ");
+    let style = super::bar_style("{prefix:>14} [{bar:30}] {pos}/{len} trials {elapsed}");
     let bars: Vec<ProgressBar> = objects
         .iter()
         .map(|o| {

@@ -8,7 +8,6 @@
 //! `vt_tasks::RunLock`) is left to that process, so sweeps of overlapping grids share the work.
 
 use anyhow::Context as _;
-use indicatif::{ProgressBar, ProgressStyle};
 use std::io::{BufRead as _, Read as _, Write as _};
 use std::path::PathBuf;
 use std::process::{Child, ChildStdin, Command, Stdio};
@@ -248,13 +247,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         })?;
     }
     let total: u64 = runs.iter().map(|r| r.budget).sum();
-    let bar = ProgressBar::with_draw_target(Some(total), indicatif::ProgressDrawTarget::stderr());
-    bar.set_style(
-        ProgressStyle::with_template(
-            "sweep [{bar:30}] {pos}/{len} grasp env steps, {msg} {elapsed} (eta {eta})",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
-        .progress_chars("=> "),
+    let bar = super::progress_bar(
+        total,
+        "sweep [{bar:30}] {pos}/{len} grasp env steps, {msg} {elapsed} (eta {eta})",
     );
     bar.set_position(runs.iter().map(|r| r.done).sum());
     // The rate, hence the ETA, counts only the steps of this session.

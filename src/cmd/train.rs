@@ -2,7 +2,6 @@
 //! (config.toml, metrics.csv, curve.png, checkpoints, policy.safetensors), resumable with
 //! `--resume`; Ctrl-C checkpoints and exits cleanly.
 
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -108,16 +107,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         })?;
     }
     super::sweep::watch_parent(Some(stop.clone()));
-    let bar = ProgressBar::with_draw_target(
-        Some(cfg.grasp_training.env_steps),
-        indicatif::ProgressDrawTarget::stderr(),
-    );
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{prefix:>9} [{bar:30}] {pos}/{len} {msg} {elapsed} (eta {eta})",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
-        .progress_chars("=> "),
+    let bar = super::progress_bar(
+        cfg.grasp_training.env_steps,
+        "{prefix:>9} [{bar:30}] {pos}/{len} {msg} {elapsed} (eta {eta})",
     );
     bar.set_prefix("approach");
     let t0 = std::time::Instant::now();
