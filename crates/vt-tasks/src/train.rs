@@ -8,7 +8,10 @@
 //! * `grasp.safetensors` — the grasp learner with its replay buffer and every generator, at
 //!   the last checkpoint (a round boundary: see [`crate::learn`]);
 //! * `metrics.csv` — per log point: env steps, wall time, episodes, per-agent mean returns,
-//!   outcome counts, the periodic held-aside evaluation's success; `curve.png`;
+//!   outcome counts, the latest periodic held-aside evaluation's success (`eval_success`: it
+//!   repeats on every row until the next evaluation, so the rows just after each multiple of
+//!   `eval_every` are the evaluations), critic/actor losses, the team return and the prior's
+//!   episodes; `curve.png`;
 //! * `policy.safetensors` — the actors only (approach + the 7 grasp actors), what `eval`,
 //!   `render` and `demo` load.
 //!
