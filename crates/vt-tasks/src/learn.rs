@@ -72,7 +72,8 @@ impl Default for Exploration {
 ///
 /// The prior's transitions are marked as demonstrations ([`vt_marl::Transition::demo`]), so
 /// that the learner's behaviour-cloning term ([`vt_marl::MaddpgConfig::demo_bc`]) keeps the
-/// actors near them where the critic agrees they are better.
+/// actors near them where the critic agrees they are better (with
+/// [`Prior::successes_only`], only those of its episodes that ended in a stable grasp).
 ///
 /// Why: the lift is one action dimension of the arm agent and `R_l` pays only once the object
 /// rises, which needs every finger closed first. Without the prior, runs learnt to close the
@@ -101,6 +102,22 @@ pub struct Prior {
     /// at 0.1 and 0 of 6 at the schedule's starting 0.2 (the lift slot's σ of 0.2 is 4 cm of
     /// lift goal per control step); the point of the prior is lifts in the replay buffer.
     pub noise_scale: f32,
+    /// Mark only the prior's episodes that ended in a stable grasp as demonstrations, as DAPG
+    /// keeps only successful demonstrations (the single-agent methods' `demo_episodes`); the
+    /// failed ones still enter the replay buffer, as ordinary transitions [false: every prior
+    /// episode is a demonstration. Why the option: the noisy prior lifts the watch in 39 of
+    /// 54 training episodes and the hammer in 32 of 54 (seed 0), so with `false` the cloning
+    /// term also pulls the actors towards the failures, where the Q filter does not reject
+    /// them].
+    pub successes_only: bool,
+}
+
+impl Prior {
+    /// Whether the episode of `log` is a demonstration for the cloning term: one of the prior,
+    /// and with [`Prior::successes_only`] one that ended in a stable grasp.
+    pub fn is_demo(&self, log: &EpisodeLog) -> bool {
+        log.prior && (!self.successes_only || matches!(log.outcome, Some(GraspOutcome::Success)))
+    }
 }
 
 impl Default for Prior {
@@ -111,6 +128,7 @@ impl Default for Prior {
             close_steps: [100, 160],
             lift: [0.6, 0.9],
             noise_scale: 0.25,
+            successes_only: false,
         }
     }
 }
@@ -337,8 +355,14 @@ pub struct Feeder {
 }
 
 impl Feeder {
-    /// Feeds one episode's transitions to `learner` in order; returns the last update's stats.
-    pub fn feed(&mut self, learner: &mut Maddpg, log: &EpisodeLog) -> Result<Option<UpdateStats>> {
+    /// Feeds one episode's transitions to `learner` in order, marked as demonstrations when
+    /// `demo` ([`Prior::is_demo`]); returns the last update's stats.
+    pub fn feed(
+        &mut self,
+        learner: &mut Maddpg,
+        log: &EpisodeLog,
+        demo: bool,
+    ) -> Result<Option<UpdateStats>> {
         let n = log.obs.len();
         let od: Vec<usize> = (0..n).map(|i| log.obs[i].len() / (log.len + 1)).collect();
         let ad: Vec<usize> = (0..n).map(|i| log.acts[i].len() / log.len.max(1)).collect();
@@ -366,7 +390,7 @@ impl Feeder {
                 next_state: &log.states[(t + 1) * sd..(t + 2) * sd],
                 terminated: end && log.terminated,
                 episode_end: end,
-                demo: log.prior,
+                demo,
             })?;
             if s.is_some() {
                 last = s;

@@ -1303,7 +1303,8 @@ fn train_grasp(
         rollout_s += t.elapsed().as_secs_f64();
         let t = std::time::Instant::now();
         for l in &logs {
-            if let Some(st) = feeder.feed(&mut learner, l)? {
+            let demo = g.exploration.prior.is_demo(l);
+            if let Some(st) = feeder.feed(&mut learner, l, demo)? {
                 window.stats(&st);
             }
             window.add(l);

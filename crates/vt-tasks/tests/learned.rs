@@ -171,6 +171,19 @@ fn prior_episodes_close_every_finger_and_lift_after_the_closing() {
     )
     .unwrap();
     assert!(log.prior && log.len == 25, "{}", log.len);
+    // Demonstrations: every prior episode by default; with `successes_only` only the stable
+    // grasps (25 steps lift nothing).
+    let only = Prior {
+        successes_only: true,
+        ..Prior::default()
+    };
+    assert_ne!(log.outcome, Some(vt_tasks::GraspOutcome::Success));
+    assert!(prior.is_demo(&log) && !only.is_demo(&log));
+    let mut lifted = log.clone();
+    lifted.outcome = Some(vt_tasks::GraspOutcome::Success);
+    assert!(prior.is_demo(&lifted) && only.is_demo(&lifted));
+    lifted.prior = false;
+    assert!(!prior.is_demo(&lifted) && !only.is_demo(&lifted));
     for t in 0..log.len {
         for f in 2..7 {
             assert!(
