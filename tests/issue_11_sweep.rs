@@ -93,6 +93,25 @@ fn num(s: &str) -> f64 {
         .unwrap_or_else(|_| panic!("`{s}` is not a number"))
 }
 
+/// `vt-magic report --sweep SWEEP --out OUT EXTRA…`, asserted successful; its stdout.
+fn report(sweep: &Path, out: &Path, extra: &[&str]) -> Vec<u8> {
+    let mut args = vec![
+        "report",
+        "--sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let out = vt_magic(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out.stdout
+}
+
 #[test]
 fn report_tables_give_mean_spread_and_seeds_and_dashes_for_missing_runs() {
     let tmp = tempfile::tempdir().unwrap();
@@ -139,20 +158,7 @@ fn report_tables_give_mean_spread_and_seeds_and_dashes_for_missing_runs() {
     add_prior_columns(&sweep.join("vt-magic/ball/seed0"), &[2, 1]);
 
     let docs = tmp.path().join("docs");
-    let out = vt_magic(&[
-        "report",
-        "--sweep",
-        sweep.to_str().unwrap(),
-        "--out",
-        docs.to_str().unwrap(),
-        "--json",
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&report(&sweep, &docs, &["--json"])).unwrap();
     assert_eq!(v["runs"], 6);
     assert_eq!(v["evaluated"], 5);
     let read = |name: &str| std::fs::read_to_string(docs.join(name)).unwrap();
@@ -234,6 +240,42 @@ fn report_tables_give_mean_spread_and_seeds_and_dashes_for_missing_runs() {
         ),
         "{index}"
     );
+
+    // The archive: every run's small files in the sweep layout, from which a report rebuilt
+    // alone (the sweep directory gone) gives the same tables.
+    assert!(index.contains("[runs/](runs/)"), "{index}");
+    let archive = docs.join("runs");
+    for f in ["config.toml", "metrics.csv", "train.json", "eval.json"] {
+        assert_eq!(
+            std::fs::read(archive.join("vt-magic/ball/seed0").join(f)).unwrap(),
+            std::fs::read(sweep.join("vt-magic/ball/seed0").join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    assert!(archive.join("vt-magic-nf/ball/seed1/config.toml").exists());
+    assert!(!archive.join("vt-magic-nf/ball/seed1/eval.json").exists());
+    std::fs::remove_dir_all(&sweep).unwrap();
+    let again = tmp.path().join("again");
+    let v: serde_json::Value =
+        serde_json::from_slice(&report(&archive, &again, &["--no-figure", "--json"])).unwrap();
+    assert_eq!(
+        (v["runs"].as_u64(), v["evaluated"].as_u64()),
+        (Some(6), Some(5))
+    );
+    for f in [
+        "tables.md",
+        "table1.csv",
+        "table2.csv",
+        "table3.csv",
+        "table4.csv",
+    ] {
+        assert_eq!(
+            std::fs::read_to_string(again.join(f)).unwrap(),
+            read(f),
+            "{f} rebuilt from the archive"
+        );
+    }
+    assert!(again.join("curves/ball.png").exists());
 }
 
 /// The report's prior row: the single-agent baselines learn from the prior by DAPG (the
@@ -259,19 +301,7 @@ fn report_counts_dapg_demonstrations_as_learning_from_the_prior() {
     );
     let report = |docs: &str| {
         let docs = tmp.path().join(docs);
-        let out = vt_magic(&[
-            "report",
-            "--sweep",
-            sweep.to_str().unwrap(),
-            "--out",
-            docs.to_str().unwrap(),
-            "--no-figure",
-        ]);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        report(&sweep, &docs, &["--no-figure"]);
         std::fs::read_to_string(docs.join("index.md")).unwrap()
     };
     // sapg's seed 1 predates DAPG; its seed 0 used it, so sapg counts as using the prior.

@@ -12,12 +12,16 @@ pub struct Args {
     /// The sweep's root directory (of `vt-magic sweep`, or the same layout made by hand).
     #[arg(long)]
     pub sweep: PathBuf,
-    /// Where the report goes (index.md, tables.md, table1..4.csv, curves/, fig4.png).
+    /// Where the report goes (index.md, tables.md, table1..4.csv, curves/, fig4.png, runs/).
     #[arg(long, default_value = "docs/results")]
     pub out: PathBuf,
     /// Skip the Fig. 4 grid (it simulates one trial per picture).
     #[arg(long)]
     pub no_figure: bool,
+    /// Skip the archive of the runs' small files (config.toml, metrics.csv, train.json,
+    /// eval.json) under `OUT/runs/`, a sweep layout from which the report can be rebuilt.
+    #[arg(long)]
+    pub no_archive: bool,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -29,6 +33,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         command: super::command_line(),
         machine: super::machine(),
         no_figure: args.no_figure,
+        no_archive: args.no_archive,
     };
     let s = write_report(&SweepDir(args.sweep.clone()), &args.out, &ctx)?;
     for p in &s.problems {

@@ -686,6 +686,8 @@ pub struct ReportContext {
     pub machine: String,
     /// Skip the Fig. 4 grid (it simulates one trial per tile).
     pub no_figure: bool,
+    /// Skip the archive of the runs' small files ([`archive_runs`]).
+    pub no_archive: bool,
 }
 
 /// What [`write_report`] wrote.
@@ -701,8 +703,53 @@ pub struct ReportSummary {
     pub problems: Vec<String>,
 }
 
+/// The files of a run (besides the sweep root's `sweep.json`) that [`archive_runs`] keeps: all
+/// the tables, curves and index need, a few kB per run — not the checkpoints (replay buffers,
+/// MBs) nor the policies.
+pub const ARCHIVED_RUN_FILES: [&str; 4] = [
+    "config.toml",
+    "metrics.csv",
+    crate::sweep::TRAIN_JSON,
+    crate::sweep::EVAL_JSON,
+];
+
+/// The archive's directory inside a report's `out`: a sweep root of its own.
+pub const ARCHIVE_DIR: &str = "runs";
+
+/// Copies the [`ARCHIVED_RUN_FILES`] of every run of `res`, and the sweep's `sweep.json`, into
+/// `archive` in the sweep layout (`archive/<method>/<object>/seed<S>/`), atomically; returns
+/// the files written. Why: a sweep's directory holds gigabytes of checkpoints and lives on one
+/// machine; the archive is small enough to commit beside the report, `report --sweep
+/// ARCHIVE --no-figure` rebuilds the tables, curves and index from it alone, and copied as a
+/// sweep root it lets `sweep` count those runs as finished and add others (a machine that went
+/// away with its sweep directory took 59 runs' results with it, 2026-12-21).
+pub fn archive_runs(sweep: &SweepDir, res: &SweepResults, archive: &Path) -> Result<Vec<PathBuf>> {
+    let into = SweepDir(archive.to_path_buf());
+    let mut written = Vec::new();
+    let mut copy = |from: &Path, to: PathBuf| -> Result<()> {
+        if from == to || !from.exists() {
+            return Ok(());
+        }
+        let bytes = std::fs::read(from).map_err(|source| crate::TaskError::Io {
+            path: from.to_path_buf(),
+            source,
+        })?;
+        write_atomic(&to, &bytes)?;
+        written.push(to);
+        Ok(())
+    };
+    copy(&sweep.0.join(SWEEP_JSON), archive.join(SWEEP_JSON))?;
+    for r in &res.runs {
+        for f in ARCHIVED_RUN_FILES {
+            copy(&r.dir.join(f), into.run(&r.key).join(f))?;
+        }
+    }
+    Ok(written)
+}
+
 /// Writes the report of `sweep` into `out`: `index.md`, `tables.md`, `table1..4.csv`,
-/// `curves/<object>.png`, `fig4.png` — each file atomically.
+/// `curves/<object>.png`, `fig4.png`, and the runs' small files under `runs/`
+/// ([`archive_runs`]) — each file atomically.
 pub fn write_report(sweep: &SweepDir, out: &Path, ctx: &ReportContext) -> Result<ReportSummary> {
     let res = SweepResults::read(sweep)?;
     let mut summary = ReportSummary {
@@ -737,6 +784,9 @@ pub fn write_report(sweep: &SweepDir, out: &Path, ctx: &ReportContext) -> Result
     if !ctx.no_figure {
         summary.problems.extend(fig4(&res, &fig)?);
         files.push(fig);
+    }
+    if !ctx.no_archive {
+        files.extend(archive_runs(sweep, &res, &out.join(ARCHIVE_DIR))?);
     }
     let index = index_markdown(sweep, &res, ctx, &csv_links, &curves, &summary.problems);
     let path = out.join("index.md");
@@ -928,6 +978,16 @@ fn index_markdown(
     if !ctx.no_figure {
         md += "- [fig4.png](fig4.png): Fig. 4, the final learned grasps of the ball, the \
                rubber duck, the water bottle and the hammer per method\n";
+    }
+    if !ctx.no_archive {
+        let _ = writeln!(
+            md,
+            "- [{ARCHIVE_DIR}/]({ARCHIVE_DIR}/): every run's {} (the sweep layout, a few kB \
+             per run): `vt-magic report --sweep OUT/{ARCHIVE_DIR} --out OUT --no-figure` (OUT: this directory) rebuilds the tables, \
+             curves and this index from them; copied as a sweep root, `vt-magic sweep` counts \
+             them as finished",
+            ARCHIVED_RUN_FILES.join(", ")
+        );
     }
     if !problems.is_empty() {
         md += "\n## Left out\n\n";
