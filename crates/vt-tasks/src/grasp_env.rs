@@ -69,7 +69,10 @@ pub struct GraspConfig {
     /// for their targets only]. Why it exists: with Eq. 5 alone a finger at its target is paid
     /// the same whether it squeezes or not, so nothing asks the fingers for the grip a lift
     /// needs; on the watch and the hammer the arm then learnt not to lift (held-aside success 0
-    /// from 20 k steps) although the prior's squeeze-and-lift episodes succeed.
+    /// from 20 k steps) although the prior's squeeze-and-lift episodes succeed. Measured with 1
+    /// (VT-MAGIC seed 0, 2026-12-21): watch 32 → 80 %, hammer 46 → 86 % of 50 (30 k-step
+    /// budgets); ball 100 %, elephant 96 %, water bottle 96 % (100 k budget; default 100 % each).
+    /// Not the default yet: it changes every method's rewards, so every cell is re-run with it.
     pub finger_lift_share: f64,
     /// On termination each agent's reward of the terminal step `r` is added once more,
     /// discounted, for every step left to the limit — `r·(γ + … + γ^left)`, the value of the
