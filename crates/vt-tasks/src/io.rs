@@ -1,4 +1,4 @@
-//! Writing files atomically: a reader never sees a half-written report or grasp.
+//! Writing (and copying) files atomically: a reader never sees a half-written report or grasp.
 
 use crate::{Result, TaskError};
 use std::path::Path;
@@ -10,6 +10,16 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         path: path.to_owned(),
         source,
     })
+}
+
+/// Copies `from` to `to` through [`write_atomic`], so a reader of `to` never sees half a copy;
+/// either side's I/O error names its file.
+pub fn copy_atomic(from: &Path, to: &Path) -> Result<()> {
+    let bytes = std::fs::read(from).map_err(|source| TaskError::Io {
+        path: from.to_owned(),
+        source,
+    })?;
+    write_atomic(to, &bytes)
 }
 
 /// A training process's claim on its run directory: the file [`RunLock::FILE`] in it, created

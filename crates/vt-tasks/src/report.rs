@@ -9,7 +9,7 @@
 //! counted. The paper reports one number per cell (its seeds are not stated).
 
 use crate::eval::pretty;
-use crate::io::write_atomic;
+use crate::io::{copy_atomic, write_atomic};
 use crate::plot::{csv_columns, image_grid, line_chart, Panel, Series, Tile};
 use crate::sweep::{RunRecord, SweepDir, SWEEP_JSON};
 use crate::train::{Family, Method};
@@ -727,15 +727,10 @@ pub fn archive_runs(sweep: &SweepDir, res: &SweepResults, archive: &Path) -> Res
     let into = SweepDir(archive.to_path_buf());
     let mut written = Vec::new();
     let mut copy = |from: &Path, to: PathBuf| -> Result<()> {
-        if from == to || !from.exists() {
-            return Ok(());
+        if from != to && from.exists() {
+            copy_atomic(from, &to)?;
+            written.push(to);
         }
-        let bytes = std::fs::read(from).map_err(|source| crate::TaskError::Io {
-            path: from.to_path_buf(),
-            source,
-        })?;
-        write_atomic(&to, &bytes)?;
-        written.push(to);
         Ok(())
     };
     copy(&sweep.0.join(SWEEP_JSON), archive.join(SWEEP_JSON))?;
@@ -983,9 +978,9 @@ fn index_markdown(
         let _ = writeln!(
             md,
             "- [{ARCHIVE_DIR}/]({ARCHIVE_DIR}/): every run's {} (the sweep layout, a few kB \
-             per run): `vt-magic report --sweep OUT/{ARCHIVE_DIR} --out OUT --no-figure` (OUT: this directory) rebuilds the tables, \
-             curves and this index from them; copied as a sweep root, `vt-magic sweep` counts \
-             them as finished",
+             per run): `vt-magic report --sweep OUT/{ARCHIVE_DIR} --out OUT --no-figure` \
+             (OUT: this directory) rebuilds the tables, curves and this index from them; \
+             copied as a sweep root, `vt-magic sweep` counts them as finished",
             ARCHIVED_RUN_FILES.join(", ")
         );
     }

@@ -24,7 +24,7 @@ use crate::approach::{ApproachConfig, ApproachDriver, ApproachEnv, NetActor};
 use crate::eval::{run_trial, EvalConfig};
 use crate::grasp::ReferenceGrasp;
 use crate::grasp_env::{GraspConfig, GraspEnv, GraspOutcome};
-use crate::io::write_atomic;
+use crate::io::{copy_atomic, write_atomic};
 use crate::learn::{play_round, EpisodeLog, Exploration, Feeder};
 use crate::runner::{eval_config_for, grasp_path};
 use crate::scene::{GraspScene, SceneConfig};
@@ -1166,12 +1166,7 @@ impl ApproachCache {
             return Ok(false);
         }
         for f in Self::FILES {
-            let from = self.dir.join(f);
-            let bytes = std::fs::read(&from).map_err(|e| TaskError::Io {
-                path: from.clone(),
-                source: e,
-            })?;
-            write_atomic(&run.0.join(f), &bytes)?;
+            copy_atomic(&self.dir.join(f), &run.0.join(f))?;
         }
         Ok(true)
     }
@@ -1194,14 +1189,12 @@ impl ApproachCache {
                 .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
             std::process::id()
         ));
-        let io = |path: &Path, e: std::io::Error| TaskError::Io {
-            path: path.to_path_buf(),
-            source: e,
-        };
-        std::fs::create_dir_all(&tmp).map_err(|e| io(&tmp, e))?;
+        std::fs::create_dir_all(&tmp).map_err(|source| TaskError::Io {
+            path: tmp.clone(),
+            source,
+        })?;
         for f in Self::FILES {
-            let bytes = std::fs::read(run.0.join(f)).map_err(|e| io(&run.0.join(f), e))?;
-            write_atomic(&tmp.join(f), &bytes)?;
+            copy_atomic(&run.0.join(f), &tmp.join(f))?;
         }
         write_atomic(&tmp.join("key.toml"), self.key.as_bytes())?;
         if std::fs::rename(&tmp, &self.dir).is_err() {
