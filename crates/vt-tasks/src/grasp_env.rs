@@ -65,14 +65,16 @@ pub struct GraspConfig {
     /// α7 of `R_l` [0.1].
     pub alpha7: f64,
     /// Share of the lift term a finger is paid besides Eq. 5: each finger's reward gains
-    /// `finger_lift_share · (R_l(h) − R_l(0))`, zero at rest [0: the paper's Eq. 5, fingers paid
-    /// for their targets only]. Why it exists: with Eq. 5 alone a finger at its target is paid
-    /// the same whether it squeezes or not, so nothing asks the fingers for the grip a lift
-    /// needs; on the watch and the hammer the arm then learnt not to lift (held-aside success 0
-    /// from 20 k steps) although the prior's squeeze-and-lift episodes succeed. Measured with 1
-    /// (VT-MAGIC seed 0, 2026-12-21): watch 32 → 80 %, hammer 46 → 86 % of 50 (30 k-step
-    /// budgets); ball 100 %, elephant 96 %, water bottle 96 % (100 k budget; default 100 % each).
-    /// Not the default yet: it changes every method's rewards, so every cell is re-run with it.
+    /// `finger_lift_share · (R_l(h) − R_l(0))`, zero at rest [1; 0 is the paper's Eq. 5, fingers
+    /// paid for their targets only]. A departure from the paper, made the default on 2026-12-21
+    /// from these measurements: with Eq. 5 alone a finger at its target is paid the same whether
+    /// it squeezes or not, so nothing asks the fingers for the grip a lift needs; on the watch
+    /// and the hammer the arm then learnt not to lift (held-aside success 0 from 20 k steps, the
+    /// team return rising as success fell) although the prior's squeeze-and-lift episodes
+    /// succeed. With 1 (VT-MAGIC seed 0, 50 trials): watch 32 → 80 %, hammer 46 → 86 % (30 k-step
+    /// budgets); ball 100/100/100 % over seeds 0–2 (with 0: 100/100/56 %), elephant 96 % and
+    /// water bottle 96 % (with 0: 100 % each; 100 k budget). docs/results/finger_lift_share has
+    /// the runs. The single-agent methods are paid the sum, so it changes every method's rewards.
     pub finger_lift_share: f64,
     /// On termination each agent's reward of the terminal step `r` is added once more,
     /// discounted, for every step left to the limit — `r·(γ + … + γ^left)`, the value of the
@@ -119,7 +121,7 @@ impl Default for GraspConfig {
             alpha5: 50.0,
             alpha6: 12.0,
             alpha7: 0.1,
-            finger_lift_share: 0.0,
+            finger_lift_share: 1.0,
             terminal_value: true,
             terminal_gamma: 0.98,
             knocked_away_m: 0.12,

@@ -236,9 +236,18 @@ fn rewards_match_hand_computed_values() {
     // Eq. 7: −α5 h² + α6 h + α7 = −50·0.01 + 12·0.1 + 0.1 at h = 0.1.
     assert!((g.lift_reward(0.1) - 0.8).abs() < 1e-12);
     assert!(g.lift_reward(0.12) > g.lift_reward(0.1) && g.lift_reward(0.12) > g.lift_reward(0.14));
-    // The fingers' share of the lift: none by default (Eq. 5 alone); with a share, zero at rest
-    // and R_l(h) − R_l(0) times the share once lifted (0.7 at 10 cm).
-    assert_eq!(g.finger_team_reward(0.02, 0.1), g.finger_reward(0.02));
+    // The fingers' share of the lift: all of R_l(h) − R_l(0) by default (0.7 at 10 cm), zero at
+    // rest; none with share 0 (the paper's Eq. 5 alone); a share in between scales it.
+    assert_eq!(g.finger_team_reward(0.02, 0.0), g.finger_reward(0.02));
+    assert!((g.finger_team_reward(0.02, 0.1) - (0.25 + 0.7)).abs() < 1e-12);
+    let paper = GraspConfig {
+        finger_lift_share: 0.0,
+        ..GraspConfig::default()
+    };
+    assert_eq!(
+        paper.finger_team_reward(0.02, 0.1),
+        paper.finger_reward(0.02)
+    );
     let shared = GraspConfig {
         finger_lift_share: 0.5,
         ..GraspConfig::default()
