@@ -1,7 +1,7 @@
 //! End-to-end tests of the `vt-magic` binary: the JSON interfaces of DESIGN.md §6 and the
 //! one-line errors (exit status 2, naming the file and the element) on bad input.
 
-mod common;
+use crate::common;
 
 use common::vt_magic;
 use std::path::{Path, PathBuf};

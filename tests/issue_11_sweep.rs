@@ -6,7 +6,7 @@
 //! Deterministic and short: the hand-made sweep has no policies (Fig. 4 draws "—" tiles), the
 //! real sweep trains 200 grasp-phase env steps with tiny networks; nothing is timed.
 
-mod common;
+use crate::common;
 
 use common::{tiny_config, vt_magic};
 use std::path::Path;
@@ -276,6 +276,17 @@ fn report_tables_give_mean_spread_and_seeds_and_dashes_for_missing_runs() {
         );
     }
     assert!(again.join("curves/ball.png").exists());
+    // `--no-figure` draws no Fig. 4: none linked where there is none, and one an earlier report
+    // drew stays, linked as not redrawn.
+    let again_index = std::fs::read_to_string(again.join("index.md")).unwrap();
+    assert!(!again_index.contains("fig4.png"), "{again_index}");
+    report(&archive, &docs, &["--no-figure"]);
+    assert_eq!(std::fs::read(docs.join("fig4.png")).unwrap(), fig);
+    let index = read("index.md");
+    assert!(
+        index.contains("[fig4.png](fig4.png)") && index.contains("not redrawn"),
+        "{index}"
+    );
 }
 
 /// The report's prior row: the single-agent baselines learn from the prior by DAPG (the

@@ -7,7 +7,7 @@
 //! Deterministic: the kill point varies with the machine's speed, but every assertion holds for
 //! any kill point after the first checkpoint; nothing is timed.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::process::{Command, Stdio};

@@ -5,7 +5,7 @@
 //!
 //! Deterministic: a fixed ChaCha seed per test, no failure-persistence files.
 
-mod common;
+use crate::common;
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};

@@ -1,5 +1,5 @@
-//! Helpers shared by the end-to-end tests (each test file includes this with `mod common;`
-//! and uses some of it).
+//! Helpers shared by the end-to-end tests (declared once in tests/main.rs; each test file
+//! `use crate::common` and uses some of it).
 #![allow(dead_code)]
 
 use std::process::{Command, Output};

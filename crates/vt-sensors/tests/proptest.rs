@@ -1,7 +1,7 @@
 //! No input — contacts with any link ids, bodies and forces (NaN, ±∞, negative), any output
 //! length, any configuration — makes a sensor panic; valid input always reads finite and ≥ 0.
 
-mod common;
+use crate::common;
 
 use common::contact;
 use proptest::prelude::*;

@@ -1,7 +1,7 @@
 //! Behaviour of the contact-force sensor on hand-written contacts, of every decorator, of the
 //! dummy, and of the conformance check itself.
 
-mod common;
+use crate::common;
 
 use common::*;
 use vt_sensors::*;

@@ -1,6 +1,6 @@
 //! The contact-force sensor on the rapier backend: readings against known physical forces.
 
-mod common;
+use crate::common;
 
 use common::*;
 use vt_sensors::*;

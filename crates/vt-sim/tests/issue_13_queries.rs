@@ -2,7 +2,7 @@
 //! backends, and `check_simulator` catches a backend that answers them with a plausible default
 //! (the old behaviour: identity poses, silent truncation).
 
-mod common;
+use crate::common;
 
 use common::*;
 use nalgebra::{Isometry3, Point3, Vector3};

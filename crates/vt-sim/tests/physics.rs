@@ -1,7 +1,7 @@
 //! Physics of the rapier backend on small robots: free fall, resting contact force, PD tracking,
 //! external forces, gravity compensation, the carrier's energy conservation, limits, conformance.
 
-mod common;
+use crate::common;
 
 use common::*;
 use nalgebra::{Point3, Vector3};

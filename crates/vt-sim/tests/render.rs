@@ -1,6 +1,6 @@
 //! The software renderer: pixel tests on tiny images, depth order, determinism, PNG output.
 
-mod common;
+use crate::common;
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use vt_sim::render::{

@@ -1,6 +1,6 @@
 //! URDF loading: the shipped hand model, every validation error, and no panic on any input.
 
-mod common;
+use crate::common;
 
 use proptest::prelude::*;
 use std::path::Path;

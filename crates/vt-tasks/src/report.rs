@@ -776,6 +776,9 @@ pub fn write_report(sweep: &SweepDir, out: &Path, ctx: &ReportContext) -> Result
         }
     }
     let fig = out.join("fig4.png");
+    // With `--no-figure` an existing Fig. 4 (of an earlier report into `out`, e.g. before a
+    // rebuild from the archive, which holds no policies) stays linked, marked as not redrawn.
+    let fig4_kept = ctx.no_figure && fig.exists();
     if !ctx.no_figure {
         summary.problems.extend(fig4(&res, &fig)?);
         files.push(fig);
@@ -783,7 +786,15 @@ pub fn write_report(sweep: &SweepDir, out: &Path, ctx: &ReportContext) -> Result
     if !ctx.no_archive {
         files.extend(archive_runs(sweep, &res, &out.join(ARCHIVE_DIR))?);
     }
-    let index = index_markdown(sweep, &res, ctx, &csv_links, &curves, &summary.problems);
+    let index = index_markdown(
+        sweep,
+        &res,
+        ctx,
+        fig4_kept,
+        &csv_links,
+        &curves,
+        &summary.problems,
+    );
     let path = out.join("index.md");
     write_atomic(&path, index.as_bytes())?;
     files.insert(0, path);
@@ -853,6 +864,7 @@ fn index_markdown(
     sweep: &SweepDir,
     res: &SweepResults,
     ctx: &ReportContext,
+    fig4_kept: bool,
     csv_links: &[String],
     curves: &[String],
     problems: &[String],
@@ -973,6 +985,10 @@ fn index_markdown(
     if !ctx.no_figure {
         md += "- [fig4.png](fig4.png): Fig. 4, the final learned grasps of the ball, the \
                rubber duck, the water bottle and the hammer per method\n";
+    } else if fig4_kept {
+        md += "- [fig4.png](fig4.png): Fig. 4, the final learned grasps of the ball, the \
+               rubber duck, the water bottle and the hammer per method — drawn by an earlier \
+               report into this directory, not redrawn by this one (`--no-figure`)\n";
     }
     if !ctx.no_archive {
         let _ = writeln!(

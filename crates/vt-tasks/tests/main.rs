@@ -1,0 +1,12 @@
+//! The package's integration tests as one test binary, each file a module: one link (thin
+//! LTO) and one copy of the dependencies' generic code instead of one per file, which was
+//! most of the test command's time. Run one file's tests with
+//! `cargo test --release -p PACKAGE --test integration FILE::`.
+
+mod grasp_file;
+mod harness;
+mod issue_13_policies;
+mod learned;
+mod scripted;
+mod stability;
+mod synthesis;
