@@ -71,10 +71,11 @@ pub struct GraspConfig {
     /// it squeezes or not, so nothing asks the fingers for the grip a lift needs; on the watch
     /// and the hammer the arm then learnt not to lift (held-aside success 0 from 20 k steps, the
     /// team return rising as success fell) although the prior's squeeze-and-lift episodes
-    /// succeed. With 1 (VT-MAGIC seed 0, 50 trials): watch 32 → 80 %, hammer 46 → 86 % (30 k-step
-    /// budgets); ball 100/100/100 % over seeds 0–2 (with 0: 100/100/56 %), elephant 96 % and
-    /// water bottle 96 % (with 0: 100 % each; 100 k budget). docs/results/finger_lift_share has
-    /// the runs. The single-agent methods are paid the sum, so it changes every method's rewards.
+    /// succeed. With 1 (VT-MAGIC seed 0, 50 trials, the 100 k budget; with 0 in brackets):
+    /// hammer 100 % (46), light bulb 96 (92), rubber duck 96 (96), elephant 96 (100), water
+    /// bottle 96 (100), flashlight 84 (92), ball 100/100/100 over seeds 0–2 (100/100/56); watch
+    /// 80 % (32) with a 30 k budget. docs/results/finger_lift_share has the runs. The
+    /// single-agent methods are paid the sum, so it changes every method's rewards.
     pub finger_lift_share: f64,
     /// On termination each agent's reward of the terminal step `r` is added once more,
     /// discounted, for every step left to the limit — `r·(γ + … + γ^left)`, the value of the
