@@ -982,13 +982,14 @@ fn index_markdown(
             curves.join(", ")
         );
     }
-    if !ctx.no_figure {
+    if !ctx.no_figure || fig4_kept {
         md += "- [fig4.png](fig4.png): Fig. 4, the final learned grasps of the ball, the \
-               rubber duck, the water bottle and the hammer per method\n";
-    } else if fig4_kept {
-        md += "- [fig4.png](fig4.png): Fig. 4, the final learned grasps of the ball, the \
-               rubber duck, the water bottle and the hammer per method — drawn by an earlier \
-               report into this directory, not redrawn by this one (`--no-figure`)\n";
+               rubber duck, the water bottle and the hammer per method";
+        if fig4_kept {
+            md += " — drawn by an earlier report into this directory, not redrawn by this one \
+                   (`--no-figure`)";
+        }
+        md += "\n";
     }
     if !ctx.no_archive {
         let _ = writeln!(
