@@ -73,6 +73,11 @@ fn all_files_load(dir: &Path) -> u64 {
                 vt_marl::Checkpoint::load(&path, "approach-actor").unwrap();
             }
             "policy.safetensors" => {} // loaded with the run below
+            "train.json" => {
+                let t: vt_tasks::sweep::TrainSummary =
+                    serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+                assert!(t.env_steps >= BUDGET && t.wall_s > 0.0, "{t:?}");
+            }
             "policy_last.safetensors" => {
                 vt_marl::Checkpoint::load(&path, "vt-magic-policy").unwrap();
             }
@@ -149,6 +154,10 @@ fn a_run_killed_with_sigkill_resumes_where_its_checkpoint_was() {
         "a killed trainer cannot remove its lock"
     );
     let at_kill = all_files_load(&out);
+    assert!(
+        !out.join("train.json").exists(),
+        "a killed run says it was trained"
+    );
     let before = std::fs::read_to_string(out.join("metrics.csv")).unwrap_or_default();
     let before_rows = if before.is_empty() {
         vec![]
@@ -174,6 +183,10 @@ fn a_run_killed_with_sigkill_resumes_where_its_checkpoint_was() {
     assert!(!out.join(vt_tasks::RunLock::FILE).exists());
     let end = all_files_load(&out);
     assert!(end >= BUDGET, "resumed run stopped at {end}");
+    // Trained to its budget, without --json: the run says so itself (what sweep/report read).
+    let summary: vt_tasks::sweep::TrainSummary =
+        serde_json::from_str(&std::fs::read_to_string(out.join("train.json")).unwrap()).unwrap();
+    assert_eq!(summary.env_steps, end);
     let after = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
     // The rows up to the checkpoint are kept as they were, byte for byte.
     let kept: Vec<&str> = before

@@ -404,12 +404,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                         say(format!("{}: interrupted at its checkpoint", run.key));
                         continue;
                     }
-                    Ok(v) => {
-                        let path = run.dir.join(TRAIN_JSON);
-                        vt_tasks::write_atomic(
-                            &path,
-                            serde_json::to_string_pretty(&v)?.as_bytes(),
-                        )?;
+                    // (`train` writes its train.json itself, before it prints.)
+                    Ok(_) if !run.dir.join(TRAIN_JSON).exists() => {
+                        Err(format!("train wrote no {TRAIN_JSON}"))
+                    }
+                    Ok(_) => {
                         run.state = RunState::Trained;
                         run.done = run.budget.max(run.done);
                         Ok(())

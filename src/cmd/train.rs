@@ -2,6 +2,7 @@
 //! (config.toml, metrics.csv, curve.png, checkpoints, policy.safetensors), resumable with
 //! `--resume`; Ctrl-C checkpoints and exits cleanly.
 
+use anyhow::Context;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -60,9 +61,15 @@ fn config_of(args: &Args) -> anyhow::Result<TrainConfig> {
         );
         let mut c = TrainConfig::load(&args.out.join("config.toml"))?;
         if let Some(s) = args.steps {
-            // A longer budget for a resumed run is the one change allowed.
+            // A longer budget for a resumed run is the one change allowed. The run is no
+            // longer trained to its budget: its train.json (if any) would say it is.
             c.grasp_training.env_steps = s;
             vt_tasks::write_atomic(&args.out.join("config.toml"), c.to_toml().as_bytes())?;
+            let stale = args.out.join(vt_tasks::sweep::TRAIN_JSON);
+            if stale.exists() {
+                std::fs::remove_file(&stale)
+                    .with_context(|| format!("cannot remove {}", stale.display()))?;
+            }
         }
         c
     } else {
@@ -165,6 +172,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "final_eval_success": report.final_eval_success,
         "interrupted": report.interrupted,
     });
+    // A run trained to its budget says so in its own directory (what `sweep` and `report`
+    // read), whether or not a sweep started it.
+    if !report.interrupted {
+        vt_tasks::write_atomic(
+            &report.run.join(vt_tasks::sweep::TRAIN_JSON),
+            serde_json::to_string_pretty(&out)?.as_bytes(),
+        )?;
+    }
     if args.json {
         println!("{out}");
     } else {
