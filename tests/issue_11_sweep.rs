@@ -154,6 +154,12 @@ fn report_tables_give_mean_spread_and_seeds_and_dashes_for_missing_runs() {
             eval,
         );
     }
+    // The ball's two VT-MAGIC runs found a perfect held-aside evaluation (their last rows).
+    for seed in [0, 1] {
+        let path = sweep.join(format!("vt-magic/ball/seed{seed}/metrics.csv"));
+        let csv = std::fs::read_to_string(&path).unwrap();
+        write(&path, &csv.replace(",0.5,0.1,0.1\n", ",1.0,0.1,0.1\n"));
+    }
     // One VT-MAGIC run trained with the exploration prior (metrics of today's layout).
     add_prior_columns(&sweep.join("vt-magic/ball/seed0"), &[2, 1]);
 
@@ -232,6 +238,16 @@ fn report_tables_give_mean_spread_and_seeds_and_dashes_for_missing_runs() {
     );
     assert!(index.contains("[fig4.png](fig4.png)") && index.contains("curves/ball.png"));
     assert!(index.contains("cores"), "{index}");
+    // Checkpoint selection: the runs with a perfect held-aside peak against the others (ball
+    // 0.8 and 0.9; water bottle 0.5, 0.7 and NF ball 0.6, each with best held-aside 0.5).
+    assert!(
+        index.contains(
+            "2 of 5 evaluated runs reached a perfect held-aside evaluation: evaluation mean \
+             85.0 % (lowest 80.0 %); the other 3: best held-aside mean 0.50, evaluation mean \
+             60.0 %"
+        ),
+        "{index}"
+    );
     // Which runs learnt from the prior, and that the comparison is then not like for like.
     assert!(
         index.contains(

@@ -847,6 +847,48 @@ fn prior_row(res: &SweepResults) -> String {
     }
 }
 
+/// How the evaluated runs whose selected actors scored a perfect held-aside evaluation did
+/// against the others: a cell's result is mostly whether its run found such a peak within
+/// the budget (`None` without an evaluated run with metrics).
+fn selection_row(res: &SweepResults) -> Option<String> {
+    let runs: Vec<(f64, f64)> = res
+        .runs
+        .iter()
+        .filter_map(|r| Some((r.best_held_aside?, r.eval.as_ref()?.success_rate)))
+        .collect();
+    if runs.is_empty() {
+        return None;
+    }
+    let n = runs.len();
+    let (perfect, other): (Vec<_>, Vec<_>) = runs.into_iter().partition(|&(h, _)| h >= 1.0);
+    let mean =
+        |v: &[(f64, f64)], f: fn(&(f64, f64)) -> f64| v.iter().map(f).sum::<f64>() / v.len() as f64;
+    let mut row = format!(
+        "{} of {} evaluated runs reached a perfect held-aside evaluation",
+        perfect.len(),
+        n
+    );
+    if !perfect.is_empty() {
+        let lowest = perfect.iter().map(|r| r.1).fold(f64::INFINITY, f64::min);
+        let _ = write!(
+            row,
+            ": evaluation mean {:.1} % (lowest {:.1} %)",
+            100.0 * mean(&perfect, |r| r.1),
+            100.0 * lowest
+        );
+    }
+    if !other.is_empty() {
+        let _ = write!(
+            row,
+            "; the other {}: best held-aside mean {:.2}, evaluation mean {:.1} %",
+            other.len(),
+            mean(&other, |r| r.0),
+            100.0 * mean(&other, |r| r.1)
+        );
+    }
+    Some(row)
+}
+
 /// A number with thin thousands separators (100 000).
 fn grouped(n: u64) -> String {
     let s = n.to_string();
@@ -931,6 +973,13 @@ fn index_markdown(
          `grasp_training.demo_episodes`) | {} |",
         prior_row(res)
     );
+    if let Some(row) = selection_row(res) {
+        let _ = writeln!(
+            md,
+            "| checkpoint selection (the selected actors' held-aside evaluation: the largest \
+             metrics.csv `eval_success`; against the evaluation's trials) | {row} |"
+        );
+    }
     if let Some(a) = approach {
         let _ = writeln!(
             md,

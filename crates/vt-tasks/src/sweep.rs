@@ -184,21 +184,38 @@ pub fn env_steps_done(dir: &Path) -> u64 {
         .unwrap_or(0)
 }
 
+/// The parsable values of column `name` of the run's `metrics.csv`, in row order; `None`
+/// without the file or the column.
+fn metrics_column<T: std::str::FromStr>(dir: &Path, name: &str) -> Option<Vec<T>> {
+    let text = std::fs::read_to_string(dir.join("metrics.csv")).ok()?;
+    let mut lines = text.lines();
+    let col = lines.next()?.split(',').position(|h| h == name)?;
+    Some(
+        lines
+            .filter_map(|l| l.split(',').nth(col)?.parse::<T>().ok())
+            .collect(),
+    )
+}
+
 /// Training episodes that followed the exploration prior ([`crate::learn::Prior`]): the sum of
 /// the `prior_episodes` column of the run's `metrics.csv`, `None` without the file or the
 /// column (runs of versions before the prior).
 pub fn prior_episodes_done(dir: &Path) -> Option<u64> {
-    let text = std::fs::read_to_string(dir.join("metrics.csv")).ok()?;
-    let mut lines = text.lines();
-    let col = lines
-        .next()?
-        .split(',')
-        .position(|h| h == "prior_episodes")?;
     Some(
-        lines
-            .filter_map(|l| l.split(',').nth(col)?.parse::<u64>().ok())
+        metrics_column::<u64>(dir, "prior_episodes")?
+            .into_iter()
             .sum(),
     )
+}
+
+/// The best held-aside evaluation of the run (the largest `eval_success` of its
+/// `metrics.csv`): the score of the actors `train` selected as `policy.safetensors`. `None`
+/// without the file, the column, or an evaluation yet.
+pub fn best_held_aside(dir: &Path) -> Option<f64> {
+    metrics_column::<f64>(dir, "eval_success")?
+        .into_iter()
+        .filter(|v| v.is_finite())
+        .reduce(f64::max)
 }
 
 /// Episodes of the exploration prior a single-agent run played for DAPG's demonstrations
@@ -270,6 +287,8 @@ pub struct RunRecord {
     pub prior_episodes: Option<u64>,
     /// The prior's episodes played for DAPG ([`demo_episodes_played`]; single-agent methods).
     pub demo_episodes: Option<u64>,
+    /// The best held-aside evaluation ([`best_held_aside`]).
+    pub best_held_aside: Option<f64>,
 }
 
 impl RunRecord {
@@ -294,6 +313,7 @@ impl RunRecord {
             budget: budget(&dir)?,
             prior_episodes: prior_episodes_done(&dir),
             demo_episodes: demo_episodes_played(&dir),
+            best_held_aside: best_held_aside(&dir),
             dir,
             train,
             eval,
