@@ -74,7 +74,7 @@ pub struct GraspConfig {
     /// succeed. With 1 (VT-MAGIC seed 0, 50 trials, the 100 k budget; with 0 in brackets):
     /// hammer 100 % (46), light bulb 96 (92), rubber duck 96 (96), elephant 96 (100), water
     /// bottle 96 (100), flashlight 84 (92), watch 72 (32), ball 100/100/100 over seeds 0–2
-    /// (100/100/56): 92.5 % over the 8 objects (80.4). docs/results/finger_lift_share has the
+    /// (100/100/56): 92.5 % over the 8 objects (80.4). docs/results has the
     /// runs. The single-agent methods are paid the sum, so it changes every method's rewards.
     pub finger_lift_share: f64,
     /// On termination each agent's reward of the terminal step `r` is added once more,
