@@ -5,9 +5,10 @@
 //! hand, so this module is the one place that knows it.
 //!
 //! A run's state is read from its files, never from a registry of the sweep: `eval.json` (written
-//! atomically, last) means finished; `train.json` (written by `vt-magic train`, only when training reached its budget)
-//! means trained; `config.toml` alone means started and interrupted (resume it). So a sweep
-//! killed at any moment and started again redoes at most the unsaved part of each run.
+//! atomically, last) means finished; `train.json` (written by `vt-magic train`, only when
+//! training reached its budget) means trained; `config.toml` alone means started and
+//! interrupted (resume it). So a sweep killed at any moment and started again redoes at most
+//! the unsaved part of each run.
 
 use crate::{Result, TaskError};
 use serde::Deserialize;
