@@ -75,6 +75,10 @@ fn main() {
         Command::Demo(a) => cmd::demo::run(a),
     };
     if let Err(e) = result {
+        if let Some(stopped) = e.downcast_ref::<cmd::Stopped>() {
+            eprintln!("{stopped}");
+            std::process::exit(130);
+        }
         eprintln!("error: {}", one_line(&e));
         std::process::exit(2);
     }

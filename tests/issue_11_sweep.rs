@@ -238,6 +238,14 @@ fn report_tables_give_mean_spread_and_seeds_and_dashes_for_missing_runs() {
     );
     assert!(index.contains("[fig4.png](fig4.png)") && index.contains("curves/ball.png"));
     assert!(index.contains("cores"), "{index}");
+    // Per run, per method: median (min–max) of the env steps and wall times trained.
+    assert!(
+        index.contains(
+            "vt-magic (4 runs): 600 (600–600) env steps, 250 s (100–400 s); \
+             vt-magic-nf (1 run): 600 (600–600) env steps, 50 s (50–50 s)"
+        ),
+        "{index}"
+    );
     // Checkpoint selection: the runs with a perfect held-aside peak against the others (ball
     // 0.8 and 0.9; water bottle 0.5, 0.7 and NF ball 0.6, each with best held-aside 0.5).
     assert!(
@@ -554,4 +562,92 @@ fn a_run_another_process_trains_is_left_to_it_by_sweep_and_refused_by_train() {
         (Some(1), Some(0))
     );
     assert!(run.join("eval.json").exists() && !run.join(vt_tasks::RunLock::FILE).exists());
+}
+
+/// Ctrl-C on a sweep: the running child checkpoints, the sweep exits with status 130 (not an
+/// error's 2, so a batch scheduler can tell "stopped" from "failed") naming how many runs are
+/// unfinished, and the same command continues the run from its checkpoint.
+#[test]
+fn a_sweep_stopped_by_ctrl_c_exits_130_and_continues_from_the_checkpoint() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tmp.path().join("tiny.toml");
+    // A budget the run cannot reach before the signal; a checkpoint every 400 steps.
+    std::fs::write(&cfg, tiny_config(1_000_000, 400, 200)).unwrap();
+    let out = tmp.path().join("sweep");
+    let args = |extra: &[&str]| -> Vec<String> {
+        let mut a: Vec<String> = [
+            "sweep",
+            "--methods",
+            "vt-magic",
+            "--objects",
+            "ball",
+            "--seeds",
+            "0",
+            "--out",
+            out.to_str().unwrap(),
+            "--config",
+            cfg.to_str().unwrap(),
+            "--trials",
+            "2",
+            "--jobs",
+            "1",
+        ]
+        .map(String::from)
+        .to_vec();
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let mut sweep = std::process::Command::new(env!("CARGO_BIN_EXE_vt-magic"))
+        .args(args(&[]))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let run = out.join("vt-magic/ball/seed0");
+    while !run.join("grasp.safetensors").exists() {
+        if let Some(status) = sweep.try_wait().unwrap() {
+            panic!("the sweep ended ({status}) before its first grasp checkpoint");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    // What the terminal's Ctrl-C sends (to the sweep only: the sweep tells its child).
+    let kill = std::process::Command::new("sh")
+        .args(["-c", &format!("kill -INT {}", sweep.id())])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let stopped = sweep.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&stopped.stderr);
+    assert_eq!(stopped.status.code(), Some(130), "{err}");
+    let last = err.trim().lines().last().unwrap();
+    assert!(
+        last.contains("stopped with 1 of 1 runs unfinished"),
+        "{last}"
+    );
+    assert!(!last.starts_with("error"), "{last}");
+    assert!(
+        !run.join("train.json").exists(),
+        "a stopped run is not trained"
+    );
+    let at_stop = vt_marl::Checkpoint::load(&run.join("grasp.safetensors"), "maddpg")
+        .unwrap()
+        .meta_parse::<u64>("env_steps")
+        .unwrap();
+    assert!(at_stop >= 400, "{at_stop}");
+
+    // The same command, with a budget the checkpoint has reached: resumed, trained, evaluated.
+    let again = vt_magic(
+        &args(&["--steps", "400", "--json"])
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+    );
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert!(again.status.success(), "{err}");
+    assert!(err.contains("1 to resume"), "{err}");
+    let train: vt_tasks::sweep::TrainSummary =
+        serde_json::from_str(&std::fs::read_to_string(run.join("train.json")).unwrap()).unwrap();
+    assert_eq!(train.env_steps, at_stop, "continued from the checkpoint");
+    assert!(run.join("eval.json").exists());
 }

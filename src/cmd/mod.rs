@@ -14,6 +14,20 @@ pub mod scripted;
 pub mod sweep;
 pub mod train;
 
+/// A long command stopped by the user (Ctrl-C) after saving its work: `main` exits with status
+/// 130 (128 + SIGINT, the shell's convention) instead of an error's 2, so a batch scheduler can
+/// tell "stopped, continue it" from "failed".
+#[derive(Debug)]
+pub struct Stopped(pub String);
+
+impl std::fmt::Display for Stopped {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Stopped {}
+
 /// The progress-bar look every long command shares: `template` in indicatif's syntax, drawn
 /// with `=> ` (falls back to indicatif's default bar if the template does not parse).
 pub fn bar_style(template: &str) -> indicatif::ProgressStyle {

@@ -525,11 +525,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             list.join("; ")
         );
     }
-    anyhow::ensure!(
-        !stopped,
-        "stopped with {} of {} runs unfinished; the same command continues them",
-        runs.len() - finished,
-        runs.len()
-    );
+    if stopped {
+        return Err(super::Stopped(format!(
+            "stopped with {} of {} runs unfinished; the same command continues them",
+            runs.len() - finished,
+            runs.len()
+        ))
+        .into());
+    }
     Ok(())
 }

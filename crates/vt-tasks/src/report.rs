@@ -847,6 +847,48 @@ fn prior_row(res: &SweepResults) -> String {
     }
 }
 
+/// Per method, the trained runs' grasp-phase env steps and wall time: median (min–max) — the
+/// budget a run actually took (`None` without a trained run).
+fn per_run_row(res: &SweepResults) -> Option<String> {
+    // (min, median, max) of a non-empty list.
+    fn spread(mut v: Vec<f64>) -> (f64, f64, f64) {
+        v.sort_by(f64::total_cmp);
+        let mid = if v.len() % 2 == 1 {
+            v[v.len() / 2]
+        } else {
+            (v[v.len() / 2 - 1] + v[v.len() / 2]) / 2.0
+        };
+        (v[0], mid, v[v.len() - 1])
+    }
+    let k = |x: f64| grouped(x.round() as u64);
+    let rows: Vec<String> = res
+        .methods()
+        .iter()
+        .filter_map(|m| {
+            let t: Vec<_> = res
+                .runs
+                .iter()
+                .filter(|r| &r.key.method == m)
+                .filter_map(|r| r.train.as_ref())
+                .collect();
+            if t.is_empty() {
+                return None;
+            }
+            let (s0, s, s1) = spread(t.iter().map(|t| t.env_steps as f64).collect());
+            let (w0, w, w1) = spread(t.iter().map(|t| t.wall_s).collect());
+            Some(format!(
+                "{m} ({} run{}): {} ({}–{}) env steps, {w:.0} s ({w0:.0}–{w1:.0} s)",
+                t.len(),
+                if t.len() == 1 { "" } else { "s" },
+                k(s),
+                k(s0),
+                k(s1)
+            ))
+        })
+        .collect();
+    (!rows.is_empty()).then(|| rows.join("; "))
+}
+
 /// How the evaluated runs whose selected actors scored a perfect held-aside evaluation did
 /// against the others: a cell's result is mostly whether its run found such a peak within
 /// the budget (`None` without an evaluated run with metrics).
@@ -986,6 +1028,13 @@ fn index_markdown(
             "| approach phase (train.json) | mean {} env steps ({} runs) |",
             grouped(a.mean.round() as u64),
             a.n
+        );
+    }
+    if let Some(row) = per_run_row(res) {
+        let _ = writeln!(
+            md,
+            "| training per run (train.json: grasp-phase env steps and wall time, median (min–max); \
+             fewer steps than the budget: stopped at `stop_at`) | {row} |"
         );
     }
     let _ = writeln!(
