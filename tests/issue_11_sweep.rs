@@ -112,6 +112,32 @@ fn report(sweep: &Path, out: &Path, extra: &[&str]) -> Vec<u8> {
     out.stdout
 }
 
+/// `vt-magic sweep` of VT-MAGIC on `objects`, seed 0, into `out` with the `--config` `cfg`,
+/// 2 evaluation trials, `jobs` at a time, then `extra`.
+fn sweep_args(out: &Path, cfg: &Path, objects: &str, jobs: u32, extra: &[&str]) -> Vec<String> {
+    let mut a: Vec<String> = [
+        "sweep",
+        "--methods",
+        "vt-magic",
+        "--objects",
+        objects,
+        "--seeds",
+        "0",
+        "--out",
+        out.to_str().unwrap(),
+        "--config",
+        cfg.to_str().unwrap(),
+        "--trials",
+        "2",
+        "--jobs",
+        &jobs.to_string(),
+    ]
+    .map(String::from)
+    .to_vec();
+    a.extend(extra.iter().map(|s| s.to_string()));
+    a
+}
+
 #[test]
 fn report_tables_give_mean_spread_and_seeds_and_dashes_for_missing_runs() {
     let tmp = tempfile::tempdir().unwrap();
@@ -154,6 +180,34 @@ fn report_tables_give_mean_spread_and_seeds_and_dashes_for_missing_runs() {
             eval,
         );
     }
+    // Failed trials: a hover recorded the old way (the rise only in the detail), a drop, and
+    // a trial that never left the table.
+    let with_failures = |run: &str, failures: serde_json::Value| {
+        let path = sweep.join(run).join("eval.json");
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        let o = v["objects"]
+            .as_object_mut()
+            .unwrap()
+            .values_mut()
+            .next()
+            .unwrap();
+        o["failures"] = failures;
+        write(&path, &v.to_string());
+    };
+    with_failures(
+        "vt-magic/ball/seed0",
+        serde_json::json!([
+            {"seed": 3, "why": "not_lifted", "detail": "lifted only 0.073 m"},
+            {"seed": 5, "why": "dropped", "detail": "dropped after 1.2 s of hold",
+             "max_rise_m": 0.12, "held_s": 1.2},
+        ]),
+    );
+    with_failures(
+        "vt-magic/water_bottle/seed1",
+        serde_json::json!([{"seed": 1, "why": "not_lifted", "detail": "lifted only 0.010 m",
+            "max_rise_m": 0.01, "held_s": 0.0}]),
+    );
     // The ball's two VT-MAGIC runs found a perfect held-aside evaluation (their last rows).
     for seed in [0, 1] {
         let path = sweep.join(format!("vt-magic/ball/seed{seed}/metrics.csv"));
@@ -223,6 +277,17 @@ fn report_tables_give_mean_spread_and_seeds_and_dashes_for_missing_runs() {
     let t3 = read("table3.csv");
     assert_eq!(csv_row(&t3, &["vt-magic-nf", "ball", "x"])[3], "0");
     assert!(md.contains("| VT-MAGIC-NF | x (cm) | — / 2.380 |"), "{md}");
+    // The failures by kind: trials, successes (the success rates × trials: 8 + 9 + 5 + 7),
+    // not lifted, hovered, dropped, on the table, lost contact, other.
+    assert!(
+        md.contains("| VT-MAGIC | 40 | 29 | 1 | 1 | 1 | 0 | 0 | 0 |"),
+        "{md}"
+    );
+    let failures = read("failures.csv");
+    assert!(
+        failures.contains("vt-magic,ball,2,20,17,0,1,1,0,0,0\n"),
+        "{failures}"
+    );
 
     // Learning curves where there are metrics; Fig. 4 with "—" tiles; the index's figures.
     assert!(docs.join("curves/ball.png").exists());
@@ -368,28 +433,7 @@ fn sweep_trains_evaluates_reports_a_failed_run_and_does_not_retrain() {
     );
     let out = tmp.path().join("sweep");
     let objects = format!("ball,{}", pebble.display());
-    let args = |objects: &str| -> Vec<String> {
-        [
-            "sweep",
-            "--methods",
-            "vt-magic",
-            "--objects",
-            objects,
-            "--seeds",
-            "0",
-            "--out",
-            out.to_str().unwrap(),
-            "--config",
-            cfg.to_str().unwrap(),
-            "--trials",
-            "2",
-            "--jobs",
-            "2",
-            "--json",
-        ]
-        .map(String::from)
-        .to_vec()
-    };
+    let args = |objects: &str| sweep_args(&out, &cfg, objects, 2, &["--json"]);
     let first = vt_magic(
         &args(&objects)
             .iter()
@@ -487,30 +531,10 @@ fn a_run_another_process_trains_is_left_to_it_by_sweep_and_refused_by_train() {
     // This test process plays the other trainer: alive, on this machine.
     let lock = vt_tasks::RunLock::acquire(&run).unwrap();
     let holder = format!("pid {}", std::process::id());
-    let (out_s, cfg_s, run_s) = (
-        out.to_str().unwrap(),
-        cfg.to_str().unwrap(),
-        run.to_str().unwrap(),
-    );
+    let (cfg_s, run_s) = (cfg.to_str().unwrap(), run.to_str().unwrap());
     let sweep_ball = || {
-        vt_magic(&[
-            "sweep",
-            "--methods",
-            "vt-magic",
-            "--objects",
-            "ball",
-            "--seeds",
-            "0",
-            "--out",
-            out_s,
-            "--config",
-            cfg_s,
-            "--trials",
-            "2",
-            "--jobs",
-            "1",
-            "--json",
-        ])
+        let a = sweep_args(&out, &cfg, "ball", 1, &["--json"]);
+        vt_magic(&a.iter().map(String::as_str).collect::<Vec<_>>())
     };
     let sweep = sweep_ball();
     let err = String::from_utf8_lossy(&sweep.stderr);
@@ -574,29 +598,7 @@ fn a_sweep_stopped_by_ctrl_c_exits_130_and_continues_from_the_checkpoint() {
     // A budget the run cannot reach before the signal; a checkpoint every 400 steps.
     std::fs::write(&cfg, tiny_config(1_000_000, 400, 200)).unwrap();
     let out = tmp.path().join("sweep");
-    let args = |extra: &[&str]| -> Vec<String> {
-        let mut a: Vec<String> = [
-            "sweep",
-            "--methods",
-            "vt-magic",
-            "--objects",
-            "ball",
-            "--seeds",
-            "0",
-            "--out",
-            out.to_str().unwrap(),
-            "--config",
-            cfg.to_str().unwrap(),
-            "--trials",
-            "2",
-            "--jobs",
-            "1",
-        ]
-        .map(String::from)
-        .to_vec();
-        a.extend(extra.iter().map(|s| s.to_string()));
-        a
-    };
+    let args = |extra: &[&str]| sweep_args(&out, &cfg, "ball", 1, extra);
     let mut sweep = std::process::Command::new(env!("CARGO_BIN_EXE_vt-magic"))
         .args(args(&[]))
         .current_dir(env!("CARGO_MANIFEST_DIR"))

@@ -180,6 +180,8 @@ pub fn report_json(
                 "seed": t.seed,
                 "why": f,
                 "detail": t.detail,
+                "max_rise_m": t.max_rise_m,
+                "held_s": t.held_s,
             }))).collect::<Vec<_>>(),
         });
         if let Some(a) = r.approach_success_rate {

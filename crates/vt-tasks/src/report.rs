@@ -479,6 +479,87 @@ pub fn shake_table(res: &SweepResults, caption: &str, methods: &[String]) -> Tab
     Table { markdown: md, csv }
 }
 
+/// A failed trial whose object rose at least this far (m), but not to the lift height, hovered
+/// (it was lifted, not high enough: the lift reward's flat top, not a failed grip).
+pub const HOVER_FROM_M: f64 = 0.05;
+
+/// The failure kinds of [`failure_table`], in its column order: (column, CSV name).
+const FAILURE_KINDS: [(&str, &str); 6] = [
+    ("not lifted (< 5 cm)", "not_lifted"),
+    ("hovered (5 cm to the lift height)", "hovered"),
+    ("dropped", "dropped"),
+    ("still on the table (one end)", "on_table"),
+    ("lost contact", "lost_contact"),
+    ("other (policy error, fault)", "other"),
+];
+
+/// Which [`FAILURE_KINDS`] column a failed trial counts in.
+fn failure_kind(f: &crate::sweep::FailureSummary) -> usize {
+    match f.why.as_str() {
+        "not_lifted" if f.max_rise_m.is_some_and(|h| h >= HOVER_FROM_M) => 1,
+        "not_lifted" => 0,
+        "dropped" => 2,
+        "on_table" => 3,
+        "lost_contact" => 4,
+        _ => 5,
+    }
+}
+
+/// How the evaluation trials failed, per method (all its objects and seeds; the CSV per method
+/// and object): what a success rate alone does not say — a policy that does not lift, one that
+/// hovers below the success height, or one whose grip slips during the hold.
+pub fn failure_table(res: &SweepResults, methods: &[String]) -> Table {
+    let mut md = String::from(
+        "**Failures.** The evaluation trials that failed, by kind (all objects and seeds of a \
+         method; eval.json).\n\n| Method | trials | successes |",
+    );
+    for (col, _) in FAILURE_KINDS {
+        let _ = write!(md, " {col} |");
+    }
+    md += "\n|---|---|---|";
+    md += &"---|".repeat(FAILURE_KINDS.len());
+    md += "\n";
+    let mut csv = String::from("method,object,runs,trials,successes");
+    for (_, name) in FAILURE_KINDS {
+        let _ = write!(csv, ",{name}");
+    }
+    csv += "\n";
+    for m in methods {
+        let mut total = (0u64, 0u64, [0u64; FAILURE_KINDS.len()]);
+        for o in res.objects() {
+            let evals: Vec<_> = res.evaluated(m, &o).collect();
+            if evals.is_empty() {
+                continue;
+            }
+            let mut row = (0u64, 0u64, [0u64; FAILURE_KINDS.len()]);
+            for e in &evals {
+                row.0 += e.trials;
+                row.1 += (e.success_rate * e.trials as f64).round() as u64;
+                for f in &e.failures {
+                    row.2[failure_kind(f)] += 1;
+                }
+            }
+            let _ = write!(csv, "{m},{o},{},{},{}", evals.len(), row.0, row.1);
+            for (k, n) in row.2.iter().enumerate() {
+                let _ = write!(csv, ",{n}");
+                total.2[k] += n;
+            }
+            csv += "\n";
+            total.0 += row.0;
+            total.1 += row.1;
+        }
+        if total.0 == 0 {
+            continue;
+        }
+        let _ = write!(md, "| {} | {} | {} |", m.to_uppercase(), total.0, total.1);
+        for n in total.2 {
+            let _ = write!(md, " {n} |");
+        }
+        md += "\n";
+    }
+    Table { markdown: md, csv }
+}
+
 /// The paper's four tables for `res`: (file stem, table).
 pub fn tables(res: &SweepResults) -> Vec<(&'static str, Table)> {
     let t1 = res.with_unknown(&PAPER_TABLE1.map(|(m, _)| m));
@@ -764,6 +845,12 @@ pub fn write_report(sweep: &SweepDir, out: &Path, ctx: &ReportContext) -> Result
         csv_links.push(format!("[{stem}.csv]({stem}.csv)"));
         files.push(path);
     }
+    let failures = failure_table(&res, &res.methods());
+    tables_md += &failures.markdown;
+    let path = out.join("failures.csv");
+    write_atomic(&path, failures.csv.as_bytes())?;
+    csv_links.push("[failures.csv](failures.csv)".into());
+    files.push(path);
     let path = out.join("tables.md");
     write_atomic(&path, tables_md.as_bytes())?;
     files.push(path);
@@ -1064,10 +1151,11 @@ fn index_markdown(
     let _ = writeln!(md, "| report command | `{}` |", ctx.command);
     let _ = writeln!(md, "| report machine | {} |", ctx.machine);
     md += "\n## Files\n\n";
-    md += "- [tables.md](tables.md): Tables 1–4 in the paper's layout, the paper's numbers beside ours\n";
+    md += "- [tables.md](tables.md): Tables 1–4 in the paper's layout, the paper's numbers beside \
+           ours, and the failed trials by kind\n";
     let _ = writeln!(
         md,
-        "- CSV, one row per cell: {} (Table 1, 2, 3, 4)",
+        "- CSV, one row per cell: {} (Table 1, 2, 3, 4, failures)",
         csv_links.join(", ")
     );
     if curves.is_empty() {

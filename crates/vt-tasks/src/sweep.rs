@@ -269,6 +269,19 @@ pub struct EvalSummary {
     pub wall_s: f64,
     /// The shake test, per axis that ran (none without a successful trial).
     pub shake: Vec<ShakeSummary>,
+    /// The failed trials.
+    pub failures: Vec<FailureSummary>,
+}
+
+/// One failed trial of `eval.json`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FailureSummary {
+    /// The reason's snake-case name ([`crate::Failure::name`], e.g. `not_lifted`).
+    pub why: String,
+    /// The object's highest rise above rest (m), if known: `max_rise_m`, or for `eval.json`
+    /// files written before it was recorded (2026-12-22), a not-lifted trial's detail "lifted
+    /// only X m".
+    pub max_rise_m: Option<f64>,
 }
 
 /// Everything a report needs of one run.
@@ -357,10 +370,27 @@ fn eval_summary(path: &Path, object: &str) -> Result<EvalSummary> {
             half_periods_survived: s["half_periods_survived"].as_u64().unwrap_or(0),
         });
     }
+    let failures = o["failures"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(|f| FailureSummary {
+            why: f["why"].as_str().unwrap_or("unknown").to_string(),
+            max_rise_m: f["max_rise_m"].as_f64().or_else(|| {
+                f["detail"]
+                    .as_str()?
+                    .strip_prefix("lifted only ")?
+                    .strip_suffix(" m")?
+                    .parse()
+                    .ok()
+            }),
+        })
+        .collect();
     Ok(EvalSummary {
         success_rate: num("success_rate")?,
         trials: num("trials")? as u64,
         wall_s: o["wall_s"].as_f64().unwrap_or(0.0),
         shake,
+        failures,
     })
 }
