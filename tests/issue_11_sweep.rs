@@ -303,6 +303,14 @@ fn report_tables_give_mean_spread_and_seeds_and_dashes_for_missing_runs() {
     );
     assert!(index.contains("[fig4.png](fig4.png)") && index.contains("curves/ball.png"));
     assert!(index.contains("cores"), "{index}");
+    // The orderings: VT-MAGIC's ball 0.85 (seeds 0.8, 0.9) against NF's 0.6 (its seed 0).
+    assert!(
+        index.contains(
+            "VT-MAGIC is **above** VT-MAGIC-NF (85.0 vs 60.0 %, 1 object; seed 0: above 80.0 vs \
+             60.0 %, 1 object)"
+        ),
+        "{index}"
+    );
     // Per run, per method: median (min–max) of the env steps and wall times trained.
     assert!(
         index.contains(

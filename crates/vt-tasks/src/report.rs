@@ -260,6 +260,39 @@ impl SweepResults {
         Stat::of(&v)
     }
 
+    /// The success of `method` and of `other` averaged over the objects both have evaluated runs
+    /// of (each object's figure the mean over its seeds, or seed `seed`'s alone), and how many
+    /// objects that is; `None` without a shared object.
+    pub fn paired_average(
+        &self,
+        method: &str,
+        other: &str,
+        seed: Option<u64>,
+    ) -> Option<(f64, f64, usize)> {
+        let of = |m: &str, o: &str| -> Option<f64> {
+            let v: Vec<f64> = self
+                .runs
+                .iter()
+                .filter(|r| r.key.method == m && r.key.object == o)
+                .filter(|r| seed.is_none_or(|s| r.key.seed == s))
+                .filter_map(|r| r.eval.as_ref().map(|e| e.success_rate))
+                .collect();
+            Stat::of(&v).map(|s| s.mean)
+        };
+        let pairs: Vec<(f64, f64)> = self
+            .objects()
+            .iter()
+            .filter_map(|o| Some((of(method, o)?, of(other, o)?)))
+            .collect();
+        let n = pairs.len();
+        (n > 0).then(|| {
+            let (a, b) = pairs
+                .iter()
+                .fold((0.0, 0.0), |(a, b), p| (a + p.0, b + p.1));
+            (a / n as f64, b / n as f64, n)
+        })
+    }
+
     /// The shake figure of `method` on `object` along `axis` over the evaluated seeds.
     pub fn shake(&self, method: &str, object: &str, axis: usize) -> ShakeCell {
         let shakes: Vec<_> = self
@@ -934,6 +967,50 @@ fn prior_row(res: &SweepResults) -> String {
     }
 }
 
+/// The paper's success orderings here: VT-MAGIC against each other method over the objects
+/// both have, with the seeds' means and with seed 0 alone (the like-for-like figure when the
+/// methods ran different numbers of seeds). `None` without VT-MAGIC or another method.
+fn orderings_row(res: &SweepResults) -> Option<String> {
+    let word = |a: f64, b: f64| {
+        if (a - b).abs() < 5e-4 {
+            "equal to"
+        } else if a > b {
+            "**above**"
+        } else {
+            "**below**"
+        }
+    };
+    let objects = |n: usize| format!("{n} object{}", if n == 1 { "" } else { "s" });
+    let rows: Vec<String> = res
+        .methods()
+        .iter()
+        .filter(|m| m.as_str() != "vt-magic")
+        .filter_map(|m| {
+            let (a, b, n) = res.paired_average("vt-magic", m, None)?;
+            let mut cell = format!(
+                "{} {} ({:.1} vs {:.1} %, {}",
+                word(a, b),
+                m.to_uppercase(),
+                a * 100.0,
+                b * 100.0,
+                objects(n)
+            );
+            if let Some((a0, b0, n0)) = res.paired_average("vt-magic", m, Some(0)) {
+                let _ = write!(
+                    cell,
+                    "; seed 0: {} {:.1} vs {:.1} %, {}",
+                    word(a0, b0).trim_matches('*'),
+                    a0 * 100.0,
+                    b0 * 100.0,
+                    objects(n0)
+                );
+            }
+            Some(cell + ")")
+        })
+        .collect();
+    (!rows.is_empty()).then(|| format!("VT-MAGIC is {}", rows.join("; ")))
+}
+
 /// Per method, the trained runs' grasp-phase env steps and wall time: median (min–max) — the
 /// budget a run actually took (`None` without a trained run).
 fn per_run_row(res: &SweepResults) -> Option<String> {
@@ -1115,6 +1192,13 @@ fn index_markdown(
             "| approach phase (train.json) | mean {} env steps ({} runs) |",
             grouped(a.mean.round() as u64),
             a.n
+        );
+    }
+    if let Some(row) = orderings_row(res) {
+        let _ = writeln!(
+            md,
+            "| the paper's orderings (success averaged over the objects both methods have; the \
+             seeds' means, then seed 0 alone) | {row} |"
         );
     }
     if let Some(row) = per_run_row(res) {
