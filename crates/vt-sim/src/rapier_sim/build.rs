@@ -402,6 +402,10 @@ impl RapierSim {
     pub(super) fn build_world(&mut self, seed: u64) -> Result<()> {
         let p = &self.spec.physics;
         let mut phys = PhysicsWorld::new();
+        // Between steps the fingers change only through velocities, torques and limits (the
+        // poses are set once, below), so rapier's step need not redo their kinematics first
+        // (vendor/rapier3d/PATCHES.md).
+        phys.multibody_joints.set_skip_pre_step_kinematics(true);
         phys.gravity = V3::new(p.gravity[0], p.gravity[1], p.gravity[2]);
         let ip = &mut phys.integration_parameters;
         ip.dt = p.dt;
