@@ -6,6 +6,11 @@ pub struct Args {
     /// Wall time to measure per world (s).
     #[arg(long, default_value_t = 5.0)]
     pub seconds: f64,
+    /// Step each world exactly this many times (rounded up to 50) instead of for `--seconds`:
+    /// the same work for every build, for instruction-count comparisons (valgrind) on a
+    /// machine whose speed drifts.
+    #[arg(long)]
+    pub steps: Option<u64>,
     /// Independent worlds, one per thread.
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
@@ -24,6 +29,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "--seconds must be positive, got {}",
         args.seconds
     );
+    anyhow::ensure!(args.steps != Some(0), "--steps must be positive, got 0");
     anyhow::ensure!(
         (1..=256).contains(&args.threads),
         "--threads must be in 1..=256, got {}",
@@ -31,7 +37,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     let cfg = vt_tasks::SceneConfig::default();
     tracing::info!(seconds = args.seconds, threads = args.threads, object = %args.object, "bench-sim");
-    let r = vt_tasks::bench_sim(&cfg, &args.object, args.seconds, args.threads)?;
+    let r = vt_tasks::bench_sim(&cfg, &args.object, args.seconds, args.steps, args.threads)?;
     if args.json {
         println!("{}", serde_json::to_string(&r)?);
     } else {

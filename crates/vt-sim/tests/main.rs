@@ -8,6 +8,7 @@ mod common;
 mod issue_13_queries;
 mod mesh_queries;
 mod physics;
+mod rapier_patch;
 mod render;
 mod urdf;
 mod urdf_interop;

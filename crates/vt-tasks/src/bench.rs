@@ -179,6 +179,7 @@ impl HeldBall {
 fn run_one(
     scene: &GraspScene,
     seconds: f64,
+    max_steps: Option<u64>,
     barrier: &std::sync::Barrier,
 ) -> Result<(u64, f64, StabilityReport)> {
     let mut held = grasp_ball(scene)?;
@@ -193,7 +194,11 @@ fn run_one(
         steps += 50;
         // Stability sample every 0.1 s of simulated time (cheap next to 50 steps).
         held.sample(&mut st);
-        if t0.elapsed().as_secs_f64() >= seconds {
+        let done = match max_steps {
+            Some(n) => steps >= n,
+            None => t0.elapsed().as_secs_f64() >= seconds,
+        };
+        if done {
             break;
         }
     }
@@ -202,11 +207,15 @@ fn run_one(
     Ok((steps, wall, st))
 }
 
-/// Runs the benchmark: `threads` independent worlds, each timed for `seconds` of wall time.
+/// Runs the benchmark: `threads` independent worlds, each timed for `seconds` of wall time, or,
+/// with `max_steps`, each stepped exactly that many times (rounded up to 50) whatever the time:
+/// the same work for every build, so that instruction counts (valgrind) compare builds on a
+/// machine whose speed drifts.
 pub fn bench_sim(
     cfg: &SceneConfig,
     object: &str,
     seconds: f64,
+    max_steps: Option<u64>,
     threads: usize,
 ) -> Result<BenchSimReport> {
     let threads = threads.max(1);
@@ -217,7 +226,7 @@ pub fn bench_sim(
     let barrier = std::sync::Barrier::new(threads);
     let results: Vec<Result<(u64, f64, StabilityReport)>> = std::thread::scope(|s| {
         let handles: Vec<_> = (0..threads)
-            .map(|_| s.spawn(|| run_one(&scene, seconds, &barrier)))
+            .map(|_| s.spawn(|| run_one(&scene, seconds, max_steps, &barrier)))
             .collect();
         handles
             .into_iter()

@@ -1,0 +1,263 @@
+//! The behaviour the vendored rapier3d patch (vendor/rapier3d/PATCHES.md) must keep: the
+//! multibody mass matrix (assembled over each link's non-zero Jacobian columns, solved by its
+//! own LU) against a closed form and against `Σ Jᵀ M J` summed here, on chains and on a
+//! branching tree with a free root; and the skipped pre-step kinematics, which must change no
+//! trajectory and must still follow a root moved between steps.
+
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use rapier3d::prelude::*;
+
+type V = rapier3d::math::Vector;
+
+/// A dynamic body with its centre of mass `com` (body frame) and principal inertia `inertia`
+/// along the body axes.
+fn body(world: &mut PhysicsWorld, at: V, mass: f32, com: V, inertia: V) -> RigidBodyHandle {
+    world.bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .translation(at)
+            .can_sleep(false)
+            .additional_mass_properties(MassProperties::new(com, mass, inertia))
+            .build(),
+    )
+}
+
+/// One step without gravity: rapier settles the roots' body types and the bodies' mass
+/// properties in its first step.
+fn settle(world: &mut PhysicsWorld) {
+    world.gravity = V::ZERO;
+    world.step();
+}
+
+fn hinge_z(anchor1: V) -> GenericJoint {
+    RevoluteJointBuilder::new(V::Z)
+        .local_anchor1(anchor1)
+        .local_anchor2(V::ZERO)
+        .contacts_enabled(false)
+        .build()
+        .into()
+}
+
+/// A double pendulum in the x-y plane hinged on z to a fixed base: link i has mass `m[i]`, its
+/// centre of mass `c[i]` along x from its hinge and inertia `i[i]` about it; hinge 2 is `l1`
+/// along link 1.
+#[test]
+fn a_double_pendulum_mass_matrix_matches_its_closed_form() {
+    let (m, c, iz, l1) = ([0.7f32, 0.4], [0.12f32, 0.09], [2e-3f32, 1e-3], 0.25f32);
+    let mut w = PhysicsWorld::new();
+    let base = w.bodies.insert(RigidBodyBuilder::fixed().build());
+    let inertia = |i: usize| V::new(iz[i], iz[i], iz[i]);
+    let a = body(&mut w, V::ZERO, m[0], V::new(c[0], 0.0, 0.0), inertia(0));
+    let b = body(
+        &mut w,
+        V::new(l1, 0.0, 0.0),
+        m[1],
+        V::new(c[1], 0.0, 0.0),
+        inertia(1),
+    );
+    let j1 = w
+        .multibody_joints
+        .insert(base, a, hinge_z(V::ZERO), true)
+        .unwrap();
+    w.multibody_joints
+        .insert(a, b, hinge_z(V::new(l1, 0.0, 0.0)), true)
+        .unwrap();
+    settle(&mut w);
+    let q2 = 0.8f32;
+    let (mb, _) = w.multibody_joints.get_mut(j1).unwrap();
+    assert_eq!(mb.ndofs(), 2);
+    mb.apply_displacements(&[0.3, q2]);
+    let got = mb.dof_inverse_inertia(&w.bodies);
+
+    let (m11, m12, m22) = {
+        let (m, c, iz, l1, q2) = (
+            m.map(f64::from),
+            c.map(f64::from),
+            iz.map(f64::from),
+            l1 as f64,
+            q2 as f64,
+        );
+        (
+            iz[0]
+                + m[0] * c[0] * c[0]
+                + iz[1]
+                + m[1] * (l1 * l1 + c[1] * c[1] + 2.0 * l1 * c[1] * q2.cos()),
+            iz[1] + m[1] * (c[1] * c[1] + l1 * c[1] * q2.cos()),
+            iz[1] + m[1] * c[1] * c[1],
+        )
+    };
+    let det = m11 * m22 - m12 * m12;
+    let want = [m22 / det, m11 / det];
+    for k in 0..2 {
+        let rel = (got[k] as f64 - want[k]).abs() / want[k];
+        assert!(
+            rel < 1e-4,
+            "dof {k}: (M⁻¹)kk {} vs closed form {}",
+            got[k],
+            want[k]
+        );
+    }
+}
+
+/// A free "palm" with two two-link "fingers" (a tree: the second finger's columns come after
+/// the first's), at a non-trivial configuration: `M⁻¹` from the multibody's LU equals the
+/// inverse of `Σ Jᵀ diag(m, I) J` summed here from its public body Jacobians.
+#[test]
+fn a_free_rooted_tree_mass_matrix_is_the_sum_of_its_links_inertia() {
+    let mut w = PhysicsWorld::new();
+    let palm = body(
+        &mut w,
+        V::ZERO,
+        0.5,
+        V::new(0.01, 0.0, 0.0),
+        V::new(1e-3, 2e-3, 3e-3),
+    );
+    let mut links = vec![palm];
+    let mut first = None;
+    for (f, y) in [0.03f32, -0.03].into_iter().enumerate() {
+        let mut parent = palm;
+        let mut anchor = V::new(0.05, y, 0.0);
+        for k in 0..2 {
+            let mass = 0.05 + 0.01 * (f * 2 + k) as f32;
+            let b = body(
+                &mut w,
+                anchor,
+                mass,
+                V::new(0.015, 0.002, 0.0),
+                V::new(2e-6, 3e-6, 4e-6),
+            );
+            let axis = if k == 0 { V::Y } else { V::Z };
+            let joint: GenericJoint = RevoluteJointBuilder::new(axis)
+                .local_anchor1(if parent == palm {
+                    anchor
+                } else {
+                    V::new(0.03, 0.0, 0.0)
+                })
+                .local_anchor2(V::ZERO)
+                .contacts_enabled(false)
+                .build()
+                .into();
+            let h = w.multibody_joints.insert(parent, b, joint, true).unwrap();
+            first.get_or_insert(h);
+            links.push(b);
+            parent = b;
+            anchor = V::new(0.0, 0.0, 0.0);
+        }
+    }
+    settle(&mut w);
+    let (mb, _) = w.multibody_joints.get_mut(first.unwrap()).unwrap();
+    let n = mb.ndofs();
+    assert_eq!(n, 6 + 4);
+    let mut disp = vec![0.0f32; n];
+    for (k, d) in disp.iter_mut().enumerate() {
+        *d = 0.1 + 0.07 * k as f32;
+    }
+    mb.apply_displacements(&disp);
+    // The bodies' world inertias at the new configuration first: the mass matrix reads them.
+    mb.forward_kinematics(&w.bodies, false);
+    mb.update_rigid_bodies(&mut w.bodies, true);
+    let _ = mb.dof_inverse_inertia(&w.bodies); // forward kinematics, Jacobians, the LU
+
+    let mut m_ref = DMatrix::<f64>::zeros(n, n);
+    for (id, link) in mb.links().enumerate() {
+        let rb = &w.bodies[link.rigid_body_handle()];
+        let j = mb.body_jacobian(id).map(f64::from);
+        let mp = rb.mass_properties().local_mprops;
+        let r = {
+            let q = rb.rotation();
+            nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                q.w as f64, q.x as f64, q.y as f64, q.z as f64,
+            ))
+            .to_rotation_matrix()
+            .into_inner()
+        };
+        let pi = mp.principal_inertia();
+        let i_w = r
+            * Matrix3::from_diagonal(&Vector3::new(pi.x, pi.y, pi.z).map(f64::from))
+            * r.transpose();
+        let mut m6 = DMatrix::<f64>::zeros(6, 6);
+        for a in 0..3 {
+            m6[(a, a)] = mp.mass() as f64;
+        }
+        m6.view_mut((3, 3), (3, 3)).copy_from(&i_w);
+        m_ref += j.transpose() * m6 * &j;
+    }
+    let inv_ref = m_ref.try_inverse().expect("M is invertible");
+    for k in 0..n {
+        let mut e = DVector::<f32>::zeros(n);
+        e[k] = 1.0;
+        assert!(mb.inv_augmented_mass().solve_mut(&mut e));
+        for r in 0..n {
+            let want = inv_ref[(r, k)];
+            let scale = inv_ref[(k, k)].abs().max(inv_ref[(r, r)].abs());
+            assert!(
+                (e[r] as f64 - want).abs() <= 2e-3 * scale,
+                "(M⁻¹)[{r},{k}] = {} vs Σ Jᵀ M J: {want}",
+                e[r]
+            );
+        }
+    }
+}
+
+/// A free-rooted chain tumbling under gravity with joint velocities; returns its link poses
+/// after `steps`, and optionally moves the root body by `teleport` after the first step.
+fn tumble(skip: bool, steps: usize, teleport: Option<V>) -> Vec<Pose> {
+    let mut w = PhysicsWorld::new();
+    w.multibody_joints.set_skip_pre_step_kinematics(skip);
+    let root = body(&mut w, V::ZERO, 0.3, V::ZERO, V::new(1e-3, 1e-3, 1e-3));
+    let mut parent = root;
+    let mut first = None;
+    for k in 0..3 {
+        let b = body(
+            &mut w,
+            V::new(0.05 * (k + 1) as f32, 0.0, 0.0),
+            0.05,
+            V::new(0.02, 0.0, 0.0),
+            V::new(1e-5, 1e-5, 1e-5),
+        );
+        let h = w
+            .multibody_joints
+            .insert(parent, b, hinge_z(V::new(0.05, 0.0, 0.0)), true)
+            .unwrap();
+        first.get_or_insert(h);
+        parent = b;
+    }
+    {
+        let (mb, _) = w.multibody_joints.get_mut(first.unwrap()).unwrap();
+        let mut v = mb.generalized_velocity_mut();
+        for (k, x) in v.iter_mut().enumerate() {
+            *x = 0.5 - 0.15 * k as f32;
+        }
+    }
+    let handles: Vec<_> = w.bodies.iter().map(|(h, _)| h).collect();
+    for s in 0..steps {
+        w.step();
+        if s == 0 {
+            if let Some(to) = teleport {
+                w.bodies[root].set_translation(to, true);
+            }
+        }
+    }
+    handles.iter().map(|h| *w.bodies[*h].position()).collect()
+}
+
+#[test]
+fn skipping_the_pre_step_kinematics_changes_no_trajectory() {
+    let (on, off) = (tumble(true, 300, None), tumble(false, 300, None));
+    assert_eq!(on, off, "the skip must be exact");
+    // And the chain did move (a test of a still world would prove nothing).
+    assert!((on[1].translation - tumble(false, 1, None)[1].translation).length() > 0.05);
+}
+
+#[test]
+fn a_root_moved_between_steps_is_followed_with_the_skip_on() {
+    let to = V::new(1.0, 2.0, 3.0);
+    for skip in [true, false] {
+        let poses = tumble(skip, 3, Some(to));
+        let d = (poses[0].translation - to).length();
+        // Two steps of 1/60 s at < 1 m/s from where it was put; 3.7 m if it were not followed.
+        assert!(
+            d < 0.05,
+            "skip {skip}: the root is {d} m from where it was moved"
+        );
+    }
+}
