@@ -99,8 +99,7 @@ fn a_double_pendulum_mass_matrix_matches_its_closed_form() {
 }
 
 /// A free "palm" with two two-link "fingers" (a tree: the second finger's columns come after
-/// the first's), at a non-trivial configuration: `M⁻¹` from the multibody's LU equals the
-/// inverse of `Σ Jᵀ diag(m, I) J` summed here from its public body Jacobians.
+/// the first's).
 #[test]
 fn a_free_rooted_tree_mass_matrix_is_the_sum_of_its_links_inertia() {
     let mut w = PhysicsWorld::new();
@@ -144,9 +143,20 @@ fn a_free_rooted_tree_mass_matrix_is_the_sum_of_its_links_inertia() {
         }
     }
     settle(&mut w);
-    let (mb, _) = w.multibody_joints.get_mut(first.unwrap()).unwrap();
+    assert_inverse_mass_is_the_sum_of_link_inertias(&mut w, first.unwrap(), 6 + 4);
+}
+
+/// Asserts that `M⁻¹` from the LU of the multibody holding `joint` (of `ndofs` DoF), at a
+/// non-trivial configuration, equals the inverse of `Σ Jᵀ diag(m, I) J` summed here from its
+/// public body Jacobians.
+fn assert_inverse_mass_is_the_sum_of_link_inertias(
+    w: &mut PhysicsWorld,
+    joint: MultibodyJointHandle,
+    ndofs: usize,
+) {
+    let (mb, _) = w.multibody_joints.get_mut(joint).unwrap();
     let n = mb.ndofs();
-    assert_eq!(n, 6 + 4);
+    assert_eq!(n, ndofs);
     let mut disp = vec![0.0f32; n];
     for (k, d) in disp.iter_mut().enumerate() {
         *d = 0.1 + 0.07 * k as f32;
@@ -196,6 +206,43 @@ fn a_free_rooted_tree_mass_matrix_is_the_sum_of_its_links_inertia() {
             );
         }
     }
+}
+
+/// A free root with a 7-link chain: 13 DoF, so the last links have more non-zero Jacobian
+/// columns than the patch's fixed-width sums take (12) and go through its dot-product path.
+#[test]
+fn a_long_free_rooted_chain_mass_matrix_is_the_sum_of_its_links_inertia() {
+    let mut w = PhysicsWorld::new();
+    let root = body(
+        &mut w,
+        V::ZERO,
+        0.4,
+        V::new(0.0, 0.01, 0.0),
+        V::new(1e-3, 2e-3, 3e-3),
+    );
+    let mut parent = root;
+    let mut first = None;
+    for k in 0..7 {
+        let b = body(
+            &mut w,
+            V::new(0.04 * (k + 1) as f32, 0.0, 0.0),
+            0.05 + 0.005 * k as f32,
+            V::new(0.015, 0.002, 0.0),
+            V::new(2e-6, 3e-6, 4e-6),
+        );
+        let axis = [V::Z, V::Y, V::X][k % 3];
+        let joint: GenericJoint = RevoluteJointBuilder::new(axis)
+            .local_anchor1(V::new(0.04, 0.0, 0.0))
+            .local_anchor2(V::ZERO)
+            .contacts_enabled(false)
+            .build()
+            .into();
+        let h = w.multibody_joints.insert(parent, b, joint, true).unwrap();
+        first.get_or_insert(h);
+        parent = b;
+    }
+    settle(&mut w);
+    assert_inverse_mass_is_the_sum_of_link_inertias(&mut w, first.unwrap(), 6 + 7);
 }
 
 /// A free-rooted chain tumbling under gravity with joint velocities; returns its link poses
