@@ -37,6 +37,12 @@ pub struct PhysicsConfig {
     /// Compensate gravity on the carrier chain and the robot's own links (default: true), as a
     /// position-controlled arm's controller does; payload weight is not compensated.
     pub gravity_compensation: bool,
+    /// Treat the fingers' Coriolis and gyroscopic forces explicitly, as MuJoCo's `Euler` and
+    /// `implicitfast` integrators do (default: true): each finger multibody then assembles and
+    /// factorises one mass matrix per step instead of two (rapier's semi-implicit Coriolis
+    /// matrix; vendor/rapier3d/PATCHES.md). The fingers' angular velocities (a few rad/s) are
+    /// far below `1/dt`; `false` restores rapier's default.
+    pub explicit_coriolis: bool,
 }
 
 impl Default for PhysicsConfig {
@@ -52,6 +58,7 @@ impl Default for PhysicsConfig {
             length_unit: 0.1,
             driver_share: None,
             gravity_compensation: true,
+            explicit_coriolis: true,
         }
     }
 }

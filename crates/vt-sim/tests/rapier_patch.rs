@@ -148,25 +148,42 @@ fn a_free_rooted_tree_mass_matrix_is_the_sum_of_its_links_inertia() {
 
 /// Asserts that `M⁻¹` from the LU of the multibody holding `joint` (of `ndofs` DoF), at a
 /// non-trivial configuration, equals the inverse of `Σ Jᵀ diag(m, I) J` summed here from its
-/// public body Jacobians.
+/// public body Jacobians: factorised by `dof_inverse_inertia` (the pivoted LU), then by a step
+/// of the explicit Coriolis mode (`set_explicit_coriolis`: the symmetric elimination), which
+/// moves nothing here (no gravity, no velocity, no damping).
 fn assert_inverse_mass_is_the_sum_of_link_inertias(
     w: &mut PhysicsWorld,
     joint: MultibodyJointHandle,
     ndofs: usize,
 ) {
+    {
+        let (mb, _) = w.multibody_joints.get_mut(joint).unwrap();
+        let n = mb.ndofs();
+        assert_eq!(n, ndofs);
+        let mut disp = vec![0.0f32; n];
+        for (k, d) in disp.iter_mut().enumerate() {
+            *d = 0.1 + 0.07 * k as f32;
+        }
+        mb.apply_displacements(&disp);
+        // No joint damping (rapier's default is not zero): a step's matrix is then `M` too.
+        mb.damping_mut().fill(0.0);
+        // The bodies' world inertias at the new configuration first: the mass matrix reads them.
+        mb.forward_kinematics(&w.bodies, false);
+        mb.update_rigid_bodies(&mut w.bodies, true);
+        let _ = mb.dof_inverse_inertia(&w.bodies); // forward kinematics, Jacobians, the LU
+    }
+    assert_inverse_mass_matches(w, joint);
+    w.gravity = V::ZERO;
+    w.multibody_joints.set_explicit_coriolis(true);
+    w.step();
+    assert_inverse_mass_matches(w, joint);
+}
+
+/// The check of [`assert_inverse_mass_is_the_sum_of_link_inertias`] on the multibody's current
+/// factorisation.
+fn assert_inverse_mass_matches(w: &mut PhysicsWorld, joint: MultibodyJointHandle) {
     let (mb, _) = w.multibody_joints.get_mut(joint).unwrap();
     let n = mb.ndofs();
-    assert_eq!(n, ndofs);
-    let mut disp = vec![0.0f32; n];
-    for (k, d) in disp.iter_mut().enumerate() {
-        *d = 0.1 + 0.07 * k as f32;
-    }
-    mb.apply_displacements(&disp);
-    // The bodies' world inertias at the new configuration first: the mass matrix reads them.
-    mb.forward_kinematics(&w.bodies, false);
-    mb.update_rigid_bodies(&mut w.bodies, true);
-    let _ = mb.dof_inverse_inertia(&w.bodies); // forward kinematics, Jacobians, the LU
-
     let mut m_ref = DMatrix::<f64>::zeros(n, n);
     for (id, link) in mb.links().enumerate() {
         let rb = &w.bodies[link.rigid_body_handle()];
@@ -307,4 +324,105 @@ fn a_root_moved_between_steps_is_followed_with_the_skip_on() {
             "skip {skip}: the root is {d} m from where it was moved"
         );
     }
+}
+
+/// Linear and angular momentum (world frame, about the origin; kg·m/s, kg·m²/s) of a
+/// world's dynamic bodies.
+fn momentum(w: &PhysicsWorld) -> (Vector3<f64>, Vector3<f64>) {
+    let v3 = |v: V| Vector3::new(v.x as f64, v.y as f64, v.z as f64);
+    let (mut p, mut l) = (Vector3::zeros(), Vector3::zeros());
+    for (_, rb) in w.bodies.iter().filter(|(_, rb)| rb.is_dynamic()) {
+        let mv = rb.mass() as f64 * v3(rb.linvel());
+        let q = rb.rotation();
+        let r = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            q.w as f64, q.x as f64, q.y as f64, q.z as f64,
+        ))
+        .to_rotation_matrix()
+        .into_inner();
+        // The test's bodies have their principal axes along the body axes.
+        let i_w = r
+            * Matrix3::from_diagonal(&v3(rb.mass_properties().local_mprops.principal_inertia()))
+            * r.transpose();
+        p += mv;
+        l += v3(rb.center_of_mass()).cross(&mv) + i_w * v3(rb.angvel());
+    }
+    (p, l)
+}
+
+/// A free-rooted 3-link chain coasting without gravity or damping, its joints spun up: the
+/// explicit Coriolis mode (`set_explicit_coriolis`) must keep its linear and angular momentum,
+/// i.e. its velocity-product forces must be there (without them the joint velocities would
+/// stay constant while the links' centres of mass swing); and it must stay close to the
+/// default semi-implicit mode, without being identical to it (the option must act). A mutant
+/// that leaves those forces out fails both checks.
+#[test]
+fn the_explicit_coriolis_mode_keeps_momentum_and_follows_the_semi_implicit_one() {
+    let coast = |explicit: bool, steps: usize| {
+        let mut w = PhysicsWorld::new();
+        w.gravity = V::ZERO;
+        w.multibody_joints.set_explicit_coriolis(explicit);
+        let root = body(&mut w, V::ZERO, 0.3, V::ZERO, V::new(1e-3, 1e-3, 1e-3));
+        let mut parent = root;
+        let mut first = None;
+        for k in 0..3 {
+            let b = body(
+                &mut w,
+                V::new(0.05 * (k + 1) as f32, 0.0, 0.0),
+                0.05,
+                V::new(0.02, 0.0, 0.0),
+                V::new(1e-5, 1e-5, 1e-5),
+            );
+            let axis = [V::Z, V::Y, V::Z][k];
+            let joint: GenericJoint = RevoluteJointBuilder::new(axis)
+                .local_anchor1(V::new(0.05, 0.0, 0.0))
+                .local_anchor2(V::ZERO)
+                .contacts_enabled(false)
+                .build()
+                .into();
+            let h = w.multibody_joints.insert(parent, b, joint, true).unwrap();
+            first.get_or_insert(h);
+            parent = b;
+        }
+        w.step(); // settles body types and mass properties; nothing moves yet
+        {
+            let (mb, _) = w.multibody_joints.get_mut(first.unwrap()).unwrap();
+            mb.damping_mut().fill(0.0); // rapier's default joint damping would take momentum
+            let mut v = mb.generalized_velocity_mut();
+            for (k, x) in v.iter_mut().enumerate() {
+                // The root at rest, the three joints at 3, −2 and 4 rad/s.
+                *x = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 3.0, -2.0, 4.0][k];
+            }
+        }
+        w.step();
+        let start = momentum(&w);
+        let handles: Vec<_> = w.bodies.iter().map(|(h, _)| h).collect();
+        for _ in 0..steps {
+            w.step();
+        }
+        let poses: Vec<Pose> = handles.iter().map(|h| *w.bodies[*h].position()).collect();
+        (start, momentum(&w), poses)
+    };
+    let steps = 120; // 2 s at rapier's default 1/60 s
+    let ((p0, l0), (p1, l1), explicit) = coast(true, steps);
+    // Measured: 0.33 % and 0.65 % here (2.5 % and 1.5 % in the semi-implicit mode); 73 % and
+    // 85 % with the explicit mode's velocity-product forces left out.
+    assert!(
+        (p1 - p0).norm() <= 0.01 * p0.norm() && (l1 - l0).norm() <= 0.02 * l0.norm(),
+        "explicit Coriolis: momentum {p0:?} -> {p1:?} kg m/s, {l0:?} -> {l1:?} kg m²/s"
+    );
+    let (_, _, implicit) = coast(false, steps);
+    let (mut largest, mut moved) = (0.0f32, 0.0f32);
+    for (a, b) in explicit.iter().zip(&implicit) {
+        largest = largest.max((a.translation - b.translation).length());
+    }
+    let (_, _, start) = coast(true, 0);
+    for (a, b) in explicit.iter().zip(&start) {
+        moved = moved.max((a.translation - b.translation).length());
+    }
+    assert!(moved > 0.02, "the chain must move: {moved} m");
+    // 3.6 mm of 205 mm here; 205 mm with the velocity-product forces left out.
+    assert!(
+        largest > 0.0 && largest < 0.05 * moved,
+        "explicit vs semi-implicit: {largest} m apart after {steps} steps (moved {moved} m)"
+    );
 }

@@ -406,6 +406,8 @@ impl RapierSim {
         // poses are set once, below), so rapier's step need not redo their kinematics first
         // (vendor/rapier3d/PATCHES.md).
         phys.multibody_joints.set_skip_pre_step_kinematics(true);
+        phys.multibody_joints
+            .set_explicit_coriolis(p.explicit_coriolis);
         phys.gravity = V3::new(p.gravity[0], p.gravity[1], p.gravity[2]);
         let ip = &mut phys.integration_parameters;
         ip.dt = p.dt;
