@@ -88,9 +88,13 @@ struct Workspace {
     tau: DVector<f64>,
     /// Mass matrix at the start of the step (armature included).
     mass: DMatrix<f64>,
-    /// Its Cholesky factor (lower), valid when `chol_ok`.
+    /// The mass matrix at the start of the step, then (once `base_inverse_inertia` asked for
+    /// it: every few steps, so not factorised every step) its Cholesky factor (lower), valid
+    /// when `chol_ok`.
     chol: DMatrix<f64>,
     chol_ok: bool,
+    /// Whether `minv_jt` and `inv_inertia` are those of the last step's `chol` and `jac`.
+    inv_inertia_fresh: bool,
     /// The implicit integration system `M + h(D + K_d) + h² K_p` of the last step, factorised.
     sys: DMatrix<f64>,
     sys_ok: bool,
@@ -99,7 +103,8 @@ struct Workspace {
     bias: DVector<f64>,
     /// Base Jacobian at the start of the step (6×n, linear rows first).
     jac: nalgebra::OMatrix<f64, nalgebra::U6, nalgebra::Dyn>,
-    /// `M⁻¹ Jᵀ` (n×6) and `J M⁻¹ Jᵀ` (6×6) at the start of the step.
+    /// `M⁻¹ Jᵀ` (n×6) and `J M⁻¹ Jᵀ` (6×6) at the start of the step, when
+    /// `inv_inertia_fresh`.
     minv_jt: nalgebra::OMatrix<f64, nalgebra::Dyn, nalgebra::U6>,
     inv_inertia: nalgebra::Matrix6<f64>,
     /// One column of scratch (n).
@@ -313,6 +318,7 @@ impl Carrier {
             mass: DMatrix::zeros(n, n),
             chol: DMatrix::zeros(n, n),
             chol_ok: false,
+            inv_inertia_fresh: false,
             sys: DMatrix::zeros(n, n),
             sys_ok: false,
             rhs: DVector::zeros(n),
@@ -590,9 +596,9 @@ impl Carrier {
 
     /// Advances the chain by `dt` under its commands, gravity (and compensation), external
     /// forces and the wrench (force N, torque N·m about the base-link origin, world frame)
-    /// exerted on the base link by what it carries. Also caches, at the start-of-step
-    /// configuration, the mass matrix, its factor and the base's effective inverse inertia used
-    /// by [`Carrier::base_inverse_inertia`] and [`Carrier::apply_base_impulse`].
+    /// exerted on the base link by what it carries. Also keeps, at the start-of-step
+    /// configuration, the mass matrix and the base Jacobian, from which
+    /// [`Carrier::base_inverse_inertia`] (on demand) and [`Carrier::apply_base_impulse`] work.
     pub fn step(&mut self, dt: f64, base_force: &Vector3<f64>, base_torque: &Vector3<f64>) {
         let n = self.stages.len();
         if n == 0 {
@@ -601,8 +607,8 @@ impl Carrier {
         self.forward_kinematics();
         self.mass_matrix();
         self.ws.chol.copy_from(&self.ws.mass);
-        self.ws.chol_ok = cholesky_in_place(&mut self.ws.chol);
-        self.update_base_inertia();
+        self.ws.inv_inertia_fresh = false;
+        self.base_jacobian();
         // Gravity compensation: the static torque that holds the chain and the carried masses.
         self.ws.tau_ff.fill(0.0);
         if self.gravity_compensation {
@@ -674,9 +680,11 @@ impl Carrier {
         self.forward_kinematics();
     }
 
-    /// Base Jacobian, `M⁻¹ Jᵀ` and `J M⁻¹ Jᵀ` from the current mass-matrix factor.
+    /// `M⁻¹ Jᵀ` and `J M⁻¹ Jᵀ` from the last step's mass matrix (factorised here) and base
+    /// Jacobian.
     fn update_base_inertia(&mut self) {
-        self.base_jacobian();
+        self.ws.chol_ok = cholesky_in_place(&mut self.ws.chol);
+        self.ws.inv_inertia_fresh = true;
         if !self.ws.chol_ok {
             self.ws.minv_jt.fill(0.0);
             self.ws.inv_inertia.fill(0.0);
@@ -734,8 +742,13 @@ impl Carrier {
     }
 
     /// The base link's effective inverse inertia `J M⁻¹ Jᵀ` (6×6; linear rows first, about the
-    /// base origin, world frame) at the start of the last step.
-    pub fn base_inverse_inertia(&self) -> nalgebra::Matrix6<f64> {
+    /// base origin, world frame) at the start of the last step; zero before the first step or
+    /// if the mass matrix was not positive definite. Computed on the first call after a step
+    /// (the proxy needs it every few steps, not every step).
+    pub fn base_inverse_inertia(&mut self) -> nalgebra::Matrix6<f64> {
+        if !self.ws.inv_inertia_fresh {
+            self.update_base_inertia();
+        }
         self.ws.inv_inertia
     }
 
