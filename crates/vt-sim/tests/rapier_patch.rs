@@ -173,9 +173,21 @@ fn assert_inverse_mass_is_the_sum_of_link_inertias(
         let _ = mb.dof_inverse_inertia(&w.bodies); // forward kinematics, Jacobians, the LU
     }
     assert_inverse_mass_matches(w, joint);
+    let symmetric = |w: &mut PhysicsWorld| {
+        let (mb, _) = w.multibody_joints.get_mut(joint).unwrap();
+        mb.inv_augmented_mass().is_symmetric()
+    };
+    assert!(
+        !symmetric(w),
+        "dof_inverse_inertia factorises with the pivoted LU"
+    );
     w.gravity = V::ZERO;
     w.multibody_joints.set_explicit_coriolis(true);
     w.step();
+    assert!(
+        symmetric(w),
+        "the symmetric elimination fell back to the pivoted LU"
+    );
     assert_inverse_mass_matches(w, joint);
 }
 
