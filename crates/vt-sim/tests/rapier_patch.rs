@@ -28,13 +28,39 @@ fn settle(world: &mut PhysicsWorld) {
     world.step();
 }
 
-fn hinge_z(anchor1: V) -> GenericJoint {
-    RevoluteJointBuilder::new(V::Z)
+/// A revolute joint about `axis` at `anchor1` in the parent's frame, at the child's origin.
+fn hinge(axis: V, anchor1: V) -> GenericJoint {
+    RevoluteJointBuilder::new(axis)
         .local_anchor1(anchor1)
         .local_anchor2(V::ZERO)
         .contacts_enabled(false)
         .build()
         .into()
+}
+
+/// A chain of `axes.len()` links hinged onto `root`: link `k` starts `spacing · (k + 1)` along
+/// x, hinged about `axes[k]` `spacing` along x from its parent's origin, with mass `mass(k)`,
+/// centre of mass `com` and principal inertia `inertia`. Returns the first joint.
+fn chain(
+    w: &mut PhysicsWorld,
+    root: RigidBodyHandle,
+    spacing: f32,
+    axes: &[V],
+    mass: impl Fn(usize) -> f32,
+    com: V,
+    inertia: V,
+) -> MultibodyJointHandle {
+    let mut parent = root;
+    let mut first = None;
+    for (k, axis) in axes.iter().enumerate() {
+        let at = V::new(spacing * (k + 1) as f32, 0.0, 0.0);
+        let b = body(w, at, mass(k), com, inertia);
+        let joint = hinge(*axis, V::new(spacing, 0.0, 0.0));
+        let h = w.multibody_joints.insert(parent, b, joint, true).unwrap();
+        first.get_or_insert(h);
+        parent = b;
+    }
+    first.expect("a chain of at least one link")
 }
 
 /// A double pendulum in the x-y plane hinged on z to a fixed base: link i has mass `m[i]`, its
@@ -56,10 +82,10 @@ fn a_double_pendulum_mass_matrix_matches_its_closed_form() {
     );
     let j1 = w
         .multibody_joints
-        .insert(base, a, hinge_z(V::ZERO), true)
+        .insert(base, a, hinge(V::Z, V::ZERO), true)
         .unwrap();
     w.multibody_joints
-        .insert(a, b, hinge_z(V::new(l1, 0.0, 0.0)), true)
+        .insert(a, b, hinge(V::Z, V::new(l1, 0.0, 0.0)), true)
         .unwrap();
     settle(&mut w);
     let q2 = 0.8f32;
@@ -125,16 +151,14 @@ fn a_free_rooted_tree_mass_matrix_is_the_sum_of_its_links_inertia() {
                 V::new(2e-6, 3e-6, 4e-6),
             );
             let axis = if k == 0 { V::Y } else { V::Z };
-            let joint: GenericJoint = RevoluteJointBuilder::new(axis)
-                .local_anchor1(if parent == palm {
+            let joint = hinge(
+                axis,
+                if parent == palm {
                     anchor
                 } else {
                     V::new(0.03, 0.0, 0.0)
-                })
-                .local_anchor2(V::ZERO)
-                .contacts_enabled(false)
-                .build()
-                .into();
+                },
+            );
             let h = w.multibody_joints.insert(parent, b, joint, true).unwrap();
             first.get_or_insert(h);
             links.push(b);
@@ -249,29 +273,18 @@ fn a_long_free_rooted_chain_mass_matrix_is_the_sum_of_its_links_inertia() {
         V::new(0.0, 0.01, 0.0),
         V::new(1e-3, 2e-3, 3e-3),
     );
-    let mut parent = root;
-    let mut first = None;
-    for k in 0..7 {
-        let b = body(
-            &mut w,
-            V::new(0.04 * (k + 1) as f32, 0.0, 0.0),
-            0.05 + 0.005 * k as f32,
-            V::new(0.015, 0.002, 0.0),
-            V::new(2e-6, 3e-6, 4e-6),
-        );
-        let axis = [V::Z, V::Y, V::X][k % 3];
-        let joint: GenericJoint = RevoluteJointBuilder::new(axis)
-            .local_anchor1(V::new(0.04, 0.0, 0.0))
-            .local_anchor2(V::ZERO)
-            .contacts_enabled(false)
-            .build()
-            .into();
-        let h = w.multibody_joints.insert(parent, b, joint, true).unwrap();
-        first.get_or_insert(h);
-        parent = b;
-    }
+    let axes: Vec<V> = (0..7).map(|k| [V::Z, V::Y, V::X][k % 3]).collect();
+    let first = chain(
+        &mut w,
+        root,
+        0.04,
+        &axes,
+        |k| 0.05 + 0.005 * k as f32,
+        V::new(0.015, 0.002, 0.0),
+        V::new(2e-6, 3e-6, 4e-6),
+    );
     settle(&mut w);
-    assert_inverse_mass_is_the_sum_of_link_inertias(&mut w, first.unwrap(), 6 + 7);
+    assert_inverse_mass_is_the_sum_of_link_inertias(&mut w, first, 6 + 7);
 }
 
 /// A free-rooted chain tumbling under gravity with joint velocities; returns its link poses
@@ -280,25 +293,17 @@ fn tumble(skip: bool, steps: usize, teleport: Option<V>) -> Vec<Pose> {
     let mut w = PhysicsWorld::new();
     w.multibody_joints.set_skip_pre_step_kinematics(skip);
     let root = body(&mut w, V::ZERO, 0.3, V::ZERO, V::new(1e-3, 1e-3, 1e-3));
-    let mut parent = root;
-    let mut first = None;
-    for k in 0..3 {
-        let b = body(
-            &mut w,
-            V::new(0.05 * (k + 1) as f32, 0.0, 0.0),
-            0.05,
-            V::new(0.02, 0.0, 0.0),
-            V::new(1e-5, 1e-5, 1e-5),
-        );
-        let h = w
-            .multibody_joints
-            .insert(parent, b, hinge_z(V::new(0.05, 0.0, 0.0)), true)
-            .unwrap();
-        first.get_or_insert(h);
-        parent = b;
-    }
+    let first = chain(
+        &mut w,
+        root,
+        0.05,
+        &[V::Z; 3],
+        |_| 0.05,
+        V::new(0.02, 0.0, 0.0),
+        V::new(1e-5, 1e-5, 1e-5),
+    );
     {
-        let (mb, _) = w.multibody_joints.get_mut(first.unwrap()).unwrap();
+        let (mb, _) = w.multibody_joints.get_mut(first).unwrap();
         let mut v = mb.generalized_velocity_mut();
         for (k, x) in v.iter_mut().enumerate() {
             *x = 0.5 - 0.15 * k as f32;
@@ -374,30 +379,18 @@ fn the_explicit_coriolis_mode_keeps_momentum_and_follows_the_semi_implicit_one()
         w.gravity = V::ZERO;
         w.multibody_joints.set_explicit_coriolis(explicit);
         let root = body(&mut w, V::ZERO, 0.3, V::ZERO, V::new(1e-3, 1e-3, 1e-3));
-        let mut parent = root;
-        let mut first = None;
-        for k in 0..3 {
-            let b = body(
-                &mut w,
-                V::new(0.05 * (k + 1) as f32, 0.0, 0.0),
-                0.05,
-                V::new(0.02, 0.0, 0.0),
-                V::new(1e-5, 1e-5, 1e-5),
-            );
-            let axis = [V::Z, V::Y, V::Z][k];
-            let joint: GenericJoint = RevoluteJointBuilder::new(axis)
-                .local_anchor1(V::new(0.05, 0.0, 0.0))
-                .local_anchor2(V::ZERO)
-                .contacts_enabled(false)
-                .build()
-                .into();
-            let h = w.multibody_joints.insert(parent, b, joint, true).unwrap();
-            first.get_or_insert(h);
-            parent = b;
-        }
+        let first = chain(
+            &mut w,
+            root,
+            0.05,
+            &[V::Z, V::Y, V::Z],
+            |_| 0.05,
+            V::new(0.02, 0.0, 0.0),
+            V::new(1e-5, 1e-5, 1e-5),
+        );
         w.step(); // settles body types and mass properties; nothing moves yet
         {
-            let (mb, _) = w.multibody_joints.get_mut(first.unwrap()).unwrap();
+            let (mb, _) = w.multibody_joints.get_mut(first).unwrap();
             mb.damping_mut().fill(0.0); // rapier's default joint damping would take momentum
             let mut v = mb.generalized_velocity_mut();
             for (k, x) in v.iter_mut().enumerate() {
