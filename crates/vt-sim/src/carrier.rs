@@ -109,6 +109,12 @@ struct Workspace {
     inv_inertia: nalgebra::Matrix6<f64>,
     /// One column of scratch (n).
     col: Vec<f64>,
+    /// The joint positions `pose` and `axis_w` were computed at (`q` is public, so the poses
+    /// are known fresh only by comparing): a step's forward kinematics at the start is the
+    /// one that ended the last step or the last `apply_base_impulse`.
+    fk_q: Vec<f64>,
+    /// One body's Jacobian columns (linear, angular) at its centre of mass (`mass_matrix`).
+    body_cols: Vec<(Vector3<f64>, Vector3<f64>)>,
 }
 
 /// In-place Cholesky factorisation `A = L Lᵀ` of a symmetric positive-definite matrix into its
@@ -328,6 +334,9 @@ impl Carrier {
             minv_jt: nalgebra::OMatrix::<f64, nalgebra::Dyn, nalgebra::U6>::zeros(n),
             inv_inertia: nalgebra::Matrix6::zeros(),
             col: vec![0.0; n],
+            // NaN never equals: the first forward kinematics runs.
+            fk_q: vec![f64::NAN; n],
+            body_cols: vec![(Vector3::zeros(), Vector3::zeros()); n],
         };
         let mut c = Carrier {
             stages,
@@ -441,6 +450,10 @@ impl Carrier {
     }
 
     fn forward_kinematics(&mut self) {
+        if self.ws.fk_q.as_slice() == self.q.as_slice() {
+            return;
+        }
+        self.ws.fk_q.copy_from_slice(self.q.as_slice());
         let mut parent = Isometry3::identity();
         for (i, s) in self.stages.iter().enumerate() {
             let joint_frame = parent * s.origin;
@@ -550,10 +563,13 @@ impl Carrier {
             let c = pose * Point3::from(s.com);
             let iw = rot.matrix() * s.inertia * rot.matrix().transpose();
             for i in 0..=k {
-                let (vi, wi) = self.column(i, &c);
+                self.ws.body_cols[i] = self.column(i, &c);
+            }
+            let cols = &self.ws.body_cols;
+            for i in 0..=k {
+                let (vi, wi) = cols[i];
                 let iwi = iw * wi;
-                for j in 0..=i {
-                    let (vj, wj) = self.column(j, &c);
+                for (j, &(vj, wj)) in cols[..=i].iter().enumerate() {
                     let v = s.mass * vi.dot(&vj) + wj.dot(&iwi);
                     self.ws.mass[(i, j)] += v;
                     if i != j {
