@@ -139,9 +139,8 @@ fn gravity_compensation_holds_the_chain() {
     );
 }
 
-#[test]
-fn carrier_conserves_energy_without_damping_or_gravity() {
-    let urdf = r#"<robot name="triple"><link name="w"/>
+/// Three stages (revolute, revolute, prismatic) with offset centres of mass.
+const TRIPLE_URDF: &str = r#"<robot name="triple"><link name="w"/>
       <link name="a"><inertial><origin xyz="0 0 0.1"/><mass value="1"/><inertia ixx="0.003" ixy="0" ixz="0" iyy="0.003" iyz="0" izz="0.001"/></inertial></link>
       <link name="b"><inertial><origin xyz="0 0.05 0.1"/><mass value="0.5"/><inertia ixx="0.002" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.002"/></inertial></link>
       <link name="c"><inertial><origin xyz="0.05 0 0.05"/><mass value="0.3"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/></inertial></link>
@@ -149,6 +148,10 @@ fn carrier_conserves_energy_without_damping_or_gravity() {
       <joint name="j2" type="revolute"><parent link="a"/><child link="b"/><origin xyz="0 0 0.2"/><axis xyz="1 0 0"/><limit lower="-100" upper="100" effort="100" velocity="9"/></joint>
       <joint name="j3" type="prismatic"><parent link="b"/><child link="c"/><origin xyz="0 0.1 0.2"/><axis xyz="0 1 0"/><limit lower="-100" upper="100" effort="100" velocity="9"/></joint>
     </robot>"#;
+
+#[test]
+fn carrier_conserves_energy_without_damping_or_gravity() {
+    let urdf = TRIPLE_URDF;
     let m = robot(urdf);
     let base = m.link_id("c").unwrap();
     let mut c = Carrier::new(&m, base, Vector3::zeros(), false).unwrap();
@@ -166,6 +169,45 @@ fn carrier_conserves_energy_without_damping_or_gravity() {
     let e1 = c.kinetic_energy();
     assert!(((e1 - e0) / e0).abs() < 0.01, "energy {e0} → {e1}");
     assert!(c.q[1].abs() > 0.05, "the chain moved: q = {:?}", c.q);
+}
+
+/// `Carrier::q` is public: a step after writing it directly must start from the written
+/// positions, not from the poses the last step ended at (the carrier skips a forward
+/// kinematics whose positions did not change).
+#[test]
+fn a_carrier_step_starts_from_positions_written_directly() {
+    let m = robot(TRIPLE_URDF);
+    let base = m.link_id("c").unwrap();
+    let zero = Vector3::zeros();
+    let gravity = Vector3::new(0.0, 0.0, -9.81);
+    let mut moved = Carrier::new(&m, base, gravity, false).unwrap();
+    let mut fresh = moved.clone();
+    for i in 0..3 {
+        moved.set_command(i, CommandMode::Torque, 0.0);
+        fresh.set_command(i, CommandMode::Torque, 0.0);
+    }
+    moved.qd[0] = 2.0;
+    for _ in 0..50 {
+        moved.step(1e-3, &zero, &zero);
+    }
+    let q = [0.3, -0.4, 0.05];
+    for i in 0..3 {
+        moved.q[i] = q[i];
+        moved.qd[i] = 0.0;
+    }
+    fresh.set_state(&q);
+    moved.step(1e-3, &zero, &zero);
+    fresh.step(1e-3, &zero, &zero);
+    for i in 0..3 {
+        assert!(
+            (moved.qd[i] - fresh.qd[i]).abs() <= 1e-12 * fresh.qd[i].abs().max(1.0),
+            "joint {i}: q̇ {} after a direct write vs {} after set_state",
+            moved.qd[i],
+            fresh.qd[i]
+        );
+    }
+    let (a, b) = (moved.base_pose(), fresh.base_pose());
+    assert!((a.translation.vector - b.translation.vector).norm() < 1e-12);
 }
 
 #[test]
