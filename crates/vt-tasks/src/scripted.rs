@@ -13,6 +13,10 @@ use nalgebra::{Isometry3, Translation3};
 use serde::{Deserialize, Serialize};
 use vt_sim::{solve_ik, Body, CommandMode, IkOptions, JointId, RobotModel};
 
+/// The script's default lift of the palm (m; [`ScriptConfig::lift_m`]). Grasp synthesis keeps
+/// only grasps the arm can also hold this much higher.
+pub const DEFAULT_LIFT_M: f64 = 0.13;
+
 /// The script's timing and margins (defaults in brackets).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -35,7 +39,11 @@ pub struct ScriptConfig {
     /// its direction of closure (abduction and thumb rotation are held where they are): the
     /// overshoot the position servos (kp 1 N·m/rad) turn into grip torque, ~0.5 N·m per joint.
     pub squeeze_rad: f64,
-    /// Lift of the palm (m) [0.115]: 10 cm plus the servos' sag under load.
+    /// Lift of the palm (m) [0.13]: 10 cm plus the servos' sag under load plus what the
+    /// object slips in the hand as it leaves the table. At 0.115 a third of the watch's
+    /// failures were near misses (held, but risen 8–9.9 cm): over placements 0–599 the watch
+    /// held 88.8 % at 0.115 and 90.7 % at 0.13, the hammer 98.0 and 97.3 % (a few more drops
+    /// in the hold); every other object the same over 0–199 (2026-12-24, explicit Coriolis).
     pub lift_m: f64,
     /// Time to lift (s) [1.0].
     pub lift_s: f64,
@@ -67,7 +75,7 @@ impl Default for ScriptConfig {
             squeeze_s: 0.3,
             settle_s: 0.2,
             squeeze_rad: 0.5,
-            lift_m: 0.115,
+            lift_m: DEFAULT_LIFT_M,
             lift_s: 1.0,
             grip_control: true,
             grip_force_n: 20.0,

@@ -97,7 +97,12 @@ fn the_physics_check_passes_over_a_grasp_that_the_shake_test_drops() {
     let shipped = ReferenceGrasp::load(grasp_path("ball")).unwrap();
     let candidates = vec![dropped.clone(), shipped.clone()];
     let cfg = SceneConfig::default();
-    let script = ScriptConfig::default();
+    // The fixture was found under a 11.5 cm lift (the default until 2026-12-24); at the
+    // default 13 cm it survives the shake, so the test keeps the script it was found with.
+    let script = ScriptConfig {
+        lift_m: 0.115,
+        ..Default::default()
+    };
     let shake = ShakeConfig::default();
     let ball = vt_tasks::resolve_object("ball", &Default::default()).unwrap();
     let (g, check) = select_by_physics(

@@ -22,6 +22,7 @@ use super::geometry::{
 use super::reference::{GraspContact, GraspQuality, ReferenceGrasp};
 use crate::hand::{HandLayout, Part};
 use crate::quality::{GraspQuality as Metric, GraspQualityConfig, TorqueScale};
+use crate::scripted::DEFAULT_LIFT_M;
 use crate::Result;
 use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
@@ -438,7 +439,8 @@ impl<'a> Ctx<'a> {
     }
 
     /// The palm-origin heights (object frame) between which the arm can hold the palm at `rot`
-    /// over the offset (x, y) and still lift 10 cm (+ margins): found by inverse kinematics
+    /// over the offset (x, y) and still lift it by the script's lift ([`DEFAULT_LIFT_M`], + a
+    /// margin): found by inverse kinematics
     /// aimed far below and far above, whose joint limits stop it at the reachable extremes.
     fn reach(&mut self, rot: &UnitQuaternion<f64>, x: f64, y: f64) -> Option<(f64, f64)> {
         let (yaw, pitch, _) = rot.euler_angles();
@@ -493,7 +495,7 @@ impl<'a> Ctx<'a> {
         } else {
             refine(zs[last], zs[last + 1])
         };
-        let bounds = (lo + 0.005, hi - 0.115 - 0.005);
+        let bounds = (lo + 0.005, hi - DEFAULT_LIFT_M - 0.005);
         let v = (bounds.0 < bounds.1).then_some(bounds);
         self.reach_cache.insert(key, v);
         v
@@ -517,7 +519,8 @@ impl<'a> Ctx<'a> {
         sol.position_error < 1e-3 && sol.orientation_error < 0.01
     }
 
-    /// Whether the arm reaches the grasp `palm` (object frame), and 12 cm above it (the lift),
+    /// Whether the arm reaches the grasp `palm` (object frame), and the script's lift
+    /// ([`DEFAULT_LIFT_M`]) above it,
     /// with the object at each extreme of the placement noise (x, y ± noise, yaw ± noise).
     fn reachable_under_noise(&self, palm: &Isometry3<f64>) -> bool {
         let (dxy, dyaw) = self.placement_noise;
@@ -536,7 +539,7 @@ impl<'a> Ctx<'a> {
                 UnitQuaternion::from_axis_angle(&Vector3::z_axis(), syaw * dyaw),
             );
             let at = self.object_world * shift * palm;
-            for lift in [0.0, 0.12] {
+            for lift in [0.0, DEFAULT_LIFT_M] {
                 if !self.arm_reaches(&(Translation3::new(0.0, 0.0, lift) * at)) {
                     return false;
                 }
