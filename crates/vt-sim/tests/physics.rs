@@ -191,10 +191,8 @@ fn a_carrier_step_starts_from_positions_written_directly() {
         moved.step(1e-3, &zero, &zero);
     }
     let q = [0.3, -0.4, 0.05];
-    for i in 0..3 {
-        moved.q[i] = q[i];
-        moved.qd[i] = 0.0;
-    }
+    moved.q.copy_from_slice(&q);
+    moved.qd.fill(0.0);
     fresh.set_state(&q);
     moved.step(1e-3, &zero, &zero);
     fresh.step(1e-3, &zero, &zero);
