@@ -6,7 +6,8 @@
 //! 1. Candidate palm poses: palm down (the paper's approach is a vertical descent onto a
 //!    pre-grasp 5 cm above the grasp), fingers pointing at a yaw ψ, offset (x, y) from the
 //!    object's centre of mass; the palm is lowered until the open hand is `gap` from the object
-//!    (or the table), within the heights the arm can reach and still lift 10 cm.
+//!    (or the table), within the heights the arm can reach and still lift by the scripted
+//!    executor's lift ([`crate::scripted::DEFAULT_LIFT_M`]).
 //! 2. Each finger closes along a synergy (proportional flexion of its joints; thumb: one of a
 //!    few opposition postures, or one from a sampled map of its workspace that reaches the
 //!    surface opposite the fingers — straight from open, or through a via posture where the
@@ -520,7 +521,7 @@ impl<'a> Ctx<'a> {
     }
 
     /// Whether the arm reaches the grasp `palm` (object frame), and the script's lift
-    /// ([`DEFAULT_LIFT_M`]) above it,
+    /// ([`DEFAULT_LIFT_M`], + 5 mm) above it,
     /// with the object at each extreme of the placement noise (x, y ± noise, yaw ± noise).
     fn reachable_under_noise(&self, palm: &Isometry3<f64>) -> bool {
         let (dxy, dyaw) = self.placement_noise;
@@ -539,7 +540,7 @@ impl<'a> Ctx<'a> {
                 UnitQuaternion::from_axis_angle(&Vector3::z_axis(), syaw * dyaw),
             );
             let at = self.object_world * shift * palm;
-            for lift in [0.0, DEFAULT_LIFT_M] {
+            for lift in [0.0, DEFAULT_LIFT_M + 0.005] {
                 if !self.arm_reaches(&(Translation3::new(0.0, 0.0, lift) * at)) {
                     return false;
                 }
