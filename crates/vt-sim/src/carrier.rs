@@ -18,7 +18,7 @@
 use crate::model::{JointId, JointKind, RobotModel};
 use crate::simulator::CommandMode;
 use crate::{Result, SimError};
-use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Point3, Vector3, Vector6};
+use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Point3, Unit, Vector3, Vector6};
 
 /// One movable joint of the chain and the rigid body it moves (all links up to the next
 /// movable joint, merged).
@@ -29,7 +29,7 @@ struct Stage {
     /// Joint kind (revolute/continuous/prismatic).
     kind: JointKind,
     /// Unit axis in the joint frame.
-    axis: Vector3<f64>,
+    axis: Unit<Vector3<f64>>,
     /// The model DoF this joint is.
     dof: JointId,
     /// Mass (kg) of the merged body.
@@ -83,8 +83,14 @@ struct Workspace {
     omega: Vec<Vector3<f64>>,
     alpha: Vec<Vector3<f64>>,
     acc: Vec<Vector3<f64>>,
-    f: Vec<Vector3<f64>>,
-    n: Vec<Vector3<f64>>,
+    /// Per stage at `pose` (see [`Carrier::update_body_terms`]): the centre of mass's offset
+    /// from the stage origin and the inertia about the centre of mass, both world-aligned, and
+    /// the composite spatial inertia of this stage's body and all after it, about the world
+    /// origin; valid when `body_terms_ok`.
+    com_w: Vec<Vector3<f64>>,
+    inertia_w: Vec<Matrix3<f64>>,
+    composite: Vec<SpatialInertia>,
+    body_terms_ok: bool,
     tau: DVector<f64>,
     /// Mass matrix at the start of the step (armature included).
     mass: DMatrix<f64>,
@@ -99,7 +105,6 @@ struct Workspace {
     sys: DMatrix<f64>,
     sys_ok: bool,
     rhs: DVector<f64>,
-    tau_ff: DVector<f64>,
     bias: DVector<f64>,
     /// Base Jacobian at the start of the step (6×n, linear rows first).
     jac: nalgebra::OMatrix<f64, nalgebra::U6, nalgebra::Dyn>,
@@ -113,62 +118,89 @@ struct Workspace {
     /// are known fresh only by comparing): a step's forward kinematics at the start is the
     /// one that ended the last step or the last `apply_base_impulse`.
     fk_q: Vec<f64>,
-    /// One body's Jacobian columns (linear, angular) at its centre of mass (`mass_matrix`).
-    body_cols: Vec<(Vector3<f64>, Vector3<f64>)>,
 }
 
-/// In-place Cholesky factorisation `A = L Lᵀ` of a symmetric positive-definite matrix into its
-/// lower triangle. Returns `false` if `A` is not positive definite. (n ≤ ~10 here: a dense
-/// hand-written loop is faster than any general routine and allocates nothing.)
+/// A rigid body's (or a composite's) spatial inertia about the world origin `O`: mass `m`,
+/// first moment `h = m c` (`c` the centre of mass) and rotational inertia about `O`,
+/// `ī = I_c − m [c]×²`. Bodies' inertias about one point add, which is what makes the
+/// composite-rigid-body mass matrix a sum (Featherstone, *Rigid Body Dynamics Algorithms*, §6.2).
+#[derive(Debug, Clone, Copy, Default)]
+struct SpatialInertia {
+    m: f64,
+    h: Vector3<f64>,
+    ibar: Matrix3<f64>,
+}
+
+impl SpatialInertia {
+    fn of_body(m: f64, c: &Vector3<f64>, inertia_c: &Matrix3<f64>) -> Self {
+        let cx = c.cross_matrix();
+        SpatialInertia {
+            m,
+            h: c * m,
+            ibar: inertia_c - cx * cx * m,
+        }
+    }
+
+    /// The momentum (linear, angular about `O`) of the body moving with the twist `(v, ω)`
+    /// (`v` the velocity of the point at `O`): `(m v − h × ω, h × v + ī ω)`.
+    fn momentum(&self, v: &Vector3<f64>, w: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        (
+            v * self.m - self.h.cross(w),
+            self.h.cross(v) + self.ibar * w,
+        )
+    }
+}
+
+/// In-place Cholesky factorisation `A = Uᵀ U` of a symmetric positive-definite matrix, `U`
+/// upper triangular, into the upper triangle (the strict lower triangle is left as it was and
+/// never read). Returns `false` if `A` is not positive definite. (n ≤ ~10 here: a dense
+/// hand-written loop is faster than any general routine and allocates nothing; the upper
+/// factor of a column-major matrix keeps every inner product on two contiguous columns.)
 fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
     let n = a.nrows();
+    let s = a.as_mut_slice();
     for j in 0..n {
-        let mut d = a[(j, j)];
-        for k in 0..j {
-            d -= a[(j, k)] * a[(j, k)];
+        // Column j of U above the diagonal: U[i, j] = (A[i, j] − U[..i, i]·U[..i, j]) / U[i, i].
+        for i in 0..j {
+            let (head, col_j) = s.split_at_mut(j * n);
+            let col_i = &head[i * n..i * n + i];
+            let dot: f64 = col_i.iter().zip(&col_j[..i]).map(|(x, y)| x * y).sum();
+            col_j[i] = (col_j[i] - dot) / head[i * n + i];
         }
+        let col_j = &mut s[j * n..j * n + j + 1];
+        let d = col_j[j] - col_j[..j].iter().map(|x| x * x).sum::<f64>();
         if d <= 0.0 || !d.is_finite() {
             return false;
         }
-        let d = d.sqrt();
-        a[(j, j)] = d;
-        for i in j + 1..n {
-            let mut v = a[(i, j)];
-            for k in 0..j {
-                v -= a[(i, k)] * a[(j, k)];
-            }
-            a[(i, j)] = v / d;
-        }
-        for i in 0..j {
-            a[(i, j)] = 0.0;
-        }
+        col_j[j] = d.sqrt();
     }
     true
 }
 
-/// Solves `L Lᵀ x = b` in place given the factor from [`cholesky_in_place`].
-fn cholesky_solve(l: &DMatrix<f64>, b: &mut [f64]) {
-    let n = l.nrows();
+/// Solves `Uᵀ U x = b` in place given the factor from [`cholesky_in_place`].
+fn cholesky_solve(u: &DMatrix<f64>, b: &mut [f64]) {
+    let n = u.nrows();
+    let s = u.as_slice();
+    // Uᵀ y = b: row i of Uᵀ is column i of U.
     for i in 0..n {
-        let mut v = b[i];
-        for k in 0..i {
-            v -= l[(i, k)] * b[k];
-        }
-        b[i] = v / l[(i, i)];
+        let col = &s[i * n..i * n + i + 1];
+        let dot: f64 = col[..i].iter().zip(&b[..i]).map(|(x, y)| x * y).sum();
+        b[i] = (b[i] - dot) / col[i];
     }
+    // U x = y, column by column from the last.
     for i in (0..n).rev() {
-        let mut v = b[i];
-        for k in i + 1..n {
-            v -= l[(k, i)] * b[k];
+        let col = &s[i * n..i * n + i + 1];
+        let x = b[i] / col[i];
+        b[i] = x;
+        for (bk, u) in b[..i].iter_mut().zip(&col[..i]) {
+            *bk -= u * x;
         }
-        b[i] = v / l[(i, i)];
     }
 }
 
 /// Which terms a Newton–Euler pass includes.
 #[derive(Clone, Copy)]
-struct RneaInputs<'a> {
-    qdd: Option<&'a DVector<f64>>,
+struct RneaInputs {
     with_velocity: bool,
     gravity: bool,
     external: bool,
@@ -259,7 +291,7 @@ impl Carrier {
                 stages.push(Stage {
                     origin: pending * joint.origin,
                     kind: joint.kind,
-                    axis: joint.axis.into_inner(),
+                    axis: joint.axis,
                     dof,
                     mass: 0.0,
                     com: Vector3::zeros(),
@@ -318,8 +350,10 @@ impl Carrier {
             omega: vec![Vector3::zeros(); n],
             alpha: vec![Vector3::zeros(); n],
             acc: vec![Vector3::zeros(); n],
-            f: vec![Vector3::zeros(); n],
-            n: vec![Vector3::zeros(); n],
+            com_w: vec![Vector3::zeros(); n],
+            inertia_w: vec![Matrix3::zeros(); n],
+            composite: vec![SpatialInertia::default(); n],
+            body_terms_ok: false,
             tau: DVector::zeros(n),
             mass: DMatrix::zeros(n, n),
             chol: DMatrix::zeros(n, n),
@@ -328,7 +362,6 @@ impl Carrier {
             sys: DMatrix::zeros(n, n),
             sys_ok: false,
             rhs: DVector::zeros(n),
-            tau_ff: DVector::zeros(n),
             bias: DVector::zeros(n),
             jac: nalgebra::OMatrix::<f64, nalgebra::U6, nalgebra::Dyn>::zeros(n),
             minv_jt: nalgebra::OMatrix::<f64, nalgebra::Dyn, nalgebra::U6>::zeros(n),
@@ -336,7 +369,6 @@ impl Carrier {
             col: vec![0.0; n],
             // NaN never equals: the first forward kinematics runs.
             fk_q: vec![f64::NAN; n],
-            body_cols: vec![(Vector3::zeros(), Vector3::zeros()); n],
         };
         let mut c = Carrier {
             stages,
@@ -454,19 +486,19 @@ impl Carrier {
             return;
         }
         self.ws.fk_q.copy_from_slice(self.q.as_slice());
+        self.ws.body_terms_ok = false;
         let mut parent = Isometry3::identity();
         for (i, s) in self.stages.iter().enumerate() {
             let joint_frame = parent * s.origin;
-            self.ws.axis_w[i] = joint_frame.rotation * s.axis;
+            self.ws.axis_w[i] = joint_frame.rotation * s.axis.into_inner();
             let motion = match s.kind {
-                JointKind::Prismatic => Isometry3::translation(
-                    s.axis.x * self.q[i],
-                    s.axis.y * self.q[i],
-                    s.axis.z * self.q[i],
+                JointKind::Prismatic => Isometry3::from_parts(
+                    (s.axis.into_inner() * self.q[i]).into(),
+                    Default::default(),
                 ),
                 _ => Isometry3::from_parts(
                     Default::default(),
-                    nalgebra::UnitQuaternion::from_scaled_axis(s.axis * self.q[i]),
+                    nalgebra::UnitQuaternion::from_axis_angle(&s.axis, self.q[i]),
                 ),
             };
             self.ws.pose[i] = joint_frame * motion;
@@ -474,11 +506,44 @@ impl Carrier {
         }
     }
 
-    /// Recursive Newton–Euler: the joint torques that produce `qdd` given the current state,
-    /// optionally with velocity terms, gravity and external forces, into `ws.tau`.
-    /// `extra` is an additional wrench (force, torque about the base origin) exerted on the last
-    /// body; `external` adds the user's point forces.
+    /// The bodies' world-frame terms at the current poses, once per forward kinematics (both
+    /// the Newton–Euler pass and the mass matrix read them): centre-of-mass offsets, inertias
+    /// about the centres of mass and the composite spatial inertias (see [`Workspace`]).
+    fn update_body_terms(&mut self) {
+        if self.ws.body_terms_ok {
+            return;
+        }
+        let n = self.stages.len();
+        let mut after = SpatialInertia::default();
+        for i in (0..n).rev() {
+            let s = &self.stages[i];
+            let pose = &self.ws.pose[i];
+            let rot = pose.rotation.to_rotation_matrix();
+            let c = rot * s.com;
+            let iw = rot.matrix() * s.inertia * rot.matrix().transpose();
+            self.ws.com_w[i] = c;
+            self.ws.inertia_w[i] = iw;
+            let body = SpatialInertia::of_body(s.mass, &(pose.translation.vector + c), &iw);
+            after = SpatialInertia {
+                m: after.m + body.m,
+                h: after.h + body.h,
+                ibar: after.ibar + body.ibar,
+            };
+            self.ws.composite[i] = after;
+        }
+        self.ws.body_terms_ok = true;
+    }
+
+    /// Recursive Newton–Euler: the joint torques that produce zero joint accelerations given
+    /// the current state, optionally with velocity terms, gravity and external forces, into
+    /// `ws.tau`. `extra` is an additional wrench (force, torque about the base origin) exerted
+    /// on the last body; `external` adds the user's point forces. Needs
+    /// [`Carrier::update_body_terms`].
     fn rnea(&mut self, inp: RneaInputs, extra: Option<(&Vector3<f64>, &Vector3<f64>)>) {
+        debug_assert!(
+            self.ws.body_terms_ok,
+            "rnea needs the body terms of these poses"
+        );
         let n = self.stages.len();
         let g = if inp.gravity {
             self.gravity
@@ -492,7 +557,6 @@ impl Carrier {
             let a = self.ws.axis_w[i];
             let o = self.ws.pose[i].translation.vector;
             let qd = if inp.with_velocity { self.qd[i] } else { 0.0 };
-            let qdd = inp.qdd.map_or(0.0, |v| v[i]);
             let r = o - o_p;
             let mut acc = acc_p + al_p.cross(&r) + w_p.cross(&w_p.cross(&r));
             let (w, al);
@@ -500,11 +564,11 @@ impl Carrier {
                 JointKind::Prismatic => {
                     w = w_p;
                     al = al_p;
-                    acc += a * qdd + 2.0 * w_p.cross(&(a * qd));
+                    acc += 2.0 * w_p.cross(&(a * qd));
                 }
                 _ => {
                     w = w_p + a * qd;
-                    al = al_p + a * qdd + w_p.cross(&(a * qd));
+                    al = al_p + w_p.cross(&(a * qd));
                 }
             }
             self.ws.omega[i] = w;
@@ -516,11 +580,9 @@ impl Carrier {
         let (mut f_c, mut n_c, mut o_c) = (Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
         for i in (0..n).rev() {
             let s = &self.stages[i];
-            let pose = &self.ws.pose[i];
-            let o = pose.translation.vector;
-            let rot = pose.rotation.to_rotation_matrix();
-            let c = rot * s.com;
-            let iw = rot.matrix() * s.inertia * rot.matrix().transpose();
+            let o = self.ws.pose[i].translation.vector;
+            let c = self.ws.com_w[i];
+            let iw = &self.ws.inertia_w[i];
             let (w, al) = (self.ws.omega[i], self.ws.alpha[i]);
             let acc_c = self.ws.acc[i] + al.cross(&c) + w.cross(&w.cross(&c));
             let big_f = acc_c * s.mass;
@@ -540,8 +602,6 @@ impl Carrier {
                     m -= et + (bo - o).cross(ef);
                 }
             }
-            self.ws.f[i] = f;
-            self.ws.n[i] = m;
             let a = self.ws.axis_w[i];
             self.ws.tau[i] = match s.kind {
                 JointKind::Prismatic => a.dot(&f),
@@ -551,45 +611,37 @@ impl Carrier {
         }
     }
 
-    /// Joint-space mass matrix at the current configuration (armature included), into `ws.mass`:
-    /// `M = Σ_bodies m Jvᵀ Jv + Jωᵀ I Jω` with the bodies' COM Jacobians (n ≤ ~10: O(n² bodies)).
+    /// Joint-space mass matrix at the current configuration (armature included), into `ws.mass`,
+    /// by the composite-rigid-body algorithm: with joint `i`'s motion as a twist `sᵢ` about the
+    /// world origin, `M[j, i] = sⱼᵀ I꜀ᵢ sᵢ` for `j ≤ i`, `I꜀ᵢ` the composite inertia of the bodies
+    /// joint `i` moves (stage `i` and all after it). Needs [`Carrier::update_body_terms`].
     fn mass_matrix(&mut self) {
+        debug_assert!(
+            self.ws.body_terms_ok,
+            "mass_matrix needs the body terms of these poses"
+        );
         let n = self.stages.len();
-        self.ws.mass.fill(0.0);
-        for k in 0..n {
-            let s = &self.stages[k];
-            let pose = &self.ws.pose[k];
-            let rot = pose.rotation.to_rotation_matrix();
-            let c = pose * Point3::from(s.com);
-            let iw = rot.matrix() * s.inertia * rot.matrix().transpose();
-            for i in 0..=k {
-                self.ws.body_cols[i] = self.column(i, &c);
+        for i in 0..n {
+            let (vi, wi) = self.twist_at_origin(i);
+            let (li, hi) = self.ws.composite[i].momentum(&vi, &wi);
+            for j in 0..=i {
+                let (vj, wj) = self.twist_at_origin(j);
+                let v = vj.dot(&li) + wj.dot(&hi);
+                self.ws.mass[(i, j)] = v;
+                self.ws.mass[(j, i)] = v;
             }
-            let cols = &self.ws.body_cols;
-            for i in 0..=k {
-                let (vi, wi) = cols[i];
-                let iwi = iw * wi;
-                for (j, &(vj, wj)) in cols[..=i].iter().enumerate() {
-                    let v = s.mass * vi.dot(&vj) + wj.dot(&iwi);
-                    self.ws.mass[(i, j)] += v;
-                    if i != j {
-                        self.ws.mass[(j, i)] += v;
-                    }
-                }
-            }
-        }
-        for j in 0..n {
-            self.ws.mass[(j, j)] += self.stages[j].armature;
+            self.ws.mass[(i, i)] += self.stages[i].armature;
         }
     }
 
-    /// Jacobian column of joint `i` at world point `p`: (linear, angular).
+    /// Joint `i`'s unit motion as a twist about the world origin: (velocity of the point at
+    /// the origin, angular velocity).
     #[inline]
-    fn column(&self, i: usize, p: &Point3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    fn twist_at_origin(&self, i: usize) -> (Vector3<f64>, Vector3<f64>) {
         let a = self.ws.axis_w[i];
         match self.stages[i].kind {
             JointKind::Prismatic => (a, Vector3::zeros()),
-            _ => (a.cross(&(p.coords - self.ws.pose[i].translation.vector)), a),
+            _ => (self.ws.pose[i].translation.vector.cross(&a), a),
         }
     }
 
@@ -621,43 +673,44 @@ impl Carrier {
             return;
         }
         self.forward_kinematics();
+        self.update_body_terms();
         self.mass_matrix();
         self.ws.chol.copy_from(&self.ws.mass);
         self.ws.inv_inertia_fresh = false;
         self.base_jacobian();
-        // Gravity compensation: the static torque that holds the chain and the carried masses.
-        self.ws.tau_ff.fill(0.0);
+        // Bias: velocity terms, gravity, external forces and the base wrench. With gravity
+        // compensation the servo adds the static torque that holds the chain and the carried
+        // masses, `g(q) − Jᵀ w_carried`; the bias includes `g(q)` too, and Newton–Euler is
+        // linear in gravity and wrenches, so the two cancel into one pass without gravity
+        // whose base wrench is the given one minus the carried masses' weight.
         if self.gravity_compensation {
             let base = self.base_pose();
-            let mut f_sum = Vector3::zeros();
-            let mut t_sum = Vector3::zeros();
+            let mut f = *base_force;
+            let mut t = *base_torque;
             for (m, c) in &self.carried_masses {
                 let wf = self.gravity * *m;
                 let p = base * Point3::from(*c);
-                f_sum += wf;
-                t_sum += (p.coords - base.translation.vector).cross(&wf);
+                f -= wf;
+                t -= (p.coords - base.translation.vector).cross(&wf);
             }
             self.rnea(
                 RneaInputs {
-                    qdd: None,
-                    with_velocity: false,
-                    gravity: true,
-                    external: false,
+                    with_velocity: true,
+                    gravity: false,
+                    external: true,
                 },
-                Some((&f_sum, &t_sum)),
+                Some((&f, &t)),
             );
-            self.ws.tau_ff.copy_from(&self.ws.tau);
+        } else {
+            self.rnea(
+                RneaInputs {
+                    with_velocity: true,
+                    gravity: true,
+                    external: true,
+                },
+                Some((base_force, base_torque)),
+            );
         }
-        // Bias: velocity terms, gravity, external forces and the base wrench.
-        self.rnea(
-            RneaInputs {
-                qdd: None,
-                with_velocity: true,
-                gravity: true,
-                external: true,
-            },
-            Some((base_force, base_torque)),
-        );
         self.ws.bias.copy_from(&self.ws.tau);
         self.ws.sys.copy_from(&self.ws.mass);
         self.ws.mass.mul_to(&self.qd, &mut self.ws.rhs);
@@ -683,7 +736,7 @@ impl Carrier {
                 CommandMode::Torque => tau = self.commands[i].clamp(-s.effort, s.effort),
             }
             self.ws.sys[(i, i)] += dt * (s.damping + kd) + dt * dt * kp;
-            self.ws.rhs[i] += dt * (tau + self.ws.tau_ff[i] - self.ws.bias[i]);
+            self.ws.rhs[i] += dt * (tau - self.ws.bias[i]);
         }
         // The system matrix is the SPD mass matrix plus a non-negative diagonal.
         self.ws.sys_ok = cholesky_in_place(&mut self.ws.sys);
@@ -771,6 +824,7 @@ impl Carrier {
     /// Kinetic energy (J) — used by tests of energy conservation.
     pub fn kinetic_energy(&mut self) -> f64 {
         self.forward_kinematics();
+        self.update_body_terms();
         self.mass_matrix();
         0.5 * self.qd.dot(&(&self.ws.mass * &self.qd))
     }

@@ -7,14 +7,25 @@ use super::*;
 /// Mass properties (kg, COM in body frame, inertia about COM in body frame) as rapier wants them.
 pub(super) fn mass_props(mass: f64, com: &Vector3<f64>, inertia: &Matrix3<f64>) -> MassProperties {
     let eig = nalgebra::SymmetricEigen::new(*inertia);
-    let mut frame = eig.eigenvectors;
-    if frame.determinant() < 0.0 {
-        let c = -frame.column(2);
-        frame.set_column(2, &c);
+    mass_props_principal(mass, com, &eig.eigenvalues, eig.eigenvectors)
+}
+
+/// [`mass_props`] from the inertia's principal moments (kg·m²) and axes (orthonormal columns,
+/// body frame), for callers that have them already.
+pub(super) fn mass_props_principal(
+    mass: f64,
+    com: &Vector3<f64>,
+    moments: &Vector3<f64>,
+    mut axes: Matrix3<f64>,
+) -> MassProperties {
+    if axes.determinant() < 0.0 {
+        let c = -axes.column(2);
+        axes.set_column(2, &c);
     }
-    let rot = UnitQuaternion::from_matrix(&frame);
+    let rot =
+        UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(axes));
     let q = rot.into_inner();
-    let principal = eig.eigenvalues.map(|v| v.max(1e-10));
+    let principal = moments.map(|v| v.max(1e-10));
     MassProperties::with_principal_inertia_frame(
         v3(com),
         mass as f32,

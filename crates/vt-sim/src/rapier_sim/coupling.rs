@@ -20,27 +20,31 @@ impl RapierSim {
             .max(1e-6);
         let mass = (1.0 / lin_max).min(1e4);
         let rot_eig = nalgebra::SymmetricEigen::new(rot_block);
+        // Principal moments `1/λ` about the eigenvectors (world frame), which in the proxy's
+        // body frame are `Rᵀ V`.
+        let moments = rot_eig.eigenvalues.map(|v| 1.0 / v.max(1e-4));
         let inertia_world = rot_eig.eigenvectors
-            * Matrix3::from_diagonal(&rot_eig.eigenvalues.map(|v| 1.0 / v.max(1e-4)))
+            * Matrix3::from_diagonal(&moments)
             * rot_eig.eigenvectors.transpose();
-        let w = &mut self.world;
-        if let Some(rb) = w.phys.bodies.get_mut(w.base) {
-            let r = to_iso(rb.position()).rotation.to_rotation_matrix();
-            let local = r.matrix().transpose() * inertia_world * r.matrix();
-            rb.set_additional_mass_properties(mass_props(mass, &Vector3::zeros(), &local), false);
-            self.proxy.mass = mass;
-            self.proxy.inertia_local = local;
-        }
         let share = match self.spec.physics.driver_share {
             Some(s) => s as f64,
-            None => 1.0 / w.drivers.len().max(1) as f64,
+            None => 1.0 / self.world.drivers.len().max(1) as f64,
         };
         self.proxy.driver_share = share;
-        let props = mass_props(
-            mass * share,
-            &Vector3::zeros(),
-            &(self.proxy.inertia_local * share),
+        let w = &mut self.world;
+        let Some(rb) = w.phys.bodies.get_mut(w.base) else {
+            return;
+        };
+        let r = to_iso(rb.position()).rotation.to_rotation_matrix();
+        let axes_local = r.matrix().transpose() * rot_eig.eigenvectors;
+        let zero = Vector3::zeros();
+        rb.set_additional_mass_properties(
+            mass_props_principal(mass, &zero, &moments, axes_local),
+            false,
         );
+        self.proxy.mass = mass;
+        self.proxy.inertia_local = r.matrix().transpose() * inertia_world * r.matrix();
+        let props = mass_props_principal(mass * share, &zero, &(moments * share), axes_local);
         for &dh in &w.drivers {
             if let Some(rb) = w.phys.bodies.get_mut(dh) {
                 rb.set_additional_mass_properties(props, false);

@@ -36,7 +36,7 @@ mod coupling;
 mod query;
 mod servo;
 
-use build::{mass_props, ColliderProto};
+use build::{mass_props_principal, ColliderProto};
 use query::body_twist_at;
 
 use crate::carrier::Carrier;
