@@ -208,6 +208,56 @@ fn a_carrier_step_starts_from_positions_written_directly() {
     assert!((a.translation.vector - b.translation.vector).norm() < 1e-12);
 }
 
+/// The carrier's mass matrix (composite-rigid-body algorithm, about the world origin) against
+/// the kinetic energy summed body by body from the stages' twists at their centres of mass
+/// and TRIPLE_URDF's inertials: `½ q̇ᵀ M q̇ = Σ ½ m |v_c|² + ½ ωᵀ I_w ω`.
+#[test]
+fn carrier_kinetic_energy_matches_the_bodies_twists() {
+    let m = robot(TRIPLE_URDF);
+    let base = m.link_id("c").unwrap();
+    let mut c = Carrier::new(&m, base, Vector3::zeros(), false).unwrap();
+    // (mass, COM in the link frame, diagonal inertia) of links a, b, c.
+    let bodies = [
+        (
+            1.0,
+            Vector3::new(0.0, 0.0, 0.1),
+            Vector3::new(0.003, 0.003, 0.001),
+        ),
+        (
+            0.5,
+            Vector3::new(0.0, 0.05, 0.1),
+            Vector3::new(0.002, 0.001, 0.002),
+        ),
+        (
+            0.3,
+            Vector3::new(0.05, 0.0, 0.05),
+            Vector3::new(0.001, 0.001, 0.001),
+        ),
+    ];
+    for (q, qd) in [
+        ([0.3, -0.4, 0.05], [2.0, -1.5, 0.3]),
+        ([-1.2, 0.9, -0.1], [0.4, 1.1, -0.8]),
+    ] {
+        c.set_state(&q);
+        c.qd.copy_from_slice(&qd);
+        let mut e = 0.0;
+        for (i, (mass, com, inertia)) in bodies.iter().enumerate() {
+            let pose = c.stage_pose(i);
+            let at = pose * Point3::from(*com);
+            let (v, w) = c.stage_twist(i, &at);
+            let r = pose.rotation.to_rotation_matrix();
+            let iw =
+                r.matrix() * nalgebra::Matrix3::from_diagonal(inertia) * r.matrix().transpose();
+            e += 0.5 * mass * v.norm_squared() + 0.5 * w.dot(&(iw * w));
+        }
+        let ke = c.kinetic_energy();
+        assert!(
+            ((ke - e) / e).abs() < 1e-12,
+            "mass matrix energy {ke} vs bodies {e}"
+        );
+    }
+}
+
 #[test]
 fn limits_hold_under_maximal_torques() {
     let mut sim = RapierSim::new(lift_hand_scene()).unwrap();
