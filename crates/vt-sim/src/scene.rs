@@ -43,6 +43,13 @@ pub struct PhysicsConfig {
     /// matrix; vendor/rapier3d/PATCHES.md). The fingers' angular velocities (a few rad/s) are
     /// far below `1/dt`; `false` restores rapier's default.
     pub explicit_coriolis: bool,
+    /// Continuous-collision-detection substeps for fast bodies (rapier's `max_ccd_substeps`)
+    /// (default: 1, rapier's). 0 turns it off, as MuJoCo has none: rapier's fast-body test on
+    /// every body after every step is then saved (2.4 % of a grasp-scene step, measured
+    /// 2026-12-24). It does fire in the grasp scene for the thin watch (its scripted success
+    /// over 600 placements: 91.2 % off, 92.7 % on; the other objects' shake figures over 8 trials
+    /// each were bit for bit the same).
+    pub ccd_substeps: usize,
 }
 
 impl Default for PhysicsConfig {
@@ -59,6 +66,7 @@ impl Default for PhysicsConfig {
             driver_share: None,
             gravity_compensation: true,
             explicit_coriolis: true,
+            ccd_substeps: 1,
         }
     }
 }

@@ -430,6 +430,7 @@ impl RapierSim {
         ip.static_contact_softness =
             SpringCoefficients::new(2.0 * p.contact_natural_frequency, p.contact_damping_ratio);
         ip.length_unit = p.length_unit;
+        ip.max_ccd_substeps = p.ccd_substeps;
 
         let q0 = self.initial_q();
         let model = &self.spec.robot;
