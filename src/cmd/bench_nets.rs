@@ -3,7 +3,10 @@
 //! grasp critic. `*_train_step_ms` is the learners' path (`forward_train` + `backward` + Adam);
 //! `*_taped_train_step_ms` the same step through dfdx's tape (`forward_taped` + `backward()`).
 //! Each key is the median over repetitions, `<key>_min` the fastest repetition (on a shared
-//! machine the minimum is the best estimate of the uncontended cost).
+//! machine the minimum is the best estimate of the uncontended cost). Beside them: both
+//! networks' FLOPs per sample (counted from the configs), their ratio — the floor of the
+//! timing ratio — the measured `train_step_ratio` and `infer_ratio`, and the GFLOP/s each
+//! training step achieves (how far the fusion actor is from its arithmetic).
 
 use anyhow::Context;
 use std::time::Instant;
@@ -423,6 +426,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 maddpg_round_ms(&fcfg, &ccfg, args.batch, reps, 2)?,
             );
         }
+        // The arithmetic floor of the timing ratios (issue 12 item 3): FLOPs per sample,
+        // counted from the configs, and what each network's measured step makes of them.
+        let (ff, fm) = (fcfg.flops_per_sample(), mcfg.flops_per_sample());
+        let ratio = |a: &str, b: &str| match (out.get(a), out.get(b)) {
+            (Some(x), Some(y)) => {
+                serde_json::json!(x.as_f64().unwrap_or(f64::NAN) / y.as_f64().unwrap_or(f64::NAN))
+            }
+            _ => serde_json::Value::Null,
+        };
+        let gflops = |flops: usize, key: &str| match out.get(key).and_then(|v| v.as_f64()) {
+            Some(ms) => serde_json::json!(flops as f64 * args.batch as f64 / (ms * 1e-3) / 1e9),
+            None => serde_json::Value::Null,
+        };
+        let derived = serde_json::json!({
+            "fusion_flops_per_sample": ff,
+            "matched_mlp_flops_per_sample": fm,
+            "flop_ratio_training": ff.training() as f64 / fm.training() as f64,
+            "flop_ratio_forward": ff.forward as f64 / fm.forward as f64,
+            "train_step_ratio": ratio("fusion_train_step_ms", "matched_mlp_train_step_ms"),
+            "infer_ratio": ratio("fusion_infer_us", "matched_mlp_infer_us"),
+            "fusion_train_gflop_per_s": gflops(ff.training(), "fusion_train_step_ms"),
+            "matched_mlp_train_gflop_per_s": gflops(fm.training(), "matched_mlp_train_step_ms"),
+        });
         let extra = serde_json::json!({
             "fusion_params": fusion.num_params(),
             "matched_mlp_params": matched.num_params(),
@@ -433,8 +459,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "fusion_config": fcfg,
             "critic_config": ccfg,
         });
-        if let serde_json::Value::Object(m) = extra {
-            out.extend(m);
+        for v in [derived, extra] {
+            if let serde_json::Value::Object(m) = v {
+                out.extend(m);
+            }
         }
         Ok(serde_json::Value::Object(out))
     })?;
