@@ -9,6 +9,8 @@
 # with --threads threads, interleaved; installs stable-baselines3 (and torch) into the venv.
 #
 #   tools/peers/run.sh [--seconds 5] [--reps 3]
+# Each figure comes as the ratio of the medians and as `median_pair_ratio`, the median of the
+# interleaved pairs' own ratios (robust to the machine drifting between pairs).
 #   tools/peers/run.sh --train [--seconds 30] [--reps 3] [--threads 2]
 # PEERS_VENV=DIR reuses a venv made before.
 set -euo pipefail
@@ -55,6 +57,8 @@ print(json.dumps({
     "seconds_per_run": float(sys.argv[3]), "threads": int(sys.argv[4]),
     "machine": platform.processor() or platform.machine(), "cores": os.cpu_count(),
     "ours": o, "sb3": t, "ours_median": m(o), "sb3_median": m(t), "ratio": m(o) / m(t),
+    "pair_ratios": [a / b for a, b in zip(o, t)],
+    "median_pair_ratio": m([a / b for a, b in zip(o, t)]),
 }))
 PYEOF
   exit 0
@@ -82,11 +86,22 @@ done
 import json, statistics, sys, platform, os
 o1, t1, o2, t2 = ([float(x) for x in a.split()] for a in sys.argv[1:5])
 m = statistics.median
+
+
+def summary(o, t):
+    # `ratio` is the ratio of the medians; `median_pair_ratio` the median of the interleaved
+    # pairs' own ratios (each pair ran back to back, so a slow drift of the machine's speed
+    # cancels in it). This machine kind swings ±25 % within a minute: quote both.
+    pairs = [a / b for a, b in zip(o, t)]
+    return {"ours": o, "mujoco": t, "ours_median": m(o), "mujoco_median": m(t),
+            "ratio": m(o) / m(t), "pair_ratios": pairs, "median_pair_ratio": m(pairs),
+            "ours_range": [min(o), max(o)], "mujoco_range": [min(t), max(t)]}
+
 print(json.dumps({
     "what": "physics steps/s: vt-magic bench-sim (grasp scene, ball held) vs MuJoCo mj_step (AdroitHandRelocate-v1)",
     "seconds_per_run": float(sys.argv[5]), "machine": platform.processor() or platform.machine(),
     "cores": os.cpu_count(),
-    "threads_1": {"ours": o1, "mujoco": t1, "ours_median": m(o1), "mujoco_median": m(t1), "ratio": m(o1) / m(t1)},
-    "threads_2": {"ours": o2, "mujoco": t2, "ours_median": m(o2), "mujoco_median": m(t2), "ratio": m(o2) / m(t2)},
+    "threads_1": summary(o1, t1),
+    "threads_2": summary(o2, t2),
 }))
 PYEOF
