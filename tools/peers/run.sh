@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Side-by-side peer benchmark (issue 12 item 1): MuJoCo's raw mj_step on AdroitHandRelocate-v1
-# against `vt-magic bench-sim`, 1 and 2 threads, interleaved (ours, theirs, ours, theirs, …) on
-# the same machine in the same run. Creates a throw-away virtual environment, installs the peers
-# from PyPI, prints one JSON object with the medians and the ratios. Not part of `cargo test`.
+# (1 thread; 2 threads through `mujoco.rollout`) against `vt-magic bench-sim`, 1 and 2 threads,
+# interleaved (ours, theirs, ours, theirs, …) on the same machine in the same run. Creates a
+# throw-away virtual environment, installs the peers from PyPI, prints one JSON object with the
+# medians and the ratios. Not part of `cargo test`.
 #
 # With --train (issue 12 item 4): training throughput instead, `vt-magic bench-train --method
 # sappo` against Stable-Baselines3's PPO on AdroitHandRelocate-v1 (tools/peers/sb3_ppo.py), both
@@ -67,16 +68,11 @@ ours() { "$VTM" bench-sim --seconds "$SECONDS_PER" --threads "$1" --json 2>/dev/
   | "$PY" -c 'import json,sys; print(json.load(sys.stdin)["physics_steps_per_s"])'; }
 theirs1() { "$PY" "$ROOT/tools/peers/mujoco_step.py" --seconds "$SECONDS_PER" \
   | "$PY" -c 'import json,sys; print(json.load(sys.stdin)["steps_per_s"])'; }
-# Two threads for MuJoCo: two processes at once, their throughputs summed.
-theirs2() {
-  local a b
-  a=$(mktemp); b=$(mktemp)
-  "$PY" "$ROOT/tools/peers/mujoco_step.py" --seconds "$SECONDS_PER" --seed 0 > "$a" &
-  "$PY" "$ROOT/tools/peers/mujoco_step.py" --seconds "$SECONDS_PER" --seed 1 > "$b" &
-  wait
-  "$PY" -c 'import json,sys; print(sum(json.load(open(f))["steps_per_s"] for f in sys.argv[1:]))' "$a" "$b"
-  rm -f "$a" "$b"
-}
+# Two threads for MuJoCo: `mujoco.rollout` with 2 threads (tools/peers/mujoco_rollout.py), the
+# faster of the two ways the issue allows (2026-12-24: 16–43 % above two `mujoco_step.py`
+# processes side by side, which this script used before).
+theirs2() { "$PY" "$ROOT/tools/peers/mujoco_rollout.py" --seconds "$SECONDS_PER" --threads 2 \
+  | "$PY" -c 'import json,sys; print(json.load(sys.stdin)["steps_per_s"])'; }
 O1=(); T1=(); O2=(); T2=()
 for _ in $(seq "$REPS"); do
   O1+=("$(ours 1)"); T1+=("$(theirs1)")
