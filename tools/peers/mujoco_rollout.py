@@ -12,11 +12,11 @@ import json
 import time
 import warnings
 
-import gymnasium as gym
-import gymnasium_robotics  # noqa: F401  (registers the Adroit envs)
 import mujoco
 import numpy as np
 from mujoco import rollout
+
+from mujoco_step import settled_scene
 
 
 def main():
@@ -27,15 +27,7 @@ def main():
     p.add_argument("--chunk", type=int, default=2000, help="steps per thread per rollout call")
     a = p.parse_args()
     warnings.filterwarnings("ignore")
-    gym.register_envs(gymnasium_robotics)
-    env = gym.make("AdroitHandRelocate-v1")
-    env.reset(seed=a.seed)
-    model, data = env.unwrapped.model, env.unwrapped.data
-    rng = np.random.default_rng(a.seed)
-    lo, hi = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
-    data.ctrl[:] = lo + rng.uniform(0.3, 0.7, size=lo.shape) * (hi - lo)
-    for _ in range(200):  # settle
-        mujoco.mj_step(model, data)
+    model, data = settled_scene(a.seed)
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state = np.zeros(mujoco.mj_stateSize(model, spec))
     mujoco.mj_getState(model, data, state, spec)

@@ -14,20 +14,27 @@ import mujoco
 import numpy as np
 
 
+def settled_scene(seed):
+    """AdroitHandRelocate-v1's model and data after `reset(seed)`, a seeded fixed posture
+    command and 200 settling steps (shared with `mujoco_rollout.py`)."""
+    gym.register_envs(gymnasium_robotics)
+    env = gym.make("AdroitHandRelocate-v1")
+    env.reset(seed=seed)
+    model, data = env.unwrapped.model, env.unwrapped.data
+    rng = np.random.default_rng(seed)
+    lo, hi = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
+    data.ctrl[:] = lo + rng.uniform(0.3, 0.7, size=lo.shape) * (hi - lo)
+    for _ in range(200):  # settle
+        mujoco.mj_step(model, data)
+    return model, data
+
+
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--seconds", type=float, default=5.0)
     p.add_argument("--seed", type=int, default=0)
     a = p.parse_args()
-    gym.register_envs(gymnasium_robotics)
-    env = gym.make("AdroitHandRelocate-v1")
-    env.reset(seed=a.seed)
-    model, data = env.unwrapped.model, env.unwrapped.data
-    rng = np.random.default_rng(a.seed)
-    lo, hi = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
-    data.ctrl[:] = lo + rng.uniform(0.3, 0.7, size=lo.shape) * (hi - lo)
-    for _ in range(200):  # settle
-        mujoco.mj_step(model, data)
+    model, data = settled_scene(a.seed)
     steps, t0 = 0, time.perf_counter()
     while True:
         for _ in range(500):

@@ -198,14 +198,6 @@ fn cholesky_solve(u: &DMatrix<f64>, b: &mut [f64]) {
     }
 }
 
-/// Which terms a Newton–Euler pass includes.
-#[derive(Clone, Copy)]
-struct RneaInputs {
-    with_velocity: bool,
-    gravity: bool,
-    external: bool,
-}
-
 impl Carrier {
     /// Builds the chain from the model's root to `base` (a link id). Fixed joints are folded;
     /// links hanging off the chain must be attached by fixed joints only (merged into the chain).
@@ -534,18 +526,17 @@ impl Carrier {
         self.ws.body_terms_ok = true;
     }
 
-    /// Recursive Newton–Euler: the joint torques that produce zero joint accelerations given
-    /// the current state, optionally with velocity terms, gravity and external forces, into
-    /// `ws.tau`. `extra` is an additional wrench (force, torque about the base origin) exerted
-    /// on the last body; `external` adds the user's point forces. Needs
-    /// [`Carrier::update_body_terms`].
-    fn rnea(&mut self, inp: RneaInputs, extra: Option<(&Vector3<f64>, &Vector3<f64>)>) {
+    /// Recursive Newton–Euler: the joint torques that produce zero joint accelerations at the
+    /// current positions and velocities, with the user's point forces, the wrench `(force,
+    /// torque about the base origin)` exerted on the last body and, if `gravity`, gravity, into
+    /// `ws.tau`. Needs [`Carrier::update_body_terms`].
+    fn rnea(&mut self, gravity: bool, (ef, et): (&Vector3<f64>, &Vector3<f64>)) {
         debug_assert!(
             self.ws.body_terms_ok,
             "rnea needs the body terms of these poses"
         );
         let n = self.stages.len();
-        let g = if inp.gravity {
+        let g = if gravity {
             self.gravity
         } else {
             Vector3::zeros()
@@ -556,7 +547,7 @@ impl Carrier {
             let s = &self.stages[i];
             let a = self.ws.axis_w[i];
             let o = self.ws.pose[i].translation.vector;
-            let qd = if inp.with_velocity { self.qd[i] } else { 0.0 };
+            let qd = self.qd[i];
             let r = o - o_p;
             let mut acc = acc_p + al_p.cross(&r) + w_p.cross(&w_p.cross(&r));
             let (w, al);
@@ -589,18 +580,14 @@ impl Carrier {
             let big_n = iw * al + w.cross(&(iw * w));
             let mut f = big_f + f_c;
             let mut m = big_n + c.cross(&big_f) + n_c + (o_c - o).cross(&f_c);
-            if inp.external {
-                for e in self.external.iter().filter(|e| e.stage == i) {
-                    f -= e.force;
-                    m -= (e.point.coords - o).cross(&e.force);
-                }
+            for e in self.external.iter().filter(|e| e.stage == i) {
+                f -= e.force;
+                m -= (e.point.coords - o).cross(&e.force);
             }
             if i + 1 == n {
-                if let Some((ef, et)) = extra {
-                    let bo = self.base_pose().translation.vector;
-                    f -= ef;
-                    m -= et + (bo - o).cross(ef);
-                }
+                let bo = self.base_pose().translation.vector;
+                f -= ef;
+                m -= et + (bo - o).cross(ef);
             }
             let a = self.ws.axis_w[i];
             self.ws.tau[i] = match s.kind {
@@ -683,34 +670,17 @@ impl Carrier {
         // masses, `g(q) − Jᵀ w_carried`; the bias includes `g(q)` too, and Newton–Euler is
         // linear in gravity and wrenches, so the two cancel into one pass without gravity
         // whose base wrench is the given one minus the carried masses' weight.
+        let (mut f, mut t) = (*base_force, *base_torque);
         if self.gravity_compensation {
             let base = self.base_pose();
-            let mut f = *base_force;
-            let mut t = *base_torque;
             for (m, c) in &self.carried_masses {
                 let wf = self.gravity * *m;
                 let p = base * Point3::from(*c);
                 f -= wf;
                 t -= (p.coords - base.translation.vector).cross(&wf);
             }
-            self.rnea(
-                RneaInputs {
-                    with_velocity: true,
-                    gravity: false,
-                    external: true,
-                },
-                Some((&f, &t)),
-            );
-        } else {
-            self.rnea(
-                RneaInputs {
-                    with_velocity: true,
-                    gravity: true,
-                    external: true,
-                },
-                Some((base_force, base_torque)),
-            );
         }
+        self.rnea(!self.gravity_compensation, (&f, &t));
         self.ws.bias.copy_from(&self.ws.tau);
         self.ws.sys.copy_from(&self.ws.mass);
         self.ws.mass.mul_to(&self.qd, &mut self.ws.rhs);
