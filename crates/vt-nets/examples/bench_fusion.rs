@@ -2,7 +2,9 @@
 //! training step (`forward_train` + `backward` + Adam) at batch 256 and single-sample `act`,
 //! interleaved in one run so the ratio is measured under the same load.
 //!
-//! `cargo run --release -p vt-nets --example bench_fusion [reps] [fusion|mlp]`
+//! `cargo run --release -p vt-nets --example bench_fusion [reps] [fusion|mlp|act]`
+//! (`fusion`/`mlp`: `reps` training steps of that network alone; `act`: `reps` single-sample
+//! fusion `act` calls alone — both for `perf stat` or callgrind.)
 
 use std::time::Instant;
 use vt_nets::{matched_mlp_config, AdamConfig, FusionActorConfig, Network};
@@ -97,12 +99,20 @@ fn main() -> anyhow::Result<()> {
     );
     let mut sf = Step::new(&fusion, batch);
     let mut sm = Step::new(&mlp, batch);
-    // `bench_fusion N fusion|mlp`: N training steps of one network only (for `perf stat`).
+    // `bench_fusion N fusion|mlp|act`: N training steps of one network, or N single-sample
+    // fusion acts, only (for `perf stat` or callgrind).
     if let Some(which) = std::env::args().nth(2) {
         let (net, st): (&mut dyn Network, &mut Step) = match which.as_str() {
             "fusion" => (&mut fusion, &mut sf),
             "mlp" => (&mut mlp, &mut sm),
-            other => anyhow::bail!("{other:?}: expected fusion or mlp"),
+            "act" => {
+                let obs = seq(fusion.in_dim(), 0.37);
+                let mut out = vec![0.0; fusion.out_dim()];
+                act_us(&fusion, &obs, &mut out, reps);
+                println!("{:?}", out);
+                return Ok(());
+            }
+            other => anyhow::bail!("{other:?}: expected fusion, mlp or act"),
         };
         for _ in 0..reps {
             st.run(net, batch);

@@ -105,18 +105,68 @@ impl_float!(f64, safetensors::Dtype::F64, f64::exp);
 
 /// e^x for x ≤ 0 in f32: x = n·ln2 + r, |r| ≤ ln2/2, e^r by its degree-6 Taylor polynomial
 /// (truncation error r⁷/7! ≈ 1.2e-7 relative), 2^n by building the exponent bits.
+///
+/// `n` is `y = x·log₂e − ½` truncated toward zero (y < 0, so its ceiling), found without a
+/// float-to-int cast: Rust's `as i32` saturates, which costs a compare-and-blend per lane in
+/// vectorised loops (~60 % of this function's instructions in a profile of acting). Adding
+/// `1.5·2²³` rounds y to the nearest integer into the low mantissa bits, the comparison makes
+/// that the ceiling, and the same addition on the ceiling yields n's bits directly.
 #[inline(always)]
 fn exp_nonpos_f32(x: f32) -> f32 {
     const LOG2E: f32 = std::f32::consts::LOG2_E;
     const LN2_HI: f32 = 0.693_145_75;
     const LN2_LO: f32 = 1.428_606_8e-6;
+    /// 1.5·2²³: for |y| < 2²², `y + MAGIC` is y rounded to an integer, whose value sits in the
+    /// low mantissa bits of `MAGIC`'s bit pattern (`MAGIC_BITS + n`).
+    const MAGIC: f32 = 12_582_912.0;
+    const MAGIC_BITS: i32 = 0x4B40_0000;
     let x = x.clamp(-87.0, 0.0);
-    let n = (x * LOG2E - 0.5) as i32; // round to nearest for x ≤ 0
-    let nf = n as f32;
+    let y = x * LOG2E - 0.5;
+    let near = (y + MAGIC) - MAGIC;
+    let nf = if near < y { near + 1.0 } else { near };
+    let n = ((nf + MAGIC).to_bits() as i32).wrapping_sub(MAGIC_BITS);
     let r = x - nf * LN2_HI - nf * LN2_LO;
     let p = 1.0
         + r * (1.0
             + r * (0.5
                 + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
     p * f32::from_bits(((n + 127) as u32) << 23)
+}
+
+#[cfg(test)]
+mod tests {
+    /// The cast-free rounding gives the same bits as `(x·log₂e − ½) as i32` did, on a dense
+    /// sweep of the clamp range and its edges.
+    #[test]
+    fn exp_nonpos_matches_the_truncating_cast() {
+        fn by_cast(x: f32) -> f32 {
+            let x = x.clamp(-87.0, 0.0);
+            let n = (x * std::f32::consts::LOG2_E - 0.5) as i32;
+            let nf = n as f32;
+            let r = x - nf * 0.693_145_75 - nf * 1.428_606_8e-6;
+            let p = 1.0
+                + r * (1.0
+                    + r * (0.5
+                        + r * (1.0 / 6.0
+                            + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
+            p * f32::from_bits(((n + 127) as u32) << 23)
+        }
+        let mut xs: Vec<f32> = (0..=2_000_000).map(|i| -90.0 * i as f32 / 2e6).collect();
+        // Ties of the rounding (y a half-integer) and the clamp's ends.
+        for k in 0..130 {
+            let y = -(k as f32) - 0.5;
+            let x = (y + 0.5) / std::f32::consts::LOG2_E;
+            xs.extend([
+                x,
+                f32::from_bits(x.to_bits() + 1),
+                f32::from_bits(x.to_bits().saturating_sub(1)),
+            ]);
+        }
+        xs.extend([0.0, -0.0, -87.0, -1e-30, f32::MIN, -f32::INFINITY]);
+        for x in xs {
+            let (a, b) = (super::exp_nonpos_f32(x), by_cast(x));
+            assert_eq!(a.to_bits(), b.to_bits(), "x = {x:e}: {a:e} vs {b:e}");
+        }
+        assert!((super::exp_nonpos_f32(-1.0) - (-1.0f32).exp()).abs() < 1e-7);
+    }
 }

@@ -41,26 +41,8 @@ pub(crate) fn gemm<E: Float>(
         }
         return;
     }
-    // Tiny row counts (single-sample acting): an axpy loop beats packing for matrixmultiply.
-    if m <= 2 && b_s.1 == 1 {
-        for i in 0..m {
-            let crow = &mut c[i * c_rs..i * c_rs + n];
-            if beta == E::zero() {
-                crow.fill(E::zero());
-            } else if beta != E::one() {
-                for v in crow.iter_mut() {
-                    *v *= beta;
-                }
-            }
-            for p in 0..k {
-                let av = a[i * a_s.0 + p * a_s.1];
-                let brow = &b[p * b_s.0..p * b_s.0 + n];
-                for (cv, bv) in crow.iter_mut().zip(brow) {
-                    *cv += av * *bv;
-                }
-            }
-        }
-        return;
+    if m <= SMALL_M && k <= SMALL_K && a_s.1 == 1 && b_s.1 == 1 {
+        return gemm_small(m, k, n, a, a_s, b, b_s.0, beta, c, c_rs);
     }
     let a_need = (m - 1) * a_s.0 + (k - 1) * a_s.1 + 1;
     let b_need = (k - 1) * b_s.0 + (n - 1) * b_s.1 + 1;
@@ -70,6 +52,112 @@ pub(crate) fn gemm<E: Float>(
     let mut cv = ArrayViewMut2::from_shape((m, n).strides((c_rs, 1)), &mut c[..c_need])
         .expect("gemm c view");
     ndarray::linalg::general_mat_mul(E::one(), &av, &bv, beta, &mut cv);
+}
+
+/// Products with at most this many rows and [`SMALL_K`] inner terms, both operands row-major
+/// (acting: the token matrix of one or two samples), skip matrixmultiply, whose packing and
+/// edge handling cost more than the arithmetic at these sizes (a single-sample fusion `act`
+/// spent ~120 k instructions in matrixmultiply for ~175 k FLOPs). Training's products (tiles
+/// of 64 samples: ≥ 256 rows, or a transposed operand in the weight gradients) stay with
+/// matrixmultiply, whose AVX2/FMA kernel is faster there.
+const SMALL_M: usize = 48;
+/// See [`SMALL_M`].
+const SMALL_K: usize = 512;
+
+/// [`gemm`] for small `m` and `k` with row-major `b` (row stride `b_rs`): two rows of `c` at a
+/// time (each load of `b` serves both), in column blocks of 16, 8 and 4 held in registers
+/// across the `k` terms (then single columns), summed in order `β·c + a₀b₀ + a₁b₁ + …` (with
+/// `β = 0`, `c` is not read: stale contents are fine).
+#[allow(clippy::too_many_arguments)]
+fn gemm_small<E: Float>(
+    m: usize,
+    k: usize,
+    n: usize,
+    a: &[E],
+    a_s: (usize, usize),
+    b: &[E],
+    b_rs: usize,
+    beta: E,
+    c: &mut [E],
+    c_rs: usize,
+) {
+    let mut i = 0;
+    while i < m {
+        let r = if m - i >= 2 { 2 } else { 1 };
+        let mut j0 = 0;
+        while j0 < n {
+            let w = match n - j0 {
+                16.. => 16,
+                8.. => 8,
+                4.. => 4,
+                _ => 1,
+            };
+            let blk = Blk {
+                k,
+                a: &a[i * a_s.0..],
+                a_s,
+                b: &b[j0..],
+                b_rs,
+                beta,
+            };
+            let cc = &mut c[i * c_rs + j0..];
+            match (r, w) {
+                (2, 16) => blk.run::<2, 16>(cc, c_rs),
+                (2, 8) => blk.run::<2, 8>(cc, c_rs),
+                (2, 4) => blk.run::<2, 4>(cc, c_rs),
+                (2, _) => blk.run::<2, 1>(cc, c_rs),
+                (_, 16) => blk.run::<1, 16>(cc, c_rs),
+                (_, 8) => blk.run::<1, 8>(cc, c_rs),
+                (_, 4) => blk.run::<1, 4>(cc, c_rs),
+                _ => blk.run::<1, 1>(cc, c_rs),
+            }
+            j0 += w;
+        }
+        i += r;
+    }
+}
+
+/// One register block of [`gemm_small`]: `a` starts at the block's first row, `b` at its first
+/// column.
+struct Blk<'a, E> {
+    k: usize,
+    a: &'a [E],
+    a_s: (usize, usize),
+    b: &'a [E],
+    b_rs: usize,
+    beta: E,
+}
+
+impl<E: Float> Blk<'_, E> {
+    /// `c[r·c_rs ..][..W] = β·c + Σ_p a[r, p] · b[p, ..W]` for the block's `R` rows.
+    #[inline(always)]
+    fn run<const R: usize, const W: usize>(&self, c: &mut [E], c_rs: usize) {
+        let (k, (ars, acs)) = (self.k, self.a_s);
+        let mut acc = [[E::zero(); W]; R];
+        if self.beta != E::zero() {
+            for (r, accr) in acc.iter_mut().enumerate() {
+                for (u, v) in accr.iter_mut().zip(&c[r * c_rs..r * c_rs + W]) {
+                    *u = self.beta * *v;
+                }
+            }
+        }
+        let a = &self.a[..(R - 1) * ars + (k - 1) * acs + 1];
+        let b = &self.b[..(k - 1) * self.b_rs + W];
+        for p in 0..k {
+            let br: &[E; W] = b[p * self.b_rs..p * self.b_rs + W]
+                .try_into()
+                .expect("W columns");
+            for (r, accr) in acc.iter_mut().enumerate() {
+                let av = a[r * ars + p * acs];
+                for l in 0..W {
+                    accr[l] += av * br[l];
+                }
+            }
+        }
+        for (r, accr) in acc.iter().enumerate() {
+            c[r * c_rs..r * c_rs + W].copy_from_slice(accr);
+        }
+    }
 }
 
 /// `y (rows×o) = x (rows×i) · W (i×o) + b`.
@@ -344,46 +432,67 @@ fn axpy<E: Float>(y: &mut [E], a: E, x: &[E]) {
 
 /// Multi-head scaled-dot-product attention core on projected `q (B·nq × D)` and `kv (B·nk × 2D)`
 /// (keys | values), contiguous: `o = softmax(q kᵀ / √dh) v` per sample and head. Caches the
-/// attention weights `p (B·H·nq·nk)`, row `(b, h, i)` contiguous over the keys.
+/// attention weights `p (B·H·nq·nk)`, row `(b, h, i)` contiguous over the keys. `ws` is
+/// workspace (the head's keys, transposed): acting calls this once per block per step, so it
+/// allocates nothing.
 ///
-/// Per (sample, head) the head's K is gathered transposed, so every product is an axpy over
-/// keys or over the head width: no horizontal sums, which dominated a dot-product version.
-fn attn_fwd_rows<E: Float>(a: AttnDims, q: &[E], kv: &[E], p: &mut [E], o: &mut [E]) {
+/// Per (sample, head) both products are [`gemm`]s (at acting's sizes its register-blocked
+/// small path): the scores `Q_h K_hᵀ` (K gathered
+/// transposed, so every load is contiguous) and, after the softmax, `P V_h` straight from the
+/// value columns of `kv`. The scale is applied inside the softmax, as the sample-lane kernel
+/// does.
+fn attn_fwd_rows<E: Float>(
+    a: AttnDims,
+    q: &[E],
+    kv: &[E],
+    p: &mut [E],
+    o: &mut [E],
+    ws: &mut Vec<E>,
+) {
     let d = a.width();
     let (h, dh, nq, nk) = (a.heads, a.dh, a.nq, a.nk);
     let scale = E::one() / E::of(dh as f64).sqrt();
-    let mut kh = vec![E::zero(); nk * dh];
-    let mut kt = vec![E::zero(); nk * dh];
-    let mut vh = vec![E::zero(); nk * dh];
-    let mut vt = vec![E::zero(); nk * dh];
+    ws.resize(nk * dh, E::zero());
+    let kt = &mut ws[..];
     for b in 0..a.batch {
         for hh in 0..h {
             let c0 = hh * dh;
-            gather_head(kv, b * nk, nk, 2 * d, c0, dh, &mut kh, &mut kt);
-            gather_head(&kv[d..], b * nk, nk, 2 * d, c0, dh, &mut vh, &mut vt);
-            for i in 0..nq {
-                let qi = &q[(b * nq + i) * d + c0..(b * nq + i) * d + c0 + dh];
-                let row = &mut p[((b * h + hh) * nq + i) * nk..((b * h + hh) * nq + i + 1) * nk];
-                scaled(row, qi[0] * scale, &kt[..nk]);
-                for (t, qv) in qi.iter().enumerate().skip(1) {
-                    axpy(row, *qv * scale, &kt[t * nk..(t + 1) * nk]);
-                }
-                let mx = row.iter().fold(E::of(f64::NEG_INFINITY), |m, x| m.max(*x));
-                for x in row.iter_mut() {
-                    *x = (*x - mx).exp_nonpos();
-                }
-                let sum = row.iter().fold(E::zero(), |s, x| s + *x);
-                let inv = E::one() / sum;
-                for x in row.iter_mut() {
-                    *x *= inv;
-                }
-                let oi = &mut o[(b * nq + i) * d + c0..(b * nq + i) * d + c0 + dh];
-                scaled(oi, row[0], &vh[..dh]);
-                for (j, pj) in row.iter().enumerate().skip(1) {
-                    axpy(oi, *pj, &vh[j * dh..(j + 1) * dh]);
+            for j in 0..nk {
+                let r = (b * nk + j) * 2 * d + c0;
+                for (t, k) in kv[r..r + dh].iter().enumerate() {
+                    kt[t * nk + j] = *k;
                 }
             }
+            let pr = &mut p[(b * h + hh) * nq * nk..(b * h + hh + 1) * nq * nk];
+            let qb = &q[b * nq * d + c0..];
+            gemm(nq, dh, nk, qb, (d, 1), kt, (nk, 1), E::zero(), pr, nk);
+            for row in pr.chunks_exact_mut(nk) {
+                softmax_in_place(row, scale);
+            }
+            let vb = &kv[b * nk * 2 * d + d + c0..];
+            let ob = &mut o[b * nq * d + c0..];
+            gemm(nq, nk, dh, pr, (nk, 1), vb, (2 * d, 1), E::zero(), ob, d);
         }
+    }
+}
+
+/// `x ← softmax(s·x)`: the maximum of `s·x` by compare-select (`max`'s NaN rule keeps it
+/// scalar), then `e^(s·x − max)`, their sum in order, and one multiplication by its inverse per
+/// entry (the sample-lane kernel's operations, per row).
+#[inline(always)]
+fn softmax_in_place<E: Float>(x: &mut [E], s: E) {
+    let mut mx = x[0] * s;
+    for v in &x[1..] {
+        let v = *v * s;
+        mx = if v > mx { v } else { mx };
+    }
+    for v in x.iter_mut() {
+        *v = (*v * s - mx).exp_nonpos();
+    }
+    let sum = x.iter().fold(E::zero(), |acc, v| acc + *v);
+    let inv = E::one() / sum;
+    for v in x.iter_mut() {
+        *v *= inv;
     }
 }
 
@@ -550,7 +659,8 @@ pub(crate) const LANES_MIN_BATCH: usize = 8;
 /// Multi-head scaled-dot-product attention `o = softmax(q kᵀ / √dh) v` per sample and head, on
 /// projected `q (B·nq × D)` and `kv (B·nk × 2D)` (keys in columns 0..D, values in D..2D).
 /// Writes `o (B·nq × D)`, the attention weights `p` (B·H·nq·nk, layout private to these
-/// kernels) and, for large batches, transposed copies of q, k, v in `t` for the backward pass.
+/// kernels) and, for large batches, transposed copies of q, k, v in `t` for the backward pass
+/// (for small batches `t` is workspace).
 ///
 /// Two layouts: for batches ≥ [`LANES_MIN_BATCH`] the work is transposed so the innermost loop
 /// runs over the samples (every product is a long elementwise loop: no horizontal sums, no
@@ -564,7 +674,7 @@ pub(crate) fn attn_fwd<E: Float>(
     t: &mut Vec<E>,
 ) {
     if a.batch < LANES_MIN_BATCH {
-        return attn_fwd_rows(a, q, kv, p, o);
+        return attn_fwd_rows(a, q, kv, p, o, t);
     }
     let d = a.width();
     let (nq, nk) = (a.nq, a.nk);
@@ -788,5 +898,94 @@ fn attn_bwd_tile<E: Float>(
         }
         lanes_to_rows(lk, d, bn, &mut dkv[j * 2 * d..], nk * 2 * d);
         lanes_to_rows(lv, d, bn, &mut dkv[j * 2 * d + d..], nk * 2 * d);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `c = β·c + a·b` summed in order p = 0, 1, … (the small path's order), from strided
+    /// operands.
+    #[allow(clippy::too_many_arguments)]
+    fn naive(
+        m: usize,
+        k: usize,
+        n: usize,
+        a: &[f32],
+        a_s: (usize, usize),
+        b: &[f32],
+        b_rs: usize,
+        beta: f32,
+        c: &mut [f32],
+        c_rs: usize,
+    ) {
+        for i in 0..m {
+            for j in 0..n {
+                let mut acc = if beta == 0.0 {
+                    0.0
+                } else {
+                    beta * c[i * c_rs + j]
+                };
+                for p in 0..k {
+                    acc += a[i * a_s.0 + p * a_s.1] * b[p * b_rs + j];
+                }
+                c[i * c_rs + j] = acc;
+            }
+        }
+    }
+
+    /// The small-matrix path of `gemm` gives the bits of an in-order triple loop on every block
+    /// width (32 columns = two blocks of 16; 16, 8, 4 and single-column tails), odd and even
+    /// row counts, padded row strides, and β ∈ {0, 1, ½} (β = 0 must not read the stale NaNs
+    /// left in `c`); and matrixmultiply's path (larger m) agrees with it to rounding.
+    #[test]
+    fn small_gemm_matches_an_in_order_triple_loop() {
+        let val = |i: usize, s: f32| ((i as f32) * s + 0.3).sin();
+        for m in [1, 2, 3, 5, 17] {
+            for n in [1, 3, 4, 7, 8, 12, 16, 21, 32, 33, 48] {
+                for k in [1, 2, 16, 37] {
+                    for beta in [0.0f32, 1.0, 0.5] {
+                        let (a_rs, b_rs, c_rs) = (k + 3, n + 2, n + 5);
+                        let a: Vec<f32> = (0..m * a_rs).map(|i| val(i, 0.37)).collect();
+                        let b: Vec<f32> = (0..k * b_rs).map(|i| val(i, 0.11)).collect();
+                        let c0: Vec<f32> = (0..m * c_rs)
+                            .map(|i| if beta == 0.0 { f32::NAN } else { val(i, 0.05) })
+                            .collect();
+                        let (mut c, mut want) = (c0.clone(), c0.clone());
+                        gemm(m, k, n, &a, (a_rs, 1), &b, (b_rs, 1), beta, &mut c, c_rs);
+                        naive(m, k, n, &a, (a_rs, 1), &b, b_rs, beta, &mut want, c_rs);
+                        for i in 0..m {
+                            for j in 0..n {
+                                let (x, y) = (c[i * c_rs + j], want[i * c_rs + j]);
+                                assert_eq!(
+                                    x.to_bits(),
+                                    y.to_bits(),
+                                    "m{m} n{n} k{k} β{beta} ({i},{j}): {x} vs {y}"
+                                );
+                            }
+                            // Padding columns untouched.
+                            for j in n..c_rs {
+                                let (x, y) = (c[i * c_rs + j], c0[i * c_rs + j]);
+                                assert!(
+                                    x.to_bits() == y.to_bits(),
+                                    "padding written: m{m} n{n} ({i},{j})"
+                                );
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // Past SMALL_M rows, matrixmultiply: the same product to rounding.
+        let (m, k, n) = (SMALL_M + 7, 16, 32);
+        let a: Vec<f32> = (0..m * k).map(|i| val(i, 0.37)).collect();
+        let b: Vec<f32> = (0..k * n).map(|i| val(i, 0.11)).collect();
+        let (mut c, mut want) = (vec![0.0; m * n], vec![0.0; m * n]);
+        gemm(m, k, n, &a, (k, 1), &b, (n, 1), 0.0, &mut c, n);
+        naive(m, k, n, &a, (k, 1), &b, n, 0.0, &mut want, n);
+        for (x, y) in c.iter().zip(&want) {
+            assert!((x - y).abs() <= 1e-5 * (1.0 + y.abs()), "{x} vs {y}");
+        }
     }
 }
