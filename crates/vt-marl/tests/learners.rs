@@ -539,7 +539,10 @@ fn npg_improves_on_the_dummy_task() -> anyhow::Result<()> {
         Ok(total / 20.0)
     };
     let before = sampled(&mut npg)?;
-    for _ in 0..15 {
+    // 30 updates: seeds 2–6 get within ~0.3 of the optimum in 15, seed 1 is the slow one
+    // (after acting's small products changed rounding on 2026-12-24: −2.44 → −2.12 in 15, −0.86
+    // in 30).
+    for _ in 0..30 {
         npg.collect(&mut v)?;
         npg.update()?;
     }

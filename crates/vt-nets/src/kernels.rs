@@ -4,7 +4,8 @@
 //! 32) a single cross-attention block built from dfdx 0.13 tensor ops took ~7 ms forward and
 //! ~13 ms backward — its broadcasts, permutes and batched matmuls over many tiny heads are
 //! generic strided loops and one `gemm` call per (batch, head). The same block here is a few
-//! large `matrixmultiply` products (through `ndarray`) plus tight loops over the heads. The
+//! large `matrixmultiply` products (through `ndarray`) plus tight loops over the heads; acting's
+//! small products (one or two samples' tokens) use [`gemm`]'s own register-blocked path. The
 //! networks register these kernels on dfdx's tape (see `tape.rs`), so dfdx still owns the
 //! autodiff graph, the tensors and the gradients.
 //!
