@@ -824,7 +824,7 @@ impl FusionArch {
         let mut dq = sc.get_dirty(mq * d);
         let mut dkv = sc.get_dirty(mk * 2 * d);
         let mut ds = sc.get(0);
-        attn_bwd(a, &c.q, &c.kv, &c.p, &c.t, &d_o, &mut dq, &mut dkv, &mut ds);
+        attn_bwd(a, &c.q, &c.kv, &c.p, &d_o, &mut dq, &mut dkv, &mut ds);
         proj_bwd(&c.xq, mq, d, d, p, blk.w_in, blk.b_in, 0, &dq, dp, dxq);
         let xkv = if is_self { &c.xq } else { &c.xkv };
         proj_bwd(xkv, mk, d, 2 * d, p, blk.w_in, blk.b_in, d, &dkv, dp, dxkv);

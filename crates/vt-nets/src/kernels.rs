@@ -392,57 +392,18 @@ impl AttnDims {
     }
 }
 
-/// Copies head `h` of rows `r0..r0+n` of a `(·, d)` matrix into `out (n × dh)` and, transposed,
-/// into `out_t (dh × n)`.
-#[allow(clippy::too_many_arguments)]
-fn gather_head<E: Float>(
-    m: &[E],
-    r0: usize,
-    n: usize,
-    d: usize,
-    c0: usize,
-    dh: usize,
-    out: &mut [E],
-    out_t: &mut [E],
-) {
-    for j in 0..n {
-        let src = &m[(r0 + j) * d + c0..(r0 + j) * d + c0 + dh];
-        let dst = &mut out[j * dh..(j + 1) * dh];
-        for (t, (o, v)) in dst.iter_mut().zip(src).enumerate() {
-            *o = *v;
-            out_t[t * n + j] = *v;
-        }
-    }
-}
-
-/// `y = a · x`.
-#[inline(always)]
-fn scaled<E: Float>(y: &mut [E], a: E, x: &[E]) {
-    for (u, v) in y.iter_mut().zip(x) {
-        *u = a * *v;
-    }
-}
-
-/// `y += a · x` (the loop every attention product reduces to; vectorises).
-#[inline(always)]
-fn axpy<E: Float>(y: &mut [E], a: E, x: &[E]) {
-    for (u, v) in y.iter_mut().zip(x) {
-        *u += a * *v;
-    }
-}
-
 /// Multi-head scaled-dot-product attention core on projected `q (B·nq × D)` and `kv (B·nk × 2D)`
 /// (keys | values), contiguous: `o = softmax(q kᵀ / √dh) v` per sample and head. Caches the
-/// attention weights `p (B·H·nq·nk)`, row `(b, h, i)` contiguous over the keys. `ws` is
-/// workspace (the head's keys, transposed): acting calls this once per block per step, so it
-/// allocates nothing.
+/// attention weights `p (B·H·nq·nk)`, row `(b, h, i)` contiguous over the keys, for
+/// [`attn_bwd`]. `ws` is workspace (one head's keys, transposed): nothing is allocated.
 ///
-/// Per (sample, head) both products are [`gemm`]s (at acting's sizes its register-blocked
-/// small path): the scores `Q_h K_hᵀ` (K gathered
-/// transposed, so every load is contiguous) and, after the softmax, `P V_h` straight from the
-/// value columns of `kv`. The scale is applied inside the softmax, as the sample-lane kernel
-/// does.
-fn attn_fwd_rows<E: Float>(
+/// Per (sample, head) both products are [`gemm`]s, at these sizes (17 tokens, head width 8)
+/// its register-blocked small path: the scores `Q_h K_hᵀ` (K gathered transposed, so every load
+/// is contiguous) and, after the softmax (scale applied inside it), `P V_h` straight from the
+/// value columns of `kv`. This replaced a kernel that transposed whole tiles of samples so the
+/// innermost loops ran over samples: it took as many instructions and ~8 % more time per
+/// training step, and needed a second, per-sample kernel for acting.
+pub(crate) fn attn_fwd<E: Float>(
     a: AttnDims,
     q: &[E],
     kv: &[E],
@@ -479,7 +440,7 @@ fn attn_fwd_rows<E: Float>(
 
 /// `x ← softmax(s·x)`: the maximum of `s·x` by compare-select (`max`'s NaN rule keeps it
 /// scalar), then `e^(s·x − max)`, their sum in order, and one multiplication by its inverse per
-/// entry (the sample-lane kernel's operations, per row).
+/// entry.
 #[inline(always)]
 fn softmax_in_place<E: Float>(x: &mut [E], s: E) {
     let mut mx = x[0] * s;
@@ -497,408 +458,81 @@ fn softmax_in_place<E: Float>(x: &mut [E], s: E) {
     }
 }
 
-/// Backward of [`attn_fwd`]: given `do (B·nq × D)`, overwrites `dq (B·nq × D)` and `dkv (B·nk × 2D)`.
-#[allow(clippy::too_many_arguments)]
-fn attn_bwd_rows<E: Float>(
-    a: AttnDims,
-    q: &[E],
-    kv: &[E],
-    p: &[E],
-    d_o: &[E],
-    dq: &mut [E],
-    dkv: &mut [E],
-    ds: &mut Vec<E>,
-) {
-    let d = a.width();
-    let (h, dh, nq, nk) = (a.heads, a.dh, a.nq, a.nk);
-    let scale = E::one() / E::of(dh as f64).sqrt();
-    ds.clear();
-    ds.resize(nk, E::zero());
-    let mut kh = vec![E::zero(); nk * dh];
-    let mut kt = vec![E::zero(); nk * dh];
-    let mut vh = vec![E::zero(); nk * dh];
-    let mut vt = vec![E::zero(); nk * dh];
-    dkv.fill(E::zero());
-    for b in 0..a.batch {
-        for hh in 0..h {
-            let c0 = hh * dh;
-            gather_head(kv, b * nk, nk, 2 * d, c0, dh, &mut kh, &mut kt);
-            gather_head(&kv[d..], b * nk, nk, 2 * d, c0, dh, &mut vh, &mut vt);
-            for i in 0..nq {
-                let r = (b * nq + i) * d + c0;
-                let row = &p[((b * h + hh) * nq + i) * nk..((b * h + hh) * nq + i + 1) * nk];
-                let doi = &d_o[r..r + dh];
-                // dP_i = do_i · Vᵀ (axpy over keys); dV_j += P_ij do_i
-                scaled(ds, doi[0], &vt[..nk]);
-                for (t, g) in doi.iter().enumerate().skip(1) {
-                    axpy(ds, *g, &vt[t * nk..(t + 1) * nk]);
-                }
-                for (j, pj) in row.iter().enumerate() {
-                    let rr = (b * nk + j) * 2 * d + d + c0;
-                    axpy(&mut dkv[rr..rr + dh], *pj, doi);
-                }
-                // dS_ij = P_ij (dP_ij − Σ_j' P_ij' dP_ij') · scale
-                let dot = row
-                    .iter()
-                    .zip(ds.iter())
-                    .fold(E::zero(), |s, (x, y)| s + *x * *y);
-                for (g, pj) in ds.iter_mut().zip(row) {
-                    *g = *pj * (*g - dot) * scale;
-                }
-                // dq_i = Σ_j dS_ij k_j ; dk_j += dS_ij q_i
-                let qi = &q[r..r + dh];
-                let dqi = &mut dq[r..r + dh];
-                scaled(dqi, ds[0], &kh[..dh]);
-                for (j, g) in ds.iter().enumerate() {
-                    if j > 0 {
-                        axpy(dqi, *g, &kh[j * dh..(j + 1) * dh]);
-                    }
-                    let rr = (b * nk + j) * 2 * d + c0;
-                    axpy(&mut dkv[rr..rr + dh], *g, qi);
-                }
-            }
-        }
-    }
-}
-
-/// Transposes rows into lane rows: `dst[c·bn + b] = src[b·w + c]` for samples `b < bn` and
-/// columns `c < n` (tiles of 8 samples: fixed-size inner loops, no per-element index checks).
-#[inline(always)]
-fn rows_to_lanes<E: Float>(src: &[E], w: usize, n: usize, bn: usize, dst: &mut [E]) {
-    const T: usize = 8;
-    let full = bn - bn % T;
-    for b0 in (0..full).step_by(T) {
-        let rows: [&[E]; T] = std::array::from_fn(|k| &src[(b0 + k) * w..(b0 + k) * w + n]);
-        for c in 0..n {
-            let out = &mut dst[c * bn + b0..c * bn + b0 + T];
-            for k in 0..T {
-                out[k] = rows[k][c];
-            }
-        }
-    }
-    for b in full..bn {
-        for c in 0..n {
-            dst[c * bn + b] = src[b * w + c];
-        }
-    }
-}
-
-/// The inverse of [`rows_to_lanes`]: `dst[b·w + c] = src[c·bn + b]`.
-#[inline(always)]
-fn lanes_to_rows<E: Float>(src: &[E], n: usize, bn: usize, dst: &mut [E], w: usize) {
-    const T: usize = 8;
-    let full = bn - bn % T;
-    for b0 in (0..full).step_by(T) {
-        let cols = &src[..n * bn];
-        for k in 0..T {
-            let row = &mut dst[(b0 + k) * w..(b0 + k) * w + n];
-            for (c, x) in row.iter_mut().enumerate() {
-                *x = cols[c * bn + b0 + k];
-            }
-        }
-    }
-    for b in full..bn {
-        for c in 0..n {
-            dst[b * w + c] = src[c * bn + b];
-        }
-    }
-}
-
-/// Row `row` of a matrix of lane rows of width `bn`.
-#[inline(always)]
-fn lane_row<E>(m: &[E], row: usize, bn: usize) -> &[E] {
-    &m[row * bn..(row + 1) * bn]
-}
-
-/// Lanes per register-resident chunk in [`sum_of_products`]: eight SSE registers of f32 (the
-/// workspace builds for baseline x86-64), half the register file.
-const CHUNK: usize = 32;
-
-/// `out[b] = Σ_{t<n} x_t[b]·y_t[b]` over lane rows `(x_t, y_t) = rows(t)` (each at least
-/// `out.len()` long). The sum runs per chunk of [`CHUNK`] lanes in registers (one store per lane
-/// instead of a load and a store per term), in the order t = 0, 1, …: the same values as
-/// `out.fill(0)` followed by `n` axpy passes.
-#[inline(always)]
-fn sum_of_products<'a, E: Float>(
-    out: &mut [E],
-    n: usize,
-    rows: impl Fn(usize) -> (&'a [E], &'a [E]),
-) {
-    let len = out.len();
-    let full = len - len % CHUNK;
-    for (k, o) in out[..full].chunks_exact_mut(CHUNK).enumerate() {
-        let b0 = k * CHUNK;
-        let mut acc = [E::zero(); CHUNK];
-        for t in 0..n {
-            let (x, y) = rows(t);
-            let (x, y) = (&x[b0..b0 + CHUNK], &y[b0..b0 + CHUNK]);
-            for l in 0..CHUNK {
-                acc[l] += x[l] * y[l];
-            }
-        }
-        o.copy_from_slice(&acc);
-    }
-    let tail = &mut out[full..];
-    tail.fill(E::zero());
-    for t in 0..n {
-        let (x, y) = rows(t);
-        for ((o, u), v) in tail.iter_mut().zip(&x[full..len]).zip(&y[full..len]) {
-            *o += *u * *v;
-        }
-    }
-}
-
-/// Samples per tile of the sample-lane attention kernels: a tile's transposed q, k, v and
-/// attention weights (~370 kB for the default self-attention block) fit in L2, and the
-/// backward workspace is one tile's. (The fusion actor also feeds the kernels tiles of at most
-/// this size; see `fusion.rs`.)
-const LANES_TILE: usize = 64;
-
-/// Batches at least this large use the sample-lane attention kernels.
-pub(crate) const LANES_MIN_BATCH: usize = 8;
-
-/// Multi-head scaled-dot-product attention `o = softmax(q kᵀ / √dh) v` per sample and head, on
-/// projected `q (B·nq × D)` and `kv (B·nk × 2D)` (keys in columns 0..D, values in D..2D).
-/// Writes `o (B·nq × D)`, the attention weights `p` (B·H·nq·nk, layout private to these
-/// kernels) and, for large batches, transposed copies of q, k, v in `t` for the backward pass
-/// (for small batches `t` is workspace).
-///
-/// Two layouts: for batches ≥ [`LANES_MIN_BATCH`] the work is transposed so the innermost loop
-/// runs over the samples (every product is a long elementwise loop: no horizontal sums, no
-/// per-head gathers); smaller batches (acting) use per-sample loops.
-pub(crate) fn attn_fwd<E: Float>(
-    a: AttnDims,
-    q: &[E],
-    kv: &[E],
-    p: &mut [E],
-    o: &mut [E],
-    t: &mut Vec<E>,
-) {
-    if a.batch < LANES_MIN_BATCH {
-        return attn_fwd_rows(a, q, kv, p, o, t);
-    }
-    let d = a.width();
-    let (nq, nk) = (a.nq, a.nk);
-    // Per sample: q, k, v transposed, two softmax scalars, o transposed (see attn_fwd_tile).
-    let ts = (nq + 2 * nk) * d + 2 + d;
-    let ps = a.heads * nq * nk;
-    // Every element is written below, so stale contents from a previous call are fine.
-    t.resize(a.batch * ts, E::zero());
-    for b0 in (0..a.batch).step_by(LANES_TILE) {
-        let b1 = (b0 + LANES_TILE).min(a.batch);
-        attn_fwd_tile(
-            AttnDims {
-                batch: b1 - b0,
-                ..a
-            },
-            &q[b0 * nq * d..b1 * nq * d],
-            &kv[b0 * nk * 2 * d..b1 * nk * 2 * d],
-            &mut p[b0 * ps..b1 * ps],
-            &mut o[b0 * nq * d..b1 * nq * d],
-            &mut t[b0 * ts..b1 * ts],
-        );
-    }
-}
-
-/// [`attn_fwd`] on one tile of samples, in the sample-lane layout: `t` (exact size) receives
-/// `[qT (nq·D·B) | kT (nk·D·B) | vT (nk·D·B) | scratch (2·B) | oT (D·B)]`, index
-/// `((token·D + c)·B + b)`, and `p` the weights at `((h·nq + i)·nk + j)·B + b`.
-#[inline(always)]
-fn attn_fwd_tile<E: Float>(a: AttnDims, q: &[E], kv: &[E], p: &mut [E], o: &mut [E], t: &mut [E]) {
-    let d = a.width();
-    let (bn, h, dh, nq, nk) = (a.batch, a.heads, a.dh, a.nq, a.nk);
-    let scale = E::one() / E::of(dh as f64).sqrt();
-    let (nqt, nkt) = (nq * d * bn, nk * d * bn);
-    let (qt, rest) = t.split_at_mut(nqt);
-    let (kt, rest) = rest.split_at_mut(nkt);
-    let (vt, rest) = rest.split_at_mut(nkt);
-    let (tmp, ot) = rest.split_at_mut(2 * bn);
-    // Transposes with the sample index innermost: contiguous writes; the strided reads of one
-    // token's rows stay in L1 across the channel loop.
-    for i in 0..nq {
-        rows_to_lanes(
-            &q[i * d..],
-            nq * d,
-            d,
-            bn,
-            &mut qt[i * d * bn..(i + 1) * d * bn],
-        );
-    }
-    for j in 0..nk {
-        let r = j * d * bn..(j + 1) * d * bn;
-        rows_to_lanes(&kv[j * 2 * d..], nk * 2 * d, d, bn, &mut kt[r.clone()]);
-        rows_to_lanes(&kv[j * 2 * d + d..], nk * 2 * d, d, bn, &mut vt[r]);
-    }
-    let (qt, kt, vt) = (&*qt, &*kt, &*vt);
-    let (mx, sum) = tmp.split_at_mut(bn);
-    for i in 0..nq {
-        for hh in 0..h {
-            let pr = &mut p[(hh * nq + i) * nk * bn..(hh * nq + i + 1) * nk * bn];
-            for (j, s) in pr.chunks_exact_mut(bn).enumerate() {
-                sum_of_products(s, dh, |tt| {
-                    let c = hh * dh + tt;
-                    (lane_row(qt, i * d + c, bn), lane_row(kt, j * d + c, bn))
-                });
-            }
-            mx.fill(E::of(f64::NEG_INFINITY));
-            for s in pr.chunks_exact(bn) {
-                for (m, x) in mx.iter_mut().zip(s) {
-                    // A compare-select, not `max` (whose NaN rule keeps it scalar).
-                    let v = *x * scale;
-                    *m = if v > *m { v } else { *m };
-                }
-            }
-            sum.fill(E::zero());
-            for s in pr.chunks_exact_mut(bn) {
-                for ((x, m), z) in s.iter_mut().zip(mx.iter()).zip(sum.iter_mut()) {
-                    *x = (*x * scale - *m).exp_nonpos();
-                    *z += *x;
-                }
-            }
-            for z in sum.iter_mut() {
-                *z = E::one() / *z;
-            }
-            for s in pr.chunks_exact_mut(bn) {
-                for (x, z) in s.iter_mut().zip(sum.iter()) {
-                    *x *= *z;
-                }
-            }
-            let pr = &*pr;
-            for tt in 0..dh {
-                let c = hh * dh + tt;
-                sum_of_products(&mut ot[c * bn..(c + 1) * bn], nk, |j| {
-                    (lane_row(pr, j, bn), lane_row(vt, j * d + c, bn))
-                });
-            }
-        }
-        lanes_to_rows(ot, d, bn, &mut o[i * d..], nq * d);
-    }
-}
-
 /// Backward of [`attn_fwd`]: given `do (B·nq × D)`, overwrites `dq (B·nq × D)` and
-/// `dkv (B·nk × 2D)`. `t` is what the forward pass left there; `ws` is workspace.
+/// `dkv (B·nk × 2D)`. Per (sample, head) four [`gemm`]s — `dP = dO Vᵀ`, then (after
+/// `dS = P ⊙ (dP − Σⱼ P dP)·scale`, row by row) `dQ = dS K`, `dK = dSᵀ Q`, `dV = Pᵀ dO` — with
+/// `Vᵀ`, `dSᵀ` and `Pᵀ` built in `ws`; every head's columns of `dq` and `dkv` are written once.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn attn_bwd<E: Float>(
     a: AttnDims,
     q: &[E],
     kv: &[E],
     p: &[E],
-    t: &[E],
-    d_o: &[E],
-    dq: &mut [E],
-    dkv: &mut [E],
-    ws: &mut Vec<E>,
-) {
-    if a.batch < LANES_MIN_BATCH {
-        return attn_bwd_rows(a, q, kv, p, d_o, dq, dkv, ws);
-    }
-    let d = a.width();
-    let (nq, nk) = (a.nq, a.nk);
-    let ts = (nq + 2 * nk) * d + 2 + d;
-    let ps = a.heads * nq * nk;
-    for b0 in (0..a.batch).step_by(LANES_TILE) {
-        let b1 = (b0 + LANES_TILE).min(a.batch);
-        attn_bwd_tile(
-            AttnDims {
-                batch: b1 - b0,
-                ..a
-            },
-            &p[b0 * ps..b1 * ps],
-            &t[b0 * ts..b1 * ts],
-            &d_o[b0 * nq * d..b1 * nq * d],
-            &mut dq[b0 * nq * d..b1 * nq * d],
-            &mut dkv[b0 * nk * 2 * d..b1 * nk * 2 * d],
-            ws,
-        );
-    }
-}
-
-/// [`attn_bwd`] on one tile of samples (the tile [`attn_fwd_tile`] saw).
-#[inline(always)]
-fn attn_bwd_tile<E: Float>(
-    a: AttnDims,
-    p: &[E],
-    t: &[E],
     d_o: &[E],
     dq: &mut [E],
     dkv: &mut [E],
     ws: &mut Vec<E>,
 ) {
     let d = a.width();
-    let (bn, h, dh, nq, nk) = (a.batch, a.heads, a.dh, a.nq, a.nk);
+    let (h, dh, nq, nk) = (a.heads, a.dh, a.nq, a.nk);
     let scale = E::one() / E::of(dh as f64).sqrt();
-    let (nqt, nkt) = (nq * d * bn, nk * d * bn);
-    let qt = &t[..nqt];
-    let kt = &t[nqt..nqt + nkt];
-    let vt = &t[nqt + nkt..nqt + 2 * nkt];
-    let np = h * nq * nk * bn;
-    // ws = [doT (nq·D·B) | dS (H·nq·nk·B, laid out as p) | lanes (2·D·B) | dot (B)]; every
-    // element is written before it is read.
-    ws.resize(nqt + np + 2 * d * bn + bn, E::zero());
-    let (dot_, rest) = ws.split_at_mut(nqt);
-    let (ds, rest) = rest.split_at_mut(np);
-    let (ln, dotp) = rest.split_at_mut(2 * d * bn);
-    for i in 0..nq {
-        rows_to_lanes(
-            &d_o[i * d..],
-            nq * d,
-            d,
-            bn,
-            &mut dot_[i * d * bn..(i + 1) * d * bn],
-        );
-    }
-    let dot_ = &*dot_;
-    for i in 0..nq {
+    ws.resize(dh * nk + 3 * nq * nk, E::zero());
+    let (vt, rest) = ws.split_at_mut(dh * nk);
+    let (ds, rest) = rest.split_at_mut(nq * nk);
+    let (dst, pt) = rest.split_at_mut(nq * nk);
+    for b in 0..a.batch {
         for hh in 0..h {
-            let r0 = (hh * nq + i) * nk * bn;
-            let pr = &p[r0..r0 + nk * bn];
-            let dsr = &mut ds[r0..r0 + nk * bn];
-            // dP_j = Σ_t do_t ⊙ v_jt
-            for (j, dpj) in dsr.chunks_exact_mut(bn).enumerate() {
-                sum_of_products(dpj, dh, |tt| {
-                    let c = hh * dh + tt;
-                    (lane_row(dot_, i * d + c, bn), lane_row(vt, j * d + c, bn))
-                });
-            }
-            // dS_j = P_j ⊙ (dP_j − Σ_j' P_j' ⊙ dP_j') · scale
-            dotp.fill(E::zero());
-            for (dpj, pj) in dsr.chunks_exact(bn).zip(pr.chunks_exact(bn)) {
-                for ((z, x), w) in dotp.iter_mut().zip(dpj).zip(pj) {
-                    *z += *x * *w;
+            let c0 = hh * dh;
+            for j in 0..nk {
+                let r = (b * nk + j) * 2 * d + d + c0;
+                for (t, v) in kv[r..r + dh].iter().enumerate() {
+                    vt[t * nk + j] = *v;
                 }
             }
-            for (dpj, pj) in dsr.chunks_exact_mut(bn).zip(pr.chunks_exact(bn)) {
-                for ((x, w), z) in dpj.iter_mut().zip(pj).zip(dotp.iter()) {
-                    *x = *w * (*x - *z) * scale;
+            let pr = &p[(b * h + hh) * nq * nk..(b * h + hh + 1) * nq * nk];
+            let dob = &d_o[b * nq * d + c0..];
+            gemm(nq, dh, nk, dob, (d, 1), vt, (nk, 1), E::zero(), ds, nk);
+            for i in 0..nq {
+                let (pi, di) = (&pr[i * nk..(i + 1) * nk], &mut ds[i * nk..(i + 1) * nk]);
+                let dot = pi
+                    .iter()
+                    .zip(di.iter())
+                    .fold(E::zero(), |acc, (x, y)| acc + *x * *y);
+                for (j, (g, pj)) in di.iter_mut().zip(pi).enumerate() {
+                    *g = *pj * (*g - dot) * scale;
+                    dst[j * nq + i] = *g;
+                    pt[j * nq + i] = *pj;
                 }
             }
+            let kb = &kv[b * nk * 2 * d + c0..];
+            gemm(
+                nq,
+                nk,
+                dh,
+                ds,
+                (nk, 1),
+                kb,
+                (2 * d, 1),
+                E::zero(),
+                &mut dq[b * nq * d + c0..],
+                d,
+            );
+            let qb = &q[b * nq * d + c0..];
+            let dkb = &mut dkv[b * nk * 2 * d + c0..];
+            gemm(nk, nq, dh, dst, (nq, 1), qb, (d, 1), E::zero(), dkb, 2 * d);
+            gemm(
+                nk,
+                nq,
+                dh,
+                pt,
+                (nq, 1),
+                dob,
+                (d, 1),
+                E::zero(),
+                &mut dkb[d..],
+                2 * d,
+            );
         }
-        // dq_t = Σ_j dS_j ⊙ k_jt
-        for c in 0..d {
-            let r0 = (c / dh * nq + i) * nk * bn;
-            let dsr = &ds[r0..r0 + nk * bn];
-            sum_of_products(&mut ln[c * bn..(c + 1) * bn], nk, |j| {
-                (lane_row(dsr, j, bn), lane_row(kt, j * d + c, bn))
-            });
-        }
-        lanes_to_rows(&ln[..d * bn], d, bn, &mut dq[i * d..], nq * d);
-    }
-    // dk_jt = Σ_i dS_ij ⊙ q_it ; dv_jt = Σ_i P_ij ⊙ do_it
-    let ds = &*ds;
-    for j in 0..nk {
-        let (lk, lv) = ln.split_at_mut(d * bn);
-        for c in 0..d {
-            let hh = c / dh;
-            let row = |i: usize| (hh * nq + i) * nk + j;
-            sum_of_products(&mut lk[c * bn..(c + 1) * bn], nq, |i| {
-                (lane_row(ds, row(i), bn), lane_row(qt, i * d + c, bn))
-            });
-            sum_of_products(&mut lv[c * bn..(c + 1) * bn], nq, |i| {
-                (lane_row(p, row(i), bn), lane_row(dot_, i * d + c, bn))
-            });
-        }
-        lanes_to_rows(lk, d, bn, &mut dkv[j * 2 * d..], nk * 2 * d);
-        lanes_to_rows(lv, d, bn, &mut dkv[j * 2 * d + d..], nk * 2 * d);
     }
 }
 
