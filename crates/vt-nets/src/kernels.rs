@@ -319,6 +319,30 @@ pub(crate) fn layer_norm_fwd<E: Float>(
     xhat: &mut [E],
     rstd: &mut [E],
 ) {
+    match d {
+        16 => ln_fwd::<E, 16>(x, rows, d, g, b, eps, y, xhat, rstd),
+        32 => ln_fwd::<E, 32>(x, rows, d, g, b, eps, y, xhat, rstd),
+        _ => ln_fwd::<E, 0>(x, rows, d, g, b, eps, y, xhat, rstd),
+    }
+}
+
+/// [`layer_norm_fwd`] with the row width a constant `D` when `D > 0` (the widths the fusion
+/// actor uses: its loops then compile without remainders; same operations, same order, same
+/// bits), or `d` when `D = 0`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn ln_fwd<E: Float, const D: usize>(
+    x: &[E],
+    rows: usize,
+    d: usize,
+    g: &[E],
+    b: &[E],
+    eps: E,
+    y: &mut [E],
+    xhat: &mut [E],
+    rstd: &mut [E],
+) {
+    let d = if D == 0 { d } else { D };
     let inv_d = E::one() / E::of(d as f64);
     let (g, b) = (&g[..d], &b[..d]);
     for r in 0..rows {
@@ -353,6 +377,28 @@ pub(crate) fn layer_norm_bwd<E: Float>(
     db: &mut [E],
     dx: &mut [E],
 ) {
+    match d {
+        16 => ln_bwd::<E, 16>(dy, rows, d, g, xhat, rstd, dg, db, dx),
+        32 => ln_bwd::<E, 32>(dy, rows, d, g, xhat, rstd, dg, db, dx),
+        _ => ln_bwd::<E, 0>(dy, rows, d, g, xhat, rstd, dg, db, dx),
+    }
+}
+
+/// [`layer_norm_bwd`] with a constant row width (see [`ln_fwd`]).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn ln_bwd<E: Float, const D: usize>(
+    dy: &[E],
+    rows: usize,
+    d: usize,
+    g: &[E],
+    xhat: &[E],
+    rstd: &[E],
+    dg: &mut [E],
+    db: &mut [E],
+    dx: &mut [E],
+) {
+    let d = if D == 0 { d } else { D };
     let inv_d = E::one() / E::of(d as f64);
     let (g, dg, db) = (&g[..d], &mut dg[..d], &mut db[..d]);
     for r in 0..rows {
