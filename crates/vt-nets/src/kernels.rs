@@ -56,11 +56,12 @@ pub(crate) fn gemm<E: Float>(
 }
 
 /// Products with at most this many rows and [`SMALL_K`] inner terms, both operands row-major
-/// (acting: the token matrix of one or two samples), skip matrixmultiply, whose packing and
-/// edge handling cost more than the arithmetic at these sizes (a single-sample fusion `act`
-/// spent ~120 k instructions in matrixmultiply for ~175 k FLOPs). Training's products (tiles
-/// of 64 samples: ≥ 256 rows, or a transposed operand in the weight gradients) stay with
-/// matrixmultiply, whose AVX2/FMA kernel is faster there.
+/// (acting's token matrices of one or two samples; the attention's per-sample products at any
+/// batch size), skip matrixmultiply, whose packing and edge handling cost more than the
+/// arithmetic at these sizes (a single-sample fusion `act` spent ~120 k instructions in
+/// matrixmultiply for ~175 k FLOPs). Training's projections (tiles of 64 samples: ≥ 256 rows,
+/// or a transposed operand in the weight gradients) stay with matrixmultiply, whose AVX2/FMA
+/// kernel is faster there.
 const SMALL_M: usize = 48;
 /// See [`SMALL_M`].
 const SMALL_K: usize = 512;
