@@ -466,12 +466,7 @@ pub(crate) fn attn_fwd<E: Float>(
     for b in 0..a.batch {
         for hh in 0..h {
             let c0 = hh * dh;
-            for j in 0..nk {
-                let r = (b * nk + j) * 2 * d + c0;
-                for (t, k) in kv[r..r + dh].iter().enumerate() {
-                    kt[t * nk + j] = *k;
-                }
-            }
+            transpose_head(&kv[b * nk * 2 * d + c0..], 2 * d, nk, dh, kt);
             let pr = &mut p[(b * h + hh) * nq * nk..(b * h + hh + 1) * nq * nk];
             let qb = &q[b * nq * d + c0..];
             gemm(nq, dh, nk, qb, (d, 1), kt, (nk, 1), E::zero(), pr, nk);
@@ -481,6 +476,17 @@ pub(crate) fn attn_fwd<E: Float>(
             let vb = &kv[b * nk * 2 * d + d + c0..];
             let ob = &mut o[b * nq * d + c0..];
             gemm(nq, nk, dh, pr, (nk, 1), vb, (2 * d, 1), E::zero(), ob, d);
+        }
+    }
+}
+
+/// `out (w × n) = ` the first `w` columns of `n` rows of `src` (row stride `stride`),
+/// transposed: one head's keys or values laid out so the products read them contiguously.
+#[inline(always)]
+fn transpose_head<E: Float>(src: &[E], stride: usize, n: usize, w: usize, out: &mut [E]) {
+    for j in 0..n {
+        for (t, v) in src[j * stride..j * stride + w].iter().enumerate() {
+            out[t * n + j] = *v;
         }
     }
 }
@@ -530,12 +536,7 @@ pub(crate) fn attn_bwd<E: Float>(
     for b in 0..a.batch {
         for hh in 0..h {
             let c0 = hh * dh;
-            for j in 0..nk {
-                let r = (b * nk + j) * 2 * d + d + c0;
-                for (t, v) in kv[r..r + dh].iter().enumerate() {
-                    vt[t * nk + j] = *v;
-                }
-            }
+            transpose_head(&kv[b * nk * 2 * d + d + c0..], 2 * d, nk, dh, vt);
             let pr = &p[(b * h + hh) * nq * nk..(b * h + hh + 1) * nq * nk];
             let dob = &d_o[b * nq * d + c0..];
             gemm(nq, dh, nk, dob, (d, 1), vt, (nk, 1), E::zero(), ds, nk);
