@@ -14,6 +14,7 @@ use crate::tape::{Recorder, TapedBatch};
 use dfdx::prelude::HasShape;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
@@ -867,19 +868,22 @@ impl FusionArch {
         c.self_v.resize_with(self.self_v.len(), Default::default);
         c.self_t.resize_with(self.self_t.len(), Default::default);
         // The streams live in the tactile cross block's query/key buffers between blocks.
+        // Buffers are swapped, not copied: the backward reads neither the tokens (`tv`, `tt`)
+        // nor a self-attention block's output, so those buffers may hold stale values after
+        // the forward (every buffer is the same size for a stream: no reallocation).
         let mut sv = std::mem::take(&mut c.cross_t.xkv);
-        sv.clone_from(&tv);
+        std::mem::swap(&mut sv, &mut tv);
         for (blk, bc) in self.self_v.iter().zip(c.self_v.iter_mut()) {
-            bc.xq.clone_from(&sv);
+            std::mem::swap(&mut bc.xq, &mut sv);
             self.block_fwd(blk, p, rows, nv, nv, true, None, bc);
-            sv.clone_from(&bc.out);
+            std::mem::swap(&mut sv, &mut bc.out);
         }
         let mut st = std::mem::take(&mut c.cross_t.xq);
-        st.clone_from(&tt);
+        std::mem::swap(&mut st, &mut tt);
         for (blk, bc) in self.self_t.iter().zip(c.self_t.iter_mut()) {
-            bc.xq.clone_from(&st);
+            std::mem::swap(&mut bc.xq, &mut st);
             self.block_fwd(blk, p, rows, nt, nt, true, None, bc);
-            st.clone_from(&bc.out);
+            std::mem::swap(&mut st, &mut bc.out);
         }
         c.tv = tv;
         c.tt = tt;
@@ -1072,14 +1076,15 @@ pub struct FusionActor<E: Float = f32> {
 /// network runs tile by tile, so one tile's activations (~70 kB per buffer for the default
 /// config) stay in L2 between the kernels instead of streaming a whole batch through memory
 /// at every step.
+///
+/// The tiles of a batch are independent tasks on rayon's pool (the caller's pool, if it
+/// installed one). Why: MADDPG updates its agents in parallel, and with five fusion actors and
+/// two cheap MLP actors on two threads, one thread used to finish early and wait (a grasp
+/// round kept 1.84 of 2 cores busy); tiles let work-stealing fill that. Outputs and input
+/// gradients are per sample, so they do not depend on how the tiles run; parameter gradients
+/// are summed in tile order (tile 0 accumulates into the caller's buffer, each later tile into
+/// its own zeroed buffer, added in order), so they are the same for any number of threads.
 const TILE: usize = 64;
-
-/// The row ranges `[r0, r1)` of the tiles of a batch.
-fn tiles(batch: usize) -> impl Iterator<Item = (usize, usize)> {
-    (0..batch)
-        .step_by(TILE)
-        .map(move |r0| (r0, (r0 + TILE).min(batch)))
-}
 
 /// What [`FusionActor::forward_train`] keeps for [`FusionActor::backward`].
 #[derive(Debug, Default)]
@@ -1089,6 +1094,9 @@ struct TrainState<E> {
     /// Rows of the last `forward_train`.
     rows: usize,
     scratch: Scratch<E>,
+    /// Tiles 1.. of a backward: a parameter gradient and a scratch each (see [`TILE`]).
+    tile_dp: Vec<Vec<E>>,
+    tile_scratch: Vec<Scratch<E>>,
     /// Used when the caller wants no parameter gradient or no input gradient.
     dp: Vec<E>,
     dx: Vec<E>,
@@ -1172,13 +1180,18 @@ impl<E: Float> Network<E> for FusionActor<E> {
             self.out_dim(),
         )?;
         let (i, o) = (self.in_dim(), self.out_dim());
-        let mut c = self.pool.take();
-        for (r0, r1) in tiles(batch) {
-            self.arch
-                .forward(self.params.as_slice(), &x[r0 * i..r1 * i], r1 - r0, &mut c);
-            out[r0 * o..r1 * o].copy_from_slice(c.head.acts.last().expect("head output"));
+        if batch == 0 {
+            return Ok(());
         }
-        self.pool.give(c);
+        let p = self.params.as_slice();
+        x.par_chunks(TILE * i)
+            .zip(out.par_chunks_mut(TILE * o))
+            .for_each(|(x, out)| {
+                let mut c = self.pool.take();
+                self.arch.forward(p, x, x.len() / i, &mut c);
+                out.copy_from_slice(c.head.acts.last().expect("head output"));
+                self.pool.give(c);
+            });
         Ok(())
     }
     fn box_clone(&self) -> Box<dyn Network<E>> {
@@ -1199,13 +1212,19 @@ impl<E: Float> Network<E> for FusionActor<E> {
         )?;
         let (i, o) = (self.in_dim(), self.out_dim());
         let st = self.train.get_or_insert_with(Box::default);
-        let n = tiles(batch).count();
+        let n = batch.div_ceil(TILE);
         st.caches
             .resize_with(n.max(st.caches.len()), Default::default);
-        for ((r0, r1), c) in tiles(batch).zip(st.caches.iter_mut()) {
-            self.arch
-                .forward(self.params.as_slice(), &x[r0 * i..r1 * i], r1 - r0, c);
-            out[r0 * o..r1 * o].copy_from_slice(c.head.acts.last().expect("head output"));
+        let (arch, p) = (&self.arch, self.params.as_slice());
+        if batch > 0 {
+            st.caches[..n]
+                .par_iter_mut()
+                .zip(x.par_chunks(TILE * i))
+                .zip(out.par_chunks_mut(TILE * o))
+                .for_each(|((c, x), out)| {
+                    arch.forward(p, x, x.len() / i, c);
+                    out.copy_from_slice(c.head.acts.last().expect("head output"));
+                });
         }
         st.rows = batch;
         st.ran = true;
@@ -1230,6 +1249,8 @@ impl<E: Float> Network<E> for FusionActor<E> {
         let TrainState {
             caches,
             scratch,
+            tile_dp,
+            tile_scratch,
             dp,
             dx: dx_own,
             ..
@@ -1250,15 +1271,35 @@ impl<E: Float> Network<E> for FusionActor<E> {
             }
         };
         let o = self.arch.out_dim();
-        for ((r0, r1), c) in tiles(rows).zip(caches.iter_mut()) {
-            self.arch.backward(
-                self.params.as_slice(),
-                c,
-                &dy[r0 * o..r1 * o],
-                dp,
-                &mut dx[r0 * i..r1 * i],
-                scratch,
-            );
+        let n_tiles = rows.div_ceil(TILE);
+        if n_tiles == 0 {
+            return Ok(());
+        }
+        let (arch, p) = (&self.arch, self.params.as_slice());
+        let (c0, rest) = caches[..n_tiles].split_at_mut(1);
+        let (dy0, dy_rest) = dy.split_at((rows.min(TILE)) * o);
+        let (dx0, dx_rest) = dx.split_at_mut((rows.min(TILE)) * i);
+        tile_dp.resize_with(n_tiles - 1, Vec::new);
+        tile_scratch.resize_with(n_tiles - 1, Default::default);
+        rayon::join(
+            || arch.backward(p, &mut c0[0], dy0, dp, dx0, scratch),
+            || {
+                rest.par_iter_mut()
+                    .zip(tile_dp.par_iter_mut())
+                    .zip(tile_scratch.par_iter_mut())
+                    .zip(dy_rest.par_chunks(TILE * o))
+                    .zip(dx_rest.par_chunks_mut(TILE * i))
+                    .for_each(|((((c, g), sc), dy), dx)| {
+                        g.clear();
+                        g.resize(n, E::zero());
+                        arch.backward(p, c, dy, g, dx, sc);
+                    })
+            },
+        );
+        for g in tile_dp.iter() {
+            for (a, b) in dp.iter_mut().zip(g) {
+                *a += *b;
+            }
         }
         Ok(())
     }

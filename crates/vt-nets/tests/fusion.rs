@@ -254,3 +254,67 @@ fn networks_report_their_configs_flop_counts() {
     let actor = f.build::<f32>(0).unwrap();
     assert_eq!(actor.flops_per_sample(), Some(f.flops_per_sample()));
 }
+
+/// The tiles of a batch run as rayon tasks (`fusion.rs`, `TILE`): outputs, input gradients and
+/// the accumulated parameter gradient must be bitwise the same on pools of 1, 2 and 3 threads,
+/// and the parameter gradient of the whole batch must be the sum of its tiles' gradients (a
+/// tile dropped, counted twice or read at the wrong rows fails).
+#[test]
+fn tiled_training_is_the_same_on_any_number_of_threads() {
+    let c = FusionActorConfig::default();
+    let (i, o) = (c.in_dim(), c.act_dim);
+    let batch = 200; // 64 + 64 + 64 + 8
+    let x: Vec<f32> = (0..batch * i)
+        .map(|k| ((k as f32) * 0.017 + 0.1).sin())
+        .collect();
+    let dy: Vec<f32> = (0..batch * o)
+        .map(|k| ((k as f32) * 0.29 + 0.4).cos() / batch as f32)
+        .collect();
+    let train = |rows: std::ops::Range<usize>, g0: f32| {
+        let mut net = c.build::<f32>(5).unwrap();
+        let b = rows.len();
+        let mut y = vec![0.0f32; b * o];
+        net.forward_train(&x[rows.start * i..rows.end * i], b, &mut y)
+            .unwrap();
+        let mut g = vec![g0; net.num_params()];
+        let mut dx = vec![0.0f32; b * i];
+        net.backward(
+            &dy[rows.start * o..rows.end * o],
+            Some(&mut g),
+            Some(&mut dx),
+        )
+        .unwrap();
+        let mut yi = vec![0.0f32; b * o];
+        net.forward_into(&x[rows.start * i..rows.end * i], b, &mut yi)
+            .unwrap();
+        assert_eq!(y, yi, "forward_train and forward_into differ");
+        (y, g, dx)
+    };
+    let on = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| train(0..batch, 1e-3))
+    };
+    let one = on(1);
+    assert!(one.1.iter().all(|g| g.is_finite()));
+    assert_eq!(one, on(2), "1 vs 2 threads");
+    assert_eq!(one, on(3), "1 vs 3 threads");
+    // The whole batch's gradient (on top of the 1e-3 it started from: backward accumulates,
+    // and row by row, so a larger start would round each row's term to its ulp) is its tiles'
+    // sum.
+    let mut sum = vec![0.0f64; one.1.len()];
+    for r0 in (0..batch).step_by(64) {
+        let (_, g, _) = train(r0..(r0 + 64).min(batch), 0.0);
+        for (s, g) in sum.iter_mut().zip(&g) {
+            *s += *g as f64;
+        }
+    }
+    let scale = sum.iter().fold(0.0f64, |m, s| m.max(s.abs()));
+    assert!(scale > 1e-4, "no gradient: {scale}");
+    for (k, (s, g)) in sum.iter().zip(&one.1).enumerate() {
+        let d = (*g as f64 - 1e-3 - s).abs();
+        assert!(d <= 1e-5 * scale + 1e-7, "param {k}: {g} - 1e-3 vs {s}");
+    }
+}
