@@ -309,9 +309,12 @@ struct AgentScratch {
     q_next: Vec<f32>,
     y: Vec<f32>,
     g: Vec<f32>,
-    g_in: Vec<f32>,
     g_mu: Vec<f32>,
-    /// Q(s, a_replay) for the behaviour-cloning filter.
+    /// The minibatch rows that are demonstrations (with `demo_bc`).
+    demo_rows: Vec<usize>,
+    /// Those rows of the critic input `x` (s, a_replay), gathered.
+    x_demo: Vec<f32>,
+    /// Q(s, a_replay) on those rows, for the behaviour-cloning filter.
     q_demo: Vec<f32>,
 }
 
@@ -879,14 +882,24 @@ impl UpdateCtx<'_> {
                 *v = v.clamp(-1.0, 1.0);
             }
             if cfg.demo_bc > 0.0 {
-                // Q(s, a_replay) by the critic as just updated (w.x: the replay's actions).
-                w.q_demo.resize(b, 0.0);
-                ag.critics[0].forward_into(&w.x, b, &mut w.q_demo)?;
+                w.demo_rows.clear();
+                w.demo_rows.extend((0..b).filter(|&r| self.s.demo[r] > 0.5));
+                if cfg.demo_q_filter && !w.demo_rows.is_empty() {
+                    // Q(s, a_replay) by the critic as just updated (w.x: the replay's
+                    // actions), on the demonstration rows only: the filter reads no other
+                    // (a sixth or less of a grasp minibatch; the whole batch's forward was
+                    // ~9 % of the critics' work in an update round).
+                    let (d, nd) = (w.x.len() / b, w.demo_rows.len());
+                    w.x_demo.clear();
+                    for &r in &w.demo_rows {
+                        w.x_demo.extend_from_slice(&w.x[r * d..(r + 1) * d]);
+                    }
+                    w.q_demo.resize(nd, 0.0);
+                    ag.critics[0].forward_into(&w.x_demo, nd, &mut w.q_demo)?;
+                }
             }
             let mut x_mu = std::mem::take(&mut w.x);
             self.critic_input(i, false, Some(&w.mu), &mut x_mu);
-            let d = x_mu.len() / b;
-            w.g_in.resize(b * d, 0.0);
             w.g.clear();
             w.g.resize(b, -1.0 / b as f32);
             ag.critics[0].forward_train(&x_mu, b, &mut w.q)?;
@@ -895,9 +908,8 @@ impl UpdateCtx<'_> {
                 let mean_abs = w.q.iter().map(|q| q.abs()).sum::<f32>() / b as f32;
                 w.g.fill(-1.0 / (b as f32 * mean_abs.max(1e-6)));
             }
-            // Only dQ/da is needed: no critic parameter gradient.
-            ag.critics[0].backward(&w.g, None, Some(&mut w.g_in))?;
-            // Columns of agent i's action inside the critic input.
+            // Only dQ/da is needed: no critic parameter gradient, and of the input gradient
+            // only the columns of agent i's action.
             let col = match cfg.critic {
                 CriticInput::Centralised => {
                     self.spec.state_dim
@@ -909,10 +921,7 @@ impl UpdateCtx<'_> {
                 CriticInput::Local => od,
             };
             w.g_mu.resize(b * ad, 0.0);
-            for r in 0..b {
-                w.g_mu[r * ad..(r + 1) * ad]
-                    .copy_from_slice(&w.g_in[r * d + col..r * d + col + ad]);
-            }
+            ag.critics[0].backward_input_cols(&w.g, col..col + ad, &mut w.g_mu)?;
             if cfg.demo_bc > 0.0 {
                 // Q filter: Q(s, a_demo) > Q(s, μ(s)) (w.q_demo, w.q).
                 // (With `normalise_q` the Q term is already divided by |Q|‾.)
@@ -923,8 +932,8 @@ impl UpdateCtx<'_> {
                 };
                 let k = cfg.demo_bc * q_scale / b as f32;
                 let a_demo = &self.s.act[i];
-                for r in 0..b {
-                    if self.s.demo[r] > 0.5 && (!cfg.demo_q_filter || w.q_demo[r] > w.q[r]) {
+                for (j, &r) in w.demo_rows.iter().enumerate() {
+                    if !cfg.demo_q_filter || w.q_demo[j] > w.q[r] {
                         for c in r * ad..(r + 1) * ad {
                             w.g_mu[c] += k * (w.mu[c] - a_demo[c]);
                         }

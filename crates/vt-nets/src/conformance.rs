@@ -337,6 +337,28 @@ pub fn check_network<E: Float>(
     if net.backward(&c[..c.len() - 1], None, None).is_ok() {
         return Err("backward accepted a dy of the wrong size".into());
     }
+    // (2c) backward_input_cols: the tape's input gradient, column ranges of it (the middle,
+    // the last column, all, none); columns beyond the input are an error.
+    for cols in [i / 3..i - i / 3, i - 1..i, 0..i, i / 2..i / 2] {
+        let n = cols.len();
+        let mut gc = vec![E::zero(); batch * n];
+        net.backward_input_cols(&c, cols.clone(), &mut gc)
+            .map_err(e)?;
+        for r in 0..batch {
+            for (k, col) in cols.clone().enumerate() {
+                let (a, t) = (gc[r * n + k].f64(), gx[r * i + col].f64());
+                if !close(a, t, same, gscale) {
+                    return Err(format!(
+                        "backward_input_cols({cols:?}) [{r}, {col}] = {a} but the tape's = {t}"
+                    ));
+                }
+            }
+        }
+    }
+    let mut gc = vec![E::zero(); batch];
+    if net.backward_input_cols(&c, i..i + 1, &mut gc).is_ok() {
+        return Err("backward_input_cols accepted a column beyond the input".into());
+    }
     // (3) jvp
     let dir: Vec<E> = (0..theta0.len())
         .map(|_| E::of(rng.gen_range(-1.0..1.0)))

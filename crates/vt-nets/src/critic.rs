@@ -179,6 +179,14 @@ impl<E: Float> Network<E> for Critic<E> {
     fn backward(&mut self, dy: &[E], grad: Option<&mut [E]>, dx: Option<&mut [E]>) -> Result<()> {
         self.mlp.backward(dy, grad, dx)
     }
+    fn backward_input_cols(
+        &mut self,
+        dy: &[E],
+        cols: std::ops::Range<usize>,
+        dx: &mut [E],
+    ) -> Result<()> {
+        self.mlp.backward_input_cols(dy, cols, dx)
+    }
     fn jvp(
         &self,
         x: &[E],

@@ -278,8 +278,22 @@ impl MlpArch {
         p: &[E],
         cache: &mut MlpCache<E>,
         dy: &[E],
+        dp: Option<&mut [E]>,
+        dx: Option<&mut [E]>,
+    ) {
+        self.backward_cols(p, cache, dy, dp, dx, 0..self.in_dim());
+    }
+
+    /// [`MlpArch::backward`] with `dx` only the input gradient's columns `cols`
+    /// (rows × `cols.len()`): the first layer's input product over those rows of `W`.
+    pub(crate) fn backward_cols<E: Float>(
+        &self,
+        p: &[E],
+        cache: &mut MlpCache<E>,
+        dy: &[E],
         mut dp: Option<&mut [E]>,
         dx: Option<&mut [E]>,
+        cols: std::ops::Range<usize>,
     ) {
         let nl = self.offs.len();
         let rows = cache.rows;
@@ -298,11 +312,13 @@ impl MlpArch {
             if want_dx {
                 dprev.resize(rows * i, E::zero());
             }
-            let dxl: Option<&mut [E]> = match (l > 0, want_dx) {
+            let mut dxl: Option<&mut [E]> = match (l > 0, want_dx) {
                 (true, _) => Some(&mut dprev[..]),
                 (false, true) => dx.take(),
                 (false, false) => None,
             };
+            // Some of the first layer's input columns only: dx[:, cols] = d · W[cols, :]ᵀ.
+            let part = (l == 0 && cols != (0..i)).then(|| dxl.take()).flatten();
             match dp.as_deref_mut() {
                 Some(dp) => {
                     let (dw, db) = split2(dp, wo, i * o, bo, o);
@@ -313,6 +329,11 @@ impl MlpArch {
                         gemm(rows, o, i, &d, (o, 1), w, (1, o), E::zero(), dxl, i);
                     }
                 }
+            }
+            if let Some(dxc) = part {
+                let n = cols.len();
+                let wc = &w[cols.start * o..];
+                gemm(rows, o, n, &d, (o, 1), wc, (1, o), E::zero(), dxc, n);
             }
             if l > 0 {
                 std::mem::swap(&mut d, &mut dprev);
@@ -494,6 +515,22 @@ impl<E: Float> Network<E> for Mlp<E> {
             dx,
         )
     }
+    fn backward_input_cols(
+        &mut self,
+        dy: &[E],
+        cols: std::ops::Range<usize>,
+        dx: &mut [E],
+    ) -> Result<()> {
+        mlp_backward_input_cols(
+            &self.arch,
+            &self.params,
+            &mut self.train,
+            self.kind,
+            dy,
+            cols,
+            dx,
+        )
+    }
     fn jvp(
         &self,
         x: &[E],
@@ -546,6 +583,23 @@ pub(crate) fn mlp_backward<E: Float>(
         check_len("backward dx", d.len(), cache.rows, arch.in_dim())?;
     }
     arch.backward(params.as_slice(), cache, dy, grad, dx);
+    Ok(())
+}
+
+/// [`Network::backward_input_cols`] of an MLP architecture after [`mlp_forward_train`].
+pub(crate) fn mlp_backward_input_cols<E: Float>(
+    arch: &MlpArch,
+    params: &Params<E>,
+    cache: &mut MlpCache<E>,
+    kind: &'static str,
+    dy: &[E],
+    cols: std::ops::Range<usize>,
+    dx: &mut [E],
+) -> Result<()> {
+    check_backward(kind, cache.acts.len(), cache.rows, arch.out_dim(), dy.len())?;
+    crate::network::check_cols(kind, &cols, arch.in_dim())?;
+    check_len("backward_input_cols dx", dx.len(), cache.rows, cols.len())?;
+    arch.backward_cols(params.as_slice(), cache, dy, None, Some(dx), cols);
     Ok(())
 }
 

@@ -58,6 +58,33 @@ pub trait Network<E: Float = f32>: Send + Sync + std::fmt::Debug {
     /// back-propagates to an actor's action). [`NetError::NoForward`] before any forward.
     fn backward(&mut self, dy: &[E], grad: Option<&mut [E]>, dx: Option<&mut [E]>) -> Result<()>;
 
+    /// The input gradient's columns `cols` only, of the last [`Network::forward_train`]:
+    /// `dx = ((∂y/∂x)ᵀ·dy)[:, cols]`, `(batch, cols.len())`, overwritten; no parameter
+    /// gradient. Why: a centralised critic's input is the state and every agent's action, and
+    /// an actor's update needs dQ/da of its own few action columns only — the whole input
+    /// gradient of the grasp critic's first layer (256 × 198 products per sample, for 4–6
+    /// columns used) was ~4 % of a MADDPG update round's arithmetic. The MLP-based networks
+    /// compute only those columns; the default runs [`Network::backward`] into a temporary
+    /// (one allocation) and copies them.
+    fn backward_input_cols(
+        &mut self,
+        dy: &[E],
+        cols: std::ops::Range<usize>,
+        dx: &mut [E],
+    ) -> Result<()> {
+        let (i, o) = (self.in_dim(), self.out_dim());
+        check_cols(self.kind(), &cols, i)?;
+        let rows = dy.len().checked_div(o).unwrap_or(0);
+        check_len("backward_input_cols dx", dx.len(), rows, cols.len())?;
+        let mut full = vec![E::zero(); rows * i];
+        self.backward(dy, None, Some(&mut full))?;
+        let n = cols.len();
+        for r in 0..rows {
+            dx[r * n..(r + 1) * n].copy_from_slice(&full[r * i + cols.start..r * i + cols.end]);
+        }
+        Ok(())
+    }
+
     /// Forward-mode Jacobian-vector product with respect to the parameters: for a direction
     /// `dir` in θ-space (`dir.len() == num_params`), writes `out = f(x)` and
     /// `tangent = (∂f(x)/∂θ)·dir`, both `(batch, out_dim)`. Exact (not finite differences).
@@ -151,6 +178,22 @@ pub fn check_len(what: &str, got: usize, rows: usize, cols: usize) -> Result<()>
 
 /// Checks that a backward pass has a matching training forward: `cached` is non-zero once a
 /// forward ran, `rows` its batch, and `dy_len` must be `rows · out_dim`.
+/// `cols` is a range of input columns of a network with `in_dim` inputs.
+pub(crate) fn check_cols(
+    network: &'static str,
+    cols: &std::ops::Range<usize>,
+    in_dim: usize,
+) -> Result<()> {
+    if cols.start > cols.end || cols.end > in_dim {
+        return Err(crate::error::shape_err(
+            &format!("{network} backward_input_cols: columns [start, end) within [0, in_dim]"),
+            &[0, in_dim],
+            &[cols.start, cols.end],
+        ));
+    }
+    Ok(())
+}
+
 pub(crate) fn check_backward(
     network: &'static str,
     cached: usize,
