@@ -1184,14 +1184,20 @@ impl<E: Float> Network<E> for FusionActor<E> {
             return Ok(());
         }
         let p = self.params.as_slice();
-        x.par_chunks(TILE * i)
-            .zip(out.par_chunks_mut(TILE * o))
-            .for_each(|(x, out)| {
-                let mut c = self.pool.take();
-                self.arch.forward(p, x, x.len() / i, &mut c);
-                out.copy_from_slice(c.head.acts.last().expect("head output"));
-                self.pool.give(c);
-            });
+        let tile = |(x, out): (&[E], &mut [E])| {
+            let mut c = self.pool.take();
+            self.arch.forward(p, x, x.len() / i, &mut c);
+            out.copy_from_slice(c.head.acts.last().expect("head output"));
+            self.pool.give(c);
+        };
+        if batch <= TILE {
+            // Acting: one tile, on the caller's thread.
+            tile((x, out));
+        } else {
+            x.par_chunks(TILE * i)
+                .zip(out.par_chunks_mut(TILE * o))
+                .for_each(tile);
+        }
         Ok(())
     }
     fn box_clone(&self) -> Box<dyn Network<E>> {
@@ -1276,6 +1282,12 @@ impl<E: Float> Network<E> for FusionActor<E> {
             return Ok(());
         }
         let (arch, p) = (&self.arch, self.params.as_slice());
+        if n_tiles == 1 {
+            // No task: `rayon::join` from outside the pool would hand the work to a pool
+            // thread and wait for it.
+            arch.backward(p, &mut caches[0], dy, dp, dx, scratch);
+            return Ok(());
+        }
         let (c0, rest) = caches[..n_tiles].split_at_mut(1);
         let (dy0, dy_rest) = dy.split_at((rows.min(TILE)) * o);
         let (dx0, dx_rest) = dx.split_at_mut((rows.min(TILE)) * i);
