@@ -1289,8 +1289,8 @@ impl<E: Float> Network<E> for FusionActor<E> {
             return Ok(());
         }
         let (c0, rest) = caches[..n_tiles].split_at_mut(1);
-        let (dy0, dy_rest) = dy.split_at((rows.min(TILE)) * o);
-        let (dx0, dx_rest) = dx.split_at_mut((rows.min(TILE)) * i);
+        let (dy0, dy_rest) = dy.split_at(TILE * o);
+        let (dx0, dx_rest) = dx.split_at_mut(TILE * i);
         tile_dp.resize_with(n_tiles - 1, Vec::new);
         tile_scratch.resize_with(n_tiles - 1, Default::default);
         rayon::join(
