@@ -9,10 +9,18 @@
 //! networks register these kernels on dfdx's tape (see `tape.rs`), so dfdx still owns the
 //! autodiff graph, the tensors and the gradients.
 //!
+//! The per-sample kernels ([`attn_fwd`], [`attn_bwd`], the layer norms and `gemm`'s small
+//! path) are compiled twice by [`multiversion`]: for baseline x86-64 (SSE2, 4 lanes) and for
+//! AVX2 (8 lanes), picked at run time by CPU detection, so one binary runs everywhere and uses
+//! the wider registers where they exist. The AVX2 copy gets no FMA: Rust never fuses a
+//! multiply and an add on its own, so both copies do the same operations in the same order and
+//! give the same bits (the fusion actor's golden values and gradient checks hold for either).
+//!
 //! Conventions: matrices are row-major; a linear layer's weight is stored `(in, out)` so that
 //! `y = x · W + b` (PyTorch stores `(out, in)` and computes `x · Wᵀ + b`).
 
 use crate::float::Float;
+use multiversion::multiversion;
 use ndarray::{ArrayView2, ArrayViewMut2, ShapeBuilder};
 use serde::{Deserialize, Serialize};
 
@@ -70,6 +78,7 @@ const SMALL_K: usize = 512;
 /// time (each load of `b` serves both), in column blocks of 16, 8 and 4 held in registers
 /// across the `k` terms (then single columns), summed in order `β·c + a₀b₀ + a₁b₁ + …` (with
 /// `β = 0`, `c` is not read: stale contents are fine).
+#[multiversion(targets("x86_64+avx2"))]
 #[allow(clippy::too_many_arguments)]
 fn gemm_small<E: Float>(
     m: usize,
@@ -308,6 +317,7 @@ fn sum_and_dot8<E: Float>(x: &[E], y: &[E]) -> (E, E) {
 /// Layer norm over rows of width `d` (biased variance, eps inside the square root, as PyTorch's
 /// `nn.LayerNorm(d, eps)`). Writes `y`, and caches `xhat` and `rstd` for the backward pass.
 /// (Row sums use [`sum8`]'s order: results differ from a sequential sum in the last bits.)
+#[multiversion(targets("x86_64+avx2"))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn layer_norm_fwd<E: Float>(
     x: &[E],
@@ -366,6 +376,7 @@ fn ln_fwd<E: Float, const D: usize>(
 }
 
 /// Backward of [`layer_norm_fwd`]: `dg += Σ dy·xhat`, `db += Σ dy`, `dx` overwritten.
+#[multiversion(targets("x86_64+avx2"))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn layer_norm_bwd<E: Float>(
     dy: &[E],
@@ -450,6 +461,7 @@ impl AttnDims {
 /// value columns of `kv`. This replaced a kernel that transposed whole tiles of samples so the
 /// innermost loops ran over samples: it took as many instructions and ~8 % more time per
 /// training step, and needed a second, per-sample kernel for acting.
+#[multiversion(targets("x86_64+avx2"))]
 pub(crate) fn attn_fwd<E: Float>(
     a: AttnDims,
     q: &[E],
@@ -515,6 +527,7 @@ fn softmax_in_place<E: Float>(x: &mut [E], s: E) {
 /// `dkv (B·nk × 2D)`. Per (sample, head) four [`gemm`]s — `dP = dO Vᵀ`, then (after
 /// `dS = P ⊙ (dP − Σⱼ P dP)·scale`, row by row) `dQ = dS K`, `dK = dSᵀ Q`, `dV = Pᵀ dO` — with
 /// `Vᵀ`, `dSᵀ` and `Pᵀ` built in `ws`; every head's columns of `dq` and `dkv` are written once.
+#[multiversion(targets("x86_64+avx2"))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn attn_bwd<E: Float>(
     a: AttnDims,
