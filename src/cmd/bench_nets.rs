@@ -6,7 +6,12 @@
 //! machine the minimum is the best estimate of the uncontended cost). Beside them: both
 //! networks' FLOPs per sample (counted from the configs), their ratio — the floor of the
 //! timing ratio — the measured `train_step_ratio` and `infer_ratio`, and the GFLOP/s each
-//! training step achieves (how far the fusion actor is from its arithmetic).
+//! training step achieves (how far the fusion actor is from its arithmetic). And the machine's
+//! own rate, measured in the same run (`machine_gemm_gflop_per_s`: large f32 products through
+//! vt-nets' GEMM on every thread of the pool) with what it bounds: `*_ratio_at_peak` is the
+//! fusion actor's time if all its arithmetic ran at that rate, over the matched MLP's measured
+//! time — the lowest ratio any implementation of the same two networks on this machine reaches
+//! without also making the MLP faster.
 
 use anyhow::Context;
 use std::time::Instant;
@@ -439,7 +444,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             Some(ms) => serde_json::json!(flops as f64 * args.batch as f64 / (ms * 1e-3) / 1e9),
             None => serde_json::Value::Null,
         };
+        // What the same machine does at its best, in this run: the fusion actor's step if all
+        // its arithmetic ran at that rate, against the MLP's as measured, is the lowest ratio
+        // any implementation of the same network could reach.
+        let peak = vt_nets::machine_gemm_gflop_per_s(0.5);
+        let at_peak = |flops: f64, key: &str, unit: f64| match out.get(key).and_then(|v| v.as_f64()) {
+            Some(t) => serde_json::json!(flops / (peak * 1e9) / (t * unit)),
+            None => serde_json::Value::Null,
+        };
+        let batch = args.batch as f64;
         let derived = serde_json::json!({
+            "machine_gemm_gflop_per_s": peak,
+            "train_step_ratio_at_peak": at_peak(ff.training() as f64 * batch, "matched_mlp_train_step_ms", 1e-3),
+            "infer_ratio_at_peak": at_peak(ff.forward as f64, "matched_mlp_infer_us", 1e-6),
             "fusion_flops_per_sample": ff,
             "matched_mlp_flops_per_sample": fm,
             "flop_ratio_training": ff.training() as f64 / fm.training() as f64,

@@ -59,8 +59,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
         if let (Some(f), Some(rate)) = (r.update_flops_per_env_step, r.update_gflop_per_s) {
             println!(
-                "updates: {:.1} MFLOP per env step at {rate:.1} GFLOP/s",
-                f / 1e6
+                "updates: {:.1} MFLOP per env step at {rate:.1} GFLOP/s (this machine's large products: {:.1} GFLOP/s, so at most {:.0} env steps/s at this update schedule)",
+                f / 1e6,
+                r.machine_gemm_gflop_per_s,
+                r.update_bound_env_steps_per_s.unwrap_or(f64::NAN)
             );
         }
     }

@@ -63,6 +63,43 @@ pub(crate) fn gemm<E: Float>(
     ndarray::linalg::general_mat_mul(E::one(), &av, &bv, beta, &mut cv);
 }
 
+/// The machine's arithmetic rate for this crate's matrix product (GFLOP/s, f32): every thread
+/// of the current rayon pool multiplies its own `512×512 · 512×512` matrices through [`gemm`]
+/// (matrixmultiply's AVX2/FMA kernel at a shape it runs near the core's peak) for about
+/// `seconds`, and the threads' rates are summed.
+///
+/// Why: a network's or an update round's GFLOP/s says little until it is set against what the
+/// same machine does at its best, measured in the same run (machines of one kind differ by 3×
+/// from day to day). `vt-magic bench-nets` and `bench-train` report it beside their own rates
+/// and turn it into bounds (the fastest a step could be if all its arithmetic ran at this
+/// rate). A 2 × 512³ product is 268 MFLOP: a few milliseconds, so `seconds` of 0.3 or more
+/// gives a stable figure; at least one product per thread is always timed.
+pub fn machine_gemm_gflop_per_s(seconds: f64) -> f64 {
+    const N: usize = 512;
+    let rates = rayon::broadcast(|ctx| {
+        let a: Vec<f32> = (0..N * N)
+            .map(|i| (((i + ctx.index()) * 7 % 13) as f32 - 6.0) * 0.01)
+            .collect();
+        let b: Vec<f32> = (0..N * N)
+            .map(|i| ((i * 5 % 11) as f32 - 5.0) * 0.01)
+            .collect();
+        let mut c = vec![0.0f32; N * N];
+        let product = |c: &mut [f32]| gemm(N, N, N, &a, (N, 1), &b, (N, 1), 0.0, c, N);
+        product(&mut c); // warm-up: pages and caches
+        let t0 = std::time::Instant::now();
+        let mut n = 0u64;
+        loop {
+            product(std::hint::black_box(&mut c));
+            n += 1;
+            let t = t0.elapsed().as_secs_f64();
+            if t >= seconds {
+                break (2 * N * N * N) as f64 * n as f64 / t / 1e9;
+            }
+        }
+    });
+    rates.iter().sum()
+}
+
 /// Products with at most this many rows and [`SMALL_K`] inner terms, both operands row-major
 /// (acting's token matrices of one or two samples; the attention's per-sample products at any
 /// batch size), skip matrixmultiply, whose packing and edge handling cost more than the
@@ -600,6 +637,21 @@ pub(crate) fn attn_bwd<E: Float>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A rate from one product per thread (`seconds` 0), on one thread and on a pool of two:
+    /// finite and positive (its value is the machine's; tests never judge speed).
+    #[test]
+    fn machine_rate_is_a_positive_rate_on_any_pool() {
+        assert!(machine_gemm_gflop_per_s(0.0).is_finite());
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let r = pool.install(|| machine_gemm_gflop_per_s(0.0));
+            assert!(r.is_finite() && r > 0.0, "{threads} threads: {r}");
+        }
+    }
 
     /// `c = β·c + a·b` summed in order p = 0, 1, … (the small path's order), from strided
     /// operands.

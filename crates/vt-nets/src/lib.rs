@@ -81,7 +81,7 @@ pub use error::{NetError, Result};
 pub use float::Float;
 pub use fusion::{matched_mlp_config, FusionActor, FusionActorConfig, TactileGate};
 pub use gaussian::{GaussianPolicy, GaussianPolicyConfig};
-pub use kernels::Activation;
+pub use kernels::{machine_gemm_gflop_per_s, Activation};
 pub use mlp::{ActorConfig, Flops, Mlp, MlpConfig, ValueConfig, WeightInit};
 pub use network::{check_len, Network};
 pub use params::{serialize_safetensors, tensor_checksum, write_atomic, ParamSpec, Params};

@@ -1958,6 +1958,14 @@ pub struct BenchTrainReport {
     /// (the matched MLP's training step in `bench-nets`, ~50 GFLOP/s a core on AVX2), how far
     /// the updates are from their floor.
     pub update_gflop_per_s: Option<f64>,
+    /// The machine's arithmetic rate on the same threads, measured before the training
+    /// (GFLOP/s, [`vt_nets::machine_gemm_gflop_per_s`]: large f32 products on every thread).
+    pub machine_gemm_gflop_per_s: f64,
+    /// The most env steps per second the method's update schedule allows on this machine:
+    /// `machine_gemm_gflop_per_s / update_flops_per_env_step`, i.e. with every update FLOP at the
+    /// machine's rate and the rollouts free. A throughput goal above it needs less update
+    /// arithmetic per env step (batch, schedule, network sizes), not faster code.
+    pub update_bound_env_steps_per_s: Option<f64>,
 }
 
 /// Trains the grasp phase of `cfg`'s method for about `seconds` of wall time from an
@@ -1981,6 +1989,7 @@ pub fn bench_train(cfg: &TrainConfig, seconds: f64) -> Result<BenchTrainReport> 
     })?;
     let run = RunDir(dir.clone());
     let approach = Actors::build(&cfg, &setup)?.approach;
+    let machine_gflop_per_s = vt_nets::machine_gemm_gflop_per_s(0.5);
     let stop = AtomicBool::new(false);
     let t0 = std::time::Instant::now();
     let mut rounds = 0u64;
@@ -2017,6 +2026,7 @@ pub fn bench_train(cfg: &TrainConfig, seconds: f64) -> Result<BenchTrainReport> 
         }
         Family::Single { .. } => rounds,
     };
+    let update_flops = r.update_gflop.map(|g| g * 1e9 / r.env_steps.max(1) as f64);
     Ok(BenchTrainReport {
         method: cfg.method.name(),
         object: cfg.object.clone(),
@@ -2026,8 +2036,10 @@ pub fn bench_train(cfg: &TrainConfig, seconds: f64) -> Result<BenchTrainReport> 
         wall_s: wall,
         rollout_s: r.rollout_s,
         update_s: r.update_s,
-        update_flops_per_env_step: r.update_gflop.map(|g| g * 1e9 / r.env_steps.max(1) as f64),
+        update_flops_per_env_step: update_flops,
         update_gflop_per_s: r.update_gflop.map(|g| g / r.update_s.max(1e-9)),
+        machine_gemm_gflop_per_s: machine_gflop_per_s,
+        update_bound_env_steps_per_s: update_flops.map(|f| machine_gflop_per_s * 1e9 / f.max(1.0)),
     })
 }
 
