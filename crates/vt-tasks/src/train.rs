@@ -1954,9 +1954,9 @@ pub struct BenchTrainReport {
     /// steps (the first batch's steps have no update): the arithmetic floor of a training step
     /// at the method's update schedule.
     pub update_flops_per_env_step: Option<f64>,
-    /// The updates' arithmetic rate, `update_gflop / update_s` (GFLOP/s): against the machine's
-    /// (the matched MLP's training step in `bench-nets`, ~50 GFLOP/s a core on AVX2), how far
-    /// the updates are from their floor.
+    /// The updates' arithmetic rate, `update_gflop / update_s` (GFLOP/s): against
+    /// [`BenchTrainReport::machine_gemm_gflop_per_s`], measured in the same run, how far the
+    /// updates are from their floor.
     pub update_gflop_per_s: Option<f64>,
     /// The machine's arithmetic rate on the same threads, measured before the training
     /// (GFLOP/s, [`vt_nets::machine_gemm_gflop_per_s`]: large f32 products on every thread).
