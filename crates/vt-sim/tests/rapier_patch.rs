@@ -1,8 +1,10 @@
 //! The behaviour the vendored rapier3d patch (vendor/rapier3d/PATCHES.md) must keep: the
 //! multibody mass matrix (assembled over each link's non-zero Jacobian columns, solved by its
 //! own LU) against a closed form and against `Σ Jᵀ M J` summed here, on chains and on a
-//! branching tree with a free root; and the skipped pre-step kinematics, which must change no
-//! trajectory and must still follow a root moved between steps.
+//! branching tree with a free root; the skipped pre-step kinematics, which must change no
+//! trajectory and must still follow a root moved between steps; and the batched contact rows
+//! (item 11), which must keep a box carried by a multibody's friction (a mutant that exchanges
+//! the tangent rows slides it off by 0.33 m).
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use rapier3d::prelude::*;
@@ -429,5 +431,89 @@ fn the_explicit_coriolis_mode_keeps_momentum_and_follows_the_semi_implicit_one()
     assert!(
         largest > 0.0 && largest < 0.05 * moved,
         "explicit vs semi-implicit: {largest} m apart after {steps} steps (moved {moved} m)"
+    );
+}
+
+/// A free-rooted 3-link chain carrying a box, sliding down a frictionless 20° slope (gravity
+/// tilted by 20° over a flat floor; friction 1 between the chain and the box): the two must
+/// slide as one, the box held by static friction (tan 20° = 0.36 < 1). The box's contacts are
+/// multibody links against a body that is not one, so their normal and tangent rows go through
+/// the patch's batched `fill_jacobians_rows` and transposed solve (item 11), and with both
+/// bodies moving a link's rows must match the box's: a mismatch (e.g. the tangent rows
+/// exchanged) slides the box off. Returns (how far the box moved against the chain's root,
+/// how far the root slid) over `steps`, in m.
+fn slide_on_a_slope(steps: usize) -> (f32, f32) {
+    let mut w = PhysicsWorld::new();
+    w.multibody_joints.set_explicit_coriolis(true);
+    let tilt = 20f32.to_radians();
+    w.gravity = V::new(9.81 * tilt.sin(), 0.0, -9.81 * tilt.cos());
+    let floor = w.bodies.insert(RigidBodyBuilder::fixed().build());
+    w.colliders.insert_with_parent(
+        ColliderBuilder::cuboid(10.0, 10.0, 0.05)
+            .translation(V::new(0.0, 0.0, -0.06))
+            .friction(0.0)
+            .friction_combine_rule(CoefficientCombineRule::Min)
+            .build(),
+        floor,
+        &mut w.bodies,
+    );
+    let root = body(&mut w, V::ZERO, 0.3, V::ZERO, V::new(1e-3, 1e-3, 1e-3));
+    chain(
+        &mut w,
+        root,
+        0.05,
+        &[V::Z, V::Y, V::Z],
+        |_| 0.05,
+        V::ZERO,
+        V::new(1e-5, 1e-5, 1e-5),
+    );
+    let links: Vec<_> = w
+        .bodies
+        .iter()
+        .map(|(h, _)| h)
+        .filter(|h| *h != floor)
+        .collect();
+    for h in links {
+        w.colliders.insert_with_parent(
+            ColliderBuilder::cuboid(0.02, 0.015, 0.01)
+                .friction(1.0)
+                .build(),
+            h,
+            &mut w.bodies,
+        );
+    }
+    let load = w.bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .translation(V::new(0.025, 0.0, 0.02))
+            .can_sleep(false)
+            .build(),
+    );
+    w.colliders.insert_with_parent(
+        ColliderBuilder::cuboid(0.04, 0.03, 0.01)
+            .density(500.0)
+            .friction(1.0)
+            .build(),
+        load,
+        &mut w.bodies,
+    );
+    let offset = |w: &PhysicsWorld| w.bodies[load].translation() - w.bodies[root].translation();
+    let (o0, r0) = (offset(&w), w.bodies[root].translation());
+    for _ in 0..steps {
+        w.step();
+    }
+    let (o1, r1) = (offset(&w), w.bodies[root].translation());
+    ((o1 - o0).length(), (r1 - r0).length())
+}
+
+#[test]
+fn a_multibody_carries_a_box_down_a_slope_by_static_friction() {
+    let (slip, slid) = slide_on_a_slope(30);
+    assert!(
+        slid > 0.1,
+        "the chain must slide down the frictionless slope: {slid} m"
+    );
+    assert!(
+        slip < 2e-3,
+        "the box slipped {slip} m on the chain (friction 1, slope 20°)"
     );
 }
