@@ -1,4 +1,4 @@
-//! End-to-end tests of the `vt-magic` binary: the JSON interfaces of DESIGN.md §6 and the
+//! End-to-end tests of the `vt-magic` binary: the JSON interfaces of docs/design.md §6 and the
 //! one-line errors (exit status 2, naming the file and the element) on bad input.
 
 use crate::common;

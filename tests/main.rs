@@ -5,6 +5,6 @@
 
 mod cli;
 mod common;
-mod issue_11_sweep;
-mod issue_13_kill;
-mod issue_13_loaders;
+mod kill_and_resume;
+mod mutated_files;
+mod sweep_and_report;

@@ -25,7 +25,8 @@ const CHILD_ENV: &str = "VT_MAGIC_SWEEP_CHILD";
 /// Arguments of `vt-magic sweep`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Methods: `all` (every method of `vt-magic train --method`) or a comma-separated list.
+    /// Methods: `all` (the seven the paper compares; others, such as vt-matd3, by name) or a
+    /// comma-separated list of `vt-magic train --method` names.
     #[arg(long, default_value = "all")]
     pub methods: String,
     /// Objects: `all` (the paper's 8) or a comma-separated list of names or object files (a
@@ -146,7 +147,7 @@ fn unique<T: PartialEq>(v: Vec<T>) -> Vec<T> {
 pub fn run(args: Args) -> anyhow::Result<()> {
     anyhow::ensure!(args.trials > 0, "--trials must be at least 1");
     let methods: Vec<Method> = unique(if args.methods == "all" {
-        Method::ALL.to_vec()
+        Method::paper().collect()
     } else {
         parse_list(&args.methods, "methods", |s| Ok(Method::parse(s)?))?
     });

@@ -11,7 +11,8 @@ use vt_tasks::train::{train_with, Method, Progress, TrainConfig};
 /// Arguments of `vt-magic train`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The method: vt-magic, vt-magic-nf, vt-magic-mlp, sapg, sappo, vt-sapg, vt-sappo
+    /// The method, a name of the registry (`vt_tasks::train::METHODS`): vt-magic, vt-magic-nf,
+    /// vt-magic-mlp, sapg, sappo, vt-sapg, vt-sappo, vt-matd3
     /// [default: the `--config` file's, else vt-magic].
     #[arg(long)]
     pub method: Option<String>,
@@ -240,19 +241,19 @@ mod tests {
                 c.seed,
                 c.grasp.finger_lift_share
             ),
-            (Method::VtMagicNf, "watch", 7, 0.5)
+            (Method::parse("vt-magic-nf").unwrap(), "watch", 7, 0.5)
         );
         let c = config(&[
             "--out", out, "--config", f, "--object", "hammer", "--seed", "2",
         ]);
         assert_eq!(
             (c.method, c.object.as_str(), c.seed),
-            (Method::VtMagicNf, "hammer", 2)
+            (Method::parse("vt-magic-nf").unwrap(), "hammer", 2)
         );
         let c = config(&["--out", out, "--method", "sappo"]);
         assert_eq!(
             (c.method, c.object.as_str(), c.seed),
-            (Method::Sappo, "ball", 0),
+            (Method::parse("sappo").unwrap(), "ball", 0),
             "without a file: the defaults"
         );
     }

@@ -4,7 +4,7 @@
 //! `cargo test --release -p PACKAGE --test integration FILE::`.
 
 mod buffers;
+mod checkpoints;
 mod env_api;
-mod issue_13_checkpoints;
 mod learners;
 mod nets;

@@ -10,6 +10,7 @@
 
 use crate::error::{check_id, check_len};
 use crate::model::{JointId, LinkId, RobotModel};
+use crate::scene::SceneSpec;
 use crate::simulator::{CommandMode, Contact, ObjectId, Simulator, Twist};
 use crate::{Result, SimError};
 use nalgebra::{Isometry3, Point3, Vector3};
@@ -25,6 +26,8 @@ pub struct ScriptedSim {
     pub tau: f32,
     time: f64,
     q: Vec<f32>,
+    /// Joint positions (and position commands) at reset.
+    initial_q: Vec<f32>,
     qd: Vec<f32>,
     modes: Vec<CommandMode>,
     commands: Vec<f32>,
@@ -51,6 +54,7 @@ impl ScriptedSim {
             tau: 0.02,
             time: 0.0,
             q: vec![0.0; n],
+            initial_q: vec![0.0; n],
             qd: vec![0.0; n],
             modes: vec![CommandMode::Position; n],
             commands: vec![0.0; n],
@@ -66,6 +70,34 @@ impl ScriptedSim {
         };
         s.clamp_and_fk();
         s
+    }
+
+    /// A scripted world of a backend-neutral scene: its robot at the scene's initial joint
+    /// positions (held there by position commands), its time step, and each object at its
+    /// placement's nominal pose resting on the table (no placement noise: a reset puts every
+    /// object back there whatever the seed). The table and the physics beyond `dt` are not
+    /// simulated. What the pipeline's non-rapier backend test runs on (vt-tasks' `scripted`
+    /// backend).
+    pub fn from_scene(spec: &SceneSpec) -> Result<Self> {
+        let top = spec.table.as_ref().map_or(0.0, |t| t.top_z);
+        let objects = spec
+            .objects
+            .iter()
+            .map(|(o, p)| {
+                let z = top - o.min_z() + p.drop_height;
+                Isometry3::new(
+                    Vector3::new(p.xy[0], p.xy[1], z).cast::<f32>(),
+                    Vector3::z() * p.yaw as f32,
+                )
+            })
+            .collect();
+        let mut s = ScriptedSim::new(spec.robot.clone(), spec.physics.dt, objects);
+        if let Some(q0) = &spec.initial_joint_positions {
+            check_len("initial joint positions", s.q.len(), q0.len())?;
+            s.initial_q = q0.iter().map(|&v| v as f32).collect();
+        }
+        s.reset(0)?;
+        Ok(s)
     }
 
     /// Installs a hook run at the end of every step.
@@ -154,10 +186,10 @@ impl Simulator for ScriptedSim {
     fn reset(&mut self, seed: u64) -> Result<()> {
         self.last_seed = seed;
         self.time = 0.0;
-        self.q.fill(0.0);
+        self.q.copy_from_slice(&self.initial_q);
         self.qd.fill(0.0);
         self.modes.fill(CommandMode::Position);
-        self.commands.fill(0.0);
+        self.commands.copy_from_slice(&self.initial_q);
         self.objects.clone_from(&self.initial_objects);
         self.object_vel.fill(Twist::default());
         self.attached.fill(None);

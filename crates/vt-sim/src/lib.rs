@@ -39,7 +39,9 @@ pub use model::{
     RobotModel, Servo, Shape,
 };
 pub use object::{Decomposition, ObjectFile, ObjectPart, ObjectSpec, PartSpec};
-pub use rapier_sim::RapierSim;
-pub use scene::{ArticulationSpec, PhysicsConfig, Placement, SceneSpec, TableSpec};
+pub use rapier_sim::{RapierConfig, RapierSim};
+pub use scene::{
+    ArticulationSpec, PhysicsConfig, Placement, SceneSpec, TableSpec, RAPIER_ONLY_PHYSICS_KEYS,
+};
 pub use simulator::{Body, CommandMode, Contact, ObjectId, Simulator, Twist};
 pub use urdf::{load_urdf, parse_urdf};

@@ -5,7 +5,8 @@ use crate::model::RobotModel;
 use crate::object::ObjectSpec;
 use serde::{Deserialize, Serialize};
 
-/// Physics parameters (defaults chosen on the grasp scene; see ARCHITECTURE.md "Simulation").
+/// Backend-neutral physics parameters: what any simulator of the scene honours. Each backend's
+/// own solver settings live in its own config (rapier's: [`crate::RapierConfig`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PhysicsConfig {
@@ -13,43 +14,9 @@ pub struct PhysicsConfig {
     pub dt: f32,
     /// Gravity, world frame (m/s²) (default: [0, 0, −9.81]).
     pub gravity: [f32; 3],
-    /// Solver iterations (substeps) per step (default: 1; DESIGN.md §3: one substep is the
-    /// main speed lever and kept grasps stable).
-    pub solver_iterations: usize,
-    /// PGS iterations inside each solver iteration (default: 4).
-    pub pgs_iterations: usize,
-    /// Stabilisation (position-correction) iterations per solver iteration (default: 1).
-    pub stabilization_iterations: usize,
-    /// Contact spring natural frequency (Hz) (default: 400; DESIGN.md §3: rapier's default
-    /// 30 Hz lets a ball sink 6.6 mm into the fingers).
-    pub contact_natural_frequency: f32,
-    /// Contact spring damping ratio (default: 1.0).
-    pub contact_damping_ratio: f32,
-    /// Length unit hint for the solver's tolerances (m) (default: 0.1: the hand's scale).
-    pub length_unit: f32,
-    /// Fraction of the base's effective inertia given to each invisible *driver* body that
-    /// carries a branch (a finger) (default: `None` = 1 / number of branches). The drivers and
-    /// the base proxy together stand for the arm at the base: a contact stopping one of them is
-    /// resisted with a realistic inertia, so its impulse fed back to the arm is realistic. (The
-    /// 100 kg drivers of DESIGN.md §3 track the palm exactly but turn any stiff finger contact,
-    /// e.g. a fingertip on the table, into a 100 kg impulse on a 5 kg arm.)
-    pub driver_share: Option<f32>,
-    /// Compensate gravity on the carrier chain and the robot's own links (default: true), as a
+    /// Compensate gravity on the arm and the robot's own links (default: true), as a
     /// position-controlled arm's controller does; payload weight is not compensated.
     pub gravity_compensation: bool,
-    /// Treat the fingers' Coriolis and gyroscopic forces explicitly, as MuJoCo's `Euler` and
-    /// `implicitfast` integrators do (default: true): each finger multibody then assembles and
-    /// factorises one mass matrix per step instead of two (rapier's semi-implicit Coriolis
-    /// matrix; vendor/rapier3d/PATCHES.md). The fingers' angular velocities (a few rad/s) are
-    /// far below `1/dt`; `false` restores rapier's default.
-    pub explicit_coriolis: bool,
-    /// Continuous-collision-detection substeps for fast bodies (rapier's `max_ccd_substeps`)
-    /// (default: 1, rapier's). 0 turns it off, as MuJoCo has none: rapier's fast-body test on
-    /// every body after every step is then saved (2.4 % of a grasp-scene step, measured
-    /// 2026-12-24). It does fire in the grasp scene for the thin watch (its scripted success
-    /// over 600 placements: 91.2 % off, 92.7 % on; the other objects' shake figures over 8 trials
-    /// each were bit for bit the same).
-    pub ccd_substeps: usize,
 }
 
 impl Default for PhysicsConfig {
@@ -57,19 +24,24 @@ impl Default for PhysicsConfig {
         Self {
             dt: 0.002,
             gravity: [0.0, 0.0, -9.81],
-            solver_iterations: 1,
-            pgs_iterations: 4,
-            stabilization_iterations: 1,
-            contact_natural_frequency: 400.0,
-            contact_damping_ratio: 1.0,
-            length_unit: 0.1,
-            driver_share: None,
             gravity_compensation: true,
-            explicit_coriolis: true,
-            ccd_substeps: 1,
         }
     }
 }
+
+/// The settings of the old, single physics table that belong to the rapier backend
+/// ([`crate::RapierConfig`]): a config written before the split names them under `physics`.
+pub const RAPIER_ONLY_PHYSICS_KEYS: [&str; 9] = [
+    "solver_iterations",
+    "pgs_iterations",
+    "stabilization_iterations",
+    "contact_natural_frequency",
+    "contact_damping_ratio",
+    "length_unit",
+    "driver_share",
+    "explicit_coriolis",
+    "ccd_substeps",
+];
 
 /// A fixed box table; its top face is the plane z = `top_z`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

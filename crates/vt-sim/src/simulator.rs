@@ -146,3 +146,68 @@ pub trait Simulator: Send {
     /// Removes every force set by [`apply_link_force`](Simulator::apply_link_force).
     fn clear_external_forces(&mut self);
 }
+
+/// A boxed simulator is a simulator: the pipeline holds the backend the config names as a
+/// `Box<dyn Simulator>` (one dynamic call per method; the physics step behind it is ~10⁴ times
+/// longer).
+impl<S: Simulator + ?Sized> Simulator for Box<S> {
+    fn name(&self) -> &str {
+        (**self).name()
+    }
+    fn model(&self) -> &RobotModel {
+        (**self).model()
+    }
+    fn dt(&self) -> f32 {
+        (**self).dt()
+    }
+    fn time(&self) -> f64 {
+        (**self).time()
+    }
+    fn num_objects(&self) -> usize {
+        (**self).num_objects()
+    }
+    fn reset(&mut self, seed: u64) -> Result<()> {
+        (**self).reset(seed)
+    }
+    fn set_joint_commands(&mut self, mode: CommandMode, values: &[f32]) -> Result<()> {
+        (**self).set_joint_commands(mode, values)
+    }
+    fn set_joint_command(&mut self, joint: JointId, mode: CommandMode, value: f32) -> Result<()> {
+        (**self).set_joint_command(joint, mode, value)
+    }
+    fn step(&mut self) {
+        (**self).step()
+    }
+    fn joint_positions(&self, out: &mut [f32]) -> Result<()> {
+        (**self).joint_positions(out)
+    }
+    fn joint_velocities(&self, out: &mut [f32]) -> Result<()> {
+        (**self).joint_velocities(out)
+    }
+    fn link_pose(&self, link: LinkId) -> Result<Isometry3<f32>> {
+        (**self).link_pose(link)
+    }
+    fn link_twist(&self, link: LinkId) -> Result<Twist> {
+        (**self).link_twist(link)
+    }
+    fn object_pose(&self, object: ObjectId) -> Result<Isometry3<f32>> {
+        (**self).object_pose(object)
+    }
+    fn object_twist(&self, object: ObjectId) -> Result<Twist> {
+        (**self).object_twist(object)
+    }
+    fn contacts(&self, out: &mut Vec<Contact>) {
+        (**self).contacts(out)
+    }
+    fn apply_link_force(
+        &mut self,
+        link: LinkId,
+        force: Vector3<f32>,
+        point: Point3<f32>,
+    ) -> Result<()> {
+        (**self).apply_link_force(link, force, point)
+    }
+    fn clear_external_forces(&mut self) {
+        (**self).clear_external_forces()
+    }
+}

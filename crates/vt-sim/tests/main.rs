@@ -5,9 +5,9 @@
 //! (`urdf_environment.rs` stays its own binary: it changes process-wide state.)
 
 mod common;
-mod issue_13_queries;
 mod mesh_queries;
 mod physics;
+mod query_errors;
 mod rapier_patch;
 mod render;
 mod urdf;

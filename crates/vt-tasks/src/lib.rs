@@ -6,6 +6,7 @@
 mod action;
 mod approach;
 mod assets;
+mod backend;
 mod bench;
 mod conformance;
 mod control;
@@ -15,7 +16,6 @@ pub mod grasp;
 mod grasp_env;
 pub mod hand;
 mod io;
-pub mod learn;
 pub mod observe;
 pub mod picture;
 pub mod plot;
@@ -38,6 +38,7 @@ pub use assets::{
     MeshObjectOptions, DEFAULT_DENSITY, DEFAULT_FRICTION, DEFAULT_URDF, MAX_OBJECT_SIZE,
     PAPER_OBJECTS,
 };
+pub use backend::{backend, build_sim, BackendEntry, BACKENDS, DEFAULT_BACKEND};
 pub use bench::{bench_sim, grasp_ball, BenchSimReport, HeldBall, StabilityReport};
 pub use conformance::{check_grasp_policy, DummyGraspPolicy};
 pub use control::{Failure, HandEpisode, HoldLimits, HoldTracker, ObjectProbe, Observation};
@@ -53,3 +54,6 @@ pub use runner::{
     EvalReport, PhysicsCheck,
 };
 pub use scene::{GraspScene, SceneConfig};
+
+/// The grasp phase's off-policy rounds, exploration and prior (moved to [`train::off_policy`]).
+pub use train::off_policy as learn;

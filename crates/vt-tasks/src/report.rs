@@ -12,7 +12,7 @@ use crate::eval::pretty;
 use crate::io::{copy_atomic, write_atomic};
 use crate::plot::{csv_columns, image_grid, line_chart, Panel, Series, Tile};
 use crate::sweep::{RunRecord, SweepDir, SWEEP_JSON};
-use crate::train::{Family, Method};
+use crate::train::Method;
 use crate::{Part, Result, PAPER_OBJECTS};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -931,7 +931,7 @@ fn prior_row(res: &SweepResults) -> String {
     let mut without: Vec<String> = Vec::new();
     for m in res.methods() {
         let runs: Vec<_> = res.runs.iter().filter(|r| r.key.method == m).collect();
-        let single = Method::parse(&m).is_ok_and(|m| matches!(m.family(), Family::Single { .. }));
+        let single = Method::parse(&m).is_ok_and(|m| m.single_agent());
         let used: Vec<u64> = runs
             .iter()
             .filter_map(|r| {

@@ -5,7 +5,9 @@ use crate::hand::HandLayout;
 use crate::Result;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
-use vt_sim::{ObjectSpec, PhysicsConfig, Placement, RobotModel, SceneSpec, TableSpec};
+use vt_sim::{
+    ObjectSpec, PhysicsConfig, Placement, RapierConfig, RobotModel, SceneSpec, TableSpec,
+};
 
 /// The grasp scene's configuration (every field has a documented default).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -28,8 +30,12 @@ pub struct SceneConfig {
     pub object_xy_noise: f64,
     /// Uniform noise on the object's yaw at reset (rad) (default: 15° = 0.2618; DESIGN.md §5).
     pub object_yaw_noise: f64,
-    /// Physics parameters (defaults: [`PhysicsConfig::default`]).
+    /// The simulator backend, by its name in [`crate::BACKENDS`] (default: `rapier`).
+    pub backend: String,
+    /// Backend-neutral physics parameters (defaults: [`PhysicsConfig::default`]).
     pub physics: PhysicsConfig,
+    /// The rapier backend's own settings (defaults: [`RapierConfig::default`]).
+    pub rapier: RapierConfig,
 }
 
 impl Default for SceneConfig {
@@ -40,7 +46,9 @@ impl Default for SceneConfig {
             object_xy: [0.0, -0.2],
             object_xy_noise: 0.02,
             object_yaw_noise: 15f64.to_radians(),
+            backend: crate::DEFAULT_BACKEND.into(),
             physics: PhysicsConfig::default(),
+            rapier: RapierConfig::default(),
         }
     }
 }
@@ -54,9 +62,16 @@ pub struct GraspScene {
     pub hand: HandLayout,
     /// The object.
     pub object: ObjectSpec,
+    /// The configuration it was built from (the backend and its settings).
+    pub config: SceneConfig,
 }
 
 impl GraspScene {
+    /// A world of this scene on the configured backend ([`crate::build_sim`]).
+    pub fn sim(&self) -> Result<Box<dyn vt_sim::Simulator>> {
+        crate::build_sim(&self.spec, &self.config)
+    }
+
     /// Builds the scene for one object: a name from `assets/objects/`, or a path to an object
     /// TOML, a mesh or a URDF with the default options ([`resolve_object`]). `initial_q` are
     /// the joint positions at reset (one per DoF), `None` for
@@ -102,7 +117,12 @@ impl GraspScene {
         spec.articulation.base_link = Some(HandLayout::PALM.into());
         spec.physics = cfg.physics.clone();
         spec.initial_joint_positions = Some(q0);
-        Ok(GraspScene { spec, hand, object })
+        Ok(GraspScene {
+            spec,
+            hand,
+            object,
+            config: cfg.clone(),
+        })
     }
 
     /// The default start: hand open, palm raised 12 cm above its lowest height (ARTy = 0.12 m),

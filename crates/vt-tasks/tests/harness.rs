@@ -260,7 +260,7 @@ fn a_fall_reads_fall_in_table_two() {
     assert!(t2.contains("| z (cm) | – |"), "{t2}");
 }
 
-/// DESIGN.md §5: the water bottle's column counts the half-periods survived past the 3 s
+/// docs/design.md §5: the water bottle's column counts the half-periods survived past the 3 s
 /// test, up to the cap; other objects stop at the duration.
 #[test]
 fn the_water_bottle_is_shaken_until_it_drops_or_the_cap() {

@@ -645,7 +645,7 @@ fn runs_share_the_approach_phase_through_the_cache() {
     assert_eq!(first.len(), 1, "{first:?}");
     let entry = first[0].clone();
     let mut b = a.clone();
-    b.method = Method::VtMagicMlp;
+    b.method = Method::parse("vt-magic-mlp").unwrap();
     b.grasp.max_steps = 40;
     b.grasp_training.stop_at = 0.5;
     b.grasp_training.maddpg.demo_bc = 0.0;
@@ -693,10 +693,10 @@ fn runs_share_the_approach_phase_through_the_cache() {
 /// inputs, finger actors), and a single-agent method's policy file holds one grasp actor.
 #[test]
 fn every_method_trains_a_tiny_run_and_its_policy_evaluates() {
-    use vt_tasks::train::{eval_run, load_run, Family, Method};
+    use vt_tasks::train::{eval_run, load_run, Method};
     let tmp = tempfile::tempdir().unwrap();
     let never = AtomicBool::new(false);
-    for m in Method::ALL {
+    for m in Method::all() {
         let mut cfg = tiny();
         cfg.method = m;
         cfg.grasp_training.env_steps = 300;
@@ -721,12 +721,7 @@ fn every_method_trains_a_tiny_run_and_its_policy_evaluates() {
         let dapg = notes
             .iter()
             .any(|n| n.starts_with("DAPG: none of 1 prior episodes"));
-        assert_eq!(
-            dapg,
-            matches!(m.family(), Family::Single { .. }),
-            "{}: {notes:?}",
-            m.name()
-        );
+        assert_eq!(dapg, m.single_agent(), "{}: {notes:?}", m.name());
         let (on_disk, _, actors) = load_run(&dir).unwrap();
         assert_eq!(on_disk.method, m);
         // Every method's metrics end in the team return (the report's learning curves).
@@ -739,18 +734,15 @@ fn every_method_trains_a_tiny_run_and_its_policy_evaluates() {
         let last = metrics.lines().last().unwrap();
         let team: f64 = last.rsplit(',').nth(2).unwrap().parse().unwrap();
         assert!(team.is_finite(), "{}: {last}", m.name());
-        let tactile = match m.family() {
-            Family::Multi { tactile, .. } | Family::Single { tactile, .. } => tactile,
-        };
-        assert_eq!(on_disk.grasp.tactile, tactile, "{}", m.name());
-        let single = matches!(m.family(), Family::Single { .. });
+        assert_eq!(on_disk.grasp.tactile, m.tactile(), "{}", m.name());
+        let single = m.single_agent();
         assert_eq!(
             actors.grasp.len(),
             if single { 1 } else { 7 },
             "{}",
             m.name()
         );
-        if m == Method::VtMagicMlp {
+        if m.name() == "vt-magic-mlp" {
             assert!(matches!(
                 on_disk.grasp_training.fingers,
                 FingerNet::MatchedMlp(_)

@@ -5,8 +5,8 @@
 
 mod grasp_file;
 mod harness;
-mod issue_13_policies;
 mod learned;
+mod policy_conformance;
 mod scripted;
 mod stability;
 mod synthesis;

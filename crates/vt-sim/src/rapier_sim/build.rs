@@ -150,8 +150,14 @@ pub(super) fn shape_protos(
 }
 
 impl RapierSim {
-    /// Builds the backend for a scene and resets it with seed 0.
+    /// Builds the backend for a scene with the default [`RapierConfig`] and resets it with
+    /// seed 0.
     pub fn new(spec: SceneSpec) -> Result<Self> {
+        Self::with_config(spec, RapierConfig::default())
+    }
+
+    /// Builds the backend for a scene with these rapier settings and resets it with seed 0.
+    pub fn with_config(spec: SceneSpec, rapier: RapierConfig) -> Result<Self> {
         let model = &spec.robot;
         let p = &spec.physics;
         if !(p.dt > 0.0 && p.dt.is_finite()) {
@@ -392,6 +398,7 @@ impl RapierSim {
                 age: 0,
             },
             spec,
+            rapier,
         };
         sim.reset(0)?;
         Ok(sim)
@@ -412,25 +419,26 @@ impl RapierSim {
 
     pub(super) fn build_world(&mut self, seed: u64) -> Result<()> {
         let p = &self.spec.physics;
+        let r = &self.rapier;
         let mut phys = PhysicsWorld::new();
         // Between steps the fingers change only through velocities, torques and limits (the
         // poses are set once, below), so rapier's step need not redo their kinematics first
         // (vendor/rapier3d/PATCHES.md).
         phys.multibody_joints.set_skip_pre_step_kinematics(true);
         phys.multibody_joints
-            .set_explicit_coriolis(p.explicit_coriolis);
+            .set_explicit_coriolis(r.explicit_coriolis);
         phys.gravity = V3::new(p.gravity[0], p.gravity[1], p.gravity[2]);
         let ip = &mut phys.integration_parameters;
         ip.dt = p.dt;
-        ip.num_solver_iterations = p.solver_iterations.max(1);
-        ip.num_internal_pgs_iterations = p.pgs_iterations.max(1);
-        ip.num_internal_stabilization_iterations = p.stabilization_iterations;
+        ip.num_solver_iterations = r.solver_iterations.max(1);
+        ip.num_internal_pgs_iterations = r.pgs_iterations.max(1);
+        ip.num_internal_stabilization_iterations = r.stabilization_iterations;
         ip.contact_softness =
-            SpringCoefficients::new(p.contact_natural_frequency, p.contact_damping_ratio);
+            SpringCoefficients::new(r.contact_natural_frequency, r.contact_damping_ratio);
         ip.static_contact_softness =
-            SpringCoefficients::new(2.0 * p.contact_natural_frequency, p.contact_damping_ratio);
-        ip.length_unit = p.length_unit;
-        ip.max_ccd_substeps = p.ccd_substeps;
+            SpringCoefficients::new(2.0 * r.contact_natural_frequency, r.contact_damping_ratio);
+        ip.length_unit = r.length_unit;
+        ip.max_ccd_substeps = r.ccd_substeps;
 
         let q0 = self.initial_q();
         let model = &self.spec.robot;

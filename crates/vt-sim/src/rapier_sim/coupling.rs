@@ -26,7 +26,7 @@ impl RapierSim {
         let inertia_world = rot_eig.eigenvectors
             * Matrix3::from_diagonal(&moments)
             * rot_eig.eigenvectors.transpose();
-        let share = match self.spec.physics.driver_share {
+        let share = match self.rapier.driver_share {
             Some(s) => s as f64,
             None => 1.0 / self.world.drivers.len().max(1) as f64,
         };

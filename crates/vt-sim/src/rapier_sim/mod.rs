@@ -32,11 +32,13 @@
 //! - here: the types, and the [`Simulator`] implementation that puts one step together.
 
 mod build;
+mod config;
 mod coupling;
 mod query;
 mod servo;
 
 use build::{mass_props_principal, ColliderProto};
+pub use config::RapierConfig;
 use query::body_twist_at;
 
 use crate::carrier::Carrier;
@@ -175,6 +177,7 @@ struct World {
 /// The rapier3d backend. Build with [`RapierSim::new`]; see the module docs for the design.
 pub struct RapierSim {
     spec: SceneSpec,
+    rapier: RapierConfig,
     base_link: LinkId,
     carrier: Carrier,
     carrier_to_dof: Vec<usize>,
@@ -247,6 +250,11 @@ impl RapierSim {
     /// The scene this world was built from.
     pub fn spec(&self) -> &SceneSpec {
         &self.spec
+    }
+
+    /// The rapier settings it was built with.
+    pub fn rapier_config(&self) -> &RapierConfig {
+        &self.rapier
     }
 }
 

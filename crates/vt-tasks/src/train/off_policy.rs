@@ -1,4 +1,5 @@
-//! The grasp phase's off-policy training loop: rounds of parallel rollouts, then updates.
+//! The multi-agent methods' learner in the grasp loop ([`OffPolicyTeam`]: MADDPG, MATD3):
+//! rounds of parallel rollouts, then updates.
 //!
 //! Each *round*, every env copy plays one whole episode with a snapshot of the actors taken at
 //! the round's start (one world per thread, on rayon's pool), each with exploration noise from
@@ -13,6 +14,12 @@
 //! the actors, so that the replay buffer holds lifts ([`Prior::draw`] decides which, from the
 //! episode's seed and the learner's env steps).
 
+use super::grasp_loop::{GraspLearner, RoundTime};
+use super::metrics::Window;
+use super::networks::grasp_networks;
+use super::setup::{grasp_env, train_seed, Sim};
+use super::{Setup, TrainConfig};
+use crate::approach::NetActor;
 use crate::grasp_env::{GraspEnv, GraspOutcome};
 use crate::Result;
 use rand::{Rng, SeedableRng};
@@ -20,7 +27,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use vt_marl::{Learner, Maddpg, ParallelEnv, Transition, UpdateStats};
+use vt_marl::{Learner, Maddpg, MaddpgConfig, ParallelEnv, Transition, UpdateStats};
 use vt_nets::Network;
 use vt_sim::Simulator;
 
@@ -436,4 +443,99 @@ fn learner_agents(l: &Maddpg) -> usize {
 /// Env steps the learner has consumed.
 pub fn env_steps(l: &Maddpg) -> u64 {
     Learner::env_steps(l)
+}
+
+/// The seven agents' off-policy learner with its env copies, as the grasp loop drives it: a
+/// round is one episode per copy ([`play_round`]), then their transitions fed in copy order
+/// ([`Feeder`]; the learner updates at its own cadence).
+pub struct OffPolicyTeam {
+    learner: Maddpg,
+    envs: Vec<GraspEnv<Sim>>,
+    logs: Vec<EpisodeLog>,
+    feeder: Feeder,
+}
+
+impl OffPolicyTeam {
+    /// MADDPG (MATD3 with `twin_critics`) over `cfg.grasp_training.envs` copies of the grasp env
+    /// starting from the `approach` actor, with the method's actors and centralised critics.
+    pub fn new(cfg: &TrainConfig, setup: &Setup, approach: &dyn Network) -> Result<Self> {
+        let g = &cfg.grasp_training;
+        let mut envs = Vec::new();
+        for _ in 0..g.envs {
+            envs.push(grasp_env(
+                cfg,
+                setup,
+                Box::new(NetActor(approach.box_clone())),
+            )?);
+        }
+        let spec = ParallelEnv::spec(&envs[0]).clone();
+        let (actors, critics) = grasp_networks(cfg, &spec)?;
+        let mcfg = MaddpgConfig {
+            seed: cfg.seed.wrapping_mul(31).wrapping_add(5),
+            ..g.maddpg.clone()
+        };
+        let learner = Maddpg::with_networks(mcfg, &spec, actors, critics)?;
+        Ok(OffPolicyTeam {
+            learner,
+            logs: vec![EpisodeLog::default(); envs.len()],
+            envs,
+            feeder: Feeder::default(),
+        })
+    }
+}
+
+impl GraspLearner for OffPolicyTeam {
+    fn env_steps(&self) -> u64 {
+        self.learner.env_steps()
+    }
+    fn episodes(&self) -> u64 {
+        self.learner.episodes()
+    }
+    fn round(&mut self, cfg: &TrainConfig, window: &mut Window) -> Result<RoundTime> {
+        let g = &cfg.grasp_training;
+        let k0 = self.learner.episodes();
+        let seeds: Vec<u64> = (0..self.envs.len() as u64)
+            .map(|k| train_seed(cfg.seed, k0 + k))
+            .collect();
+        let std = g.exploration.std(self.learner.env_steps(), g.env_steps);
+        let t = std::time::Instant::now();
+        play_round(
+            &mut self.envs,
+            &self.learner,
+            &seeds,
+            std,
+            &g.exploration,
+            g.env_steps,
+            &mut self.logs,
+        )?;
+        let rollout_s = t.elapsed().as_secs_f64();
+        let t = std::time::Instant::now();
+        for l in &self.logs {
+            let demo = g.exploration.prior.is_demo(l);
+            if let Some(st) = self.feeder.feed(&mut self.learner, l, demo)? {
+                window.stats(&st);
+            }
+            window.add(l);
+        }
+        Ok(RoundTime {
+            rollout_s,
+            update_s: t.elapsed().as_secs_f64(),
+        })
+    }
+    fn actors(&self) -> Vec<Box<dyn Network>> {
+        (0..vt_marl::MultiAgent::n_agents(&self.learner))
+            .map(|i| self.learner.actor(i).box_clone())
+            .collect()
+    }
+    fn learner(&self) -> &dyn Learner {
+        &self.learner
+    }
+    fn learner_mut(&mut self) -> &mut dyn Learner {
+        &mut self.learner
+    }
+    fn update_flops(&self) -> Option<f64> {
+        self.learner
+            .update_flops()
+            .map(|f| f * self.learner.updates() as f64)
+    }
 }
