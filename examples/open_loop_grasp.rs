@@ -27,7 +27,7 @@ fn main() -> anyhow::Result<()> {
     let arm_rho: Option<f32> = args.next().map(|t| t.parse()).transpose()?;
     let (cfg, setup, actors) = load_run(std::path::Path::new(&dir))?;
     let mut env = GraspEnv::new(
-        vt_sim::RapierSim::new(setup.scene.spec.clone())?,
+        setup.sim()?,
         &setup.scene.hand,
         &setup.grasp,
         setup.eval.probe(),

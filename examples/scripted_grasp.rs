@@ -20,7 +20,7 @@ fn main() -> anyhow::Result<()> {
         grasp,
         ScriptConfig::default(),
     )?;
-    let mut sim = vt_sim::RapierSim::new(scene.spec.clone())?;
+    let mut sim = scene.sim()?;
     // The protocol of the paper, measured at the object's centre of mass.
     let cfg = eval_config_for(&scene, &EvalConfig::default());
     for seed in 0..trials {

@@ -7,4 +7,5 @@ mod cli;
 mod common;
 mod kill_and_resume;
 mod mutated_files;
+mod registries;
 mod sweep_and_report;

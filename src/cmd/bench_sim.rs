@@ -17,6 +17,9 @@ pub struct Args {
     /// The object held (a name from assets/objects or a TOML path).
     #[arg(long, default_value = "ball")]
     pub object: String,
+    /// The simulator backend.
+    #[command(flatten)]
+    pub backend: super::BackendArgs,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -35,7 +38,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "--threads must be in 1..=256, got {}",
         args.threads
     );
-    let cfg = vt_tasks::SceneConfig::default();
+    let cfg = args.backend.scene_config()?;
     tracing::info!(seconds = args.seconds, threads = args.threads, object = %args.object, "bench-sim");
     let r = vt_tasks::bench_sim(&cfg, &args.object, args.seconds, args.steps, args.threads)?;
     if args.json {

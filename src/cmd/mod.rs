@@ -89,6 +89,29 @@ pub fn load_toml<T: serde::de::DeserializeOwned>(
     })
 }
 
+/// The simulator backend of a command that builds its own scene (`bench-sim`, `scripted`,
+/// `render --object`); `train`, `eval` and `sweep` take it from the run's config
+/// (`[scene] backend`).
+#[derive(clap::Args, Debug, Clone)]
+pub struct BackendArgs {
+    /// The simulator backend: rapier (the project's physics) or scripted (vt-sim's
+    /// physics-free dummy, for tests) [`vt_tasks::BACKENDS`].
+    #[arg(long, default_value = vt_tasks::DEFAULT_BACKEND)]
+    pub backend: String,
+}
+
+impl BackendArgs {
+    /// The default scene on this backend (an unknown name is a one-line error listing the
+    /// known ones).
+    pub fn scene_config(&self) -> anyhow::Result<vt_tasks::SceneConfig> {
+        vt_tasks::backend(&self.backend)?;
+        Ok(vt_tasks::SceneConfig {
+            backend: self.backend.clone(),
+            ..vt_tasks::SceneConfig::default()
+        })
+    }
+}
+
 /// How a mesh or URDF `--object` becomes an object (`vt_tasks::MeshObjectOptions`); an error
 /// with a shipped name or an object TOML, which state their own.
 #[derive(clap::Args, Debug, Clone, Default)]
@@ -200,6 +223,7 @@ pub fn report_json(
     }
     let mut out = serde_json::json!({
         "method": report.method,
+        "backend": report.backend,
         "objects": objects,
         "average_success_rate": report.average_success_rate,
     });

@@ -7,7 +7,7 @@ use vt_tasks::eval::{run_trial, EvalConfig};
 use vt_tasks::grasp::ReferenceGrasp;
 use vt_tasks::picture::{learned_grasp_picture, reference_picture, sim_picture};
 use vt_tasks::scripted::{ScriptConfig, ScriptedGrasp};
-use vt_tasks::{grasp_path, GraspScene, SceneConfig};
+use vt_tasks::{grasp_path, GraspScene};
 
 /// Arguments of `vt-magic render`.
 #[derive(clap::Args, Debug)]
@@ -22,6 +22,9 @@ pub struct Args {
     /// How a mesh or URDF object is made (give the same as to `grasps synth`).
     #[command(flatten)]
     pub mesh: super::MeshArgs,
+    /// The simulator backend.
+    #[command(flatten)]
+    pub backend: super::BackendArgs,
     /// The PNG to write (atomically).
     #[arg(long)]
     pub out: PathBuf,
@@ -38,7 +41,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(dir) = &args.run {
         return render_run(dir, &args);
     }
-    let cfg = SceneConfig::default();
+    let cfg = args.backend.scene_config()?;
     let object = vt_tasks::resolve_object(
         args.object.as_deref().unwrap_or_default(),
         &args.mesh.options(),
@@ -65,7 +68,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             table.as_ref(),
         )?
     } else {
-        let mut sim = vt_sim::RapierSim::new(scene.spec.clone())?;
+        let mut sim = scene.sim()?;
         let mut policy = ScriptedGrasp::new(
             model.clone(),
             scene.hand.clone(),

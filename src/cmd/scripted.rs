@@ -18,6 +18,9 @@ pub struct Args {
     /// How a mesh or URDF object is made (give the same as to `grasps synth`).
     #[command(flatten)]
     pub mesh: super::MeshArgs,
+    /// The simulator backend.
+    #[command(flatten)]
+    pub backend: super::BackendArgs,
     /// Trials per object (trial k is seeded k).
     #[arg(long, default_value_t = 50)]
     pub trials: usize,
@@ -83,7 +86,7 @@ pub fn run(args: Args, with_tables: bool) -> anyhow::Result<()> {
         .collect();
     let report = vt_tasks::eval_scripted(
         &objects,
-        &vt_tasks::SceneConfig::default(),
+        &args.backend.scene_config()?,
         &eval,
         &script,
         shake_on.then_some(&shake),

@@ -1,7 +1,7 @@
 //! Traces grasp-phase episodes with a constant action (experiment): ball displacement,
 //! contacts, grasp-point error. `... --example grasp_trace -- OBJECT SEED ARM_Y FINGER`
 use vt_marl::ParallelEnv;
-use vt_sim::{Body, RapierSim, Simulator};
+use vt_sim::{Body, Simulator};
 use vt_tasks::eval::EvalConfig;
 use vt_tasks::grasp::ReferenceGrasp;
 use vt_tasks::*;
@@ -32,7 +32,7 @@ fn main() -> anyhow::Result<()> {
         Err(_) => Box::new(Still),
     };
     let mut env = GraspEnv::new(
-        RapierSim::new(scene.spec.clone())?,
+        scene.sim()?,
         &scene.hand,
         &grasp,
         eval.probe(),

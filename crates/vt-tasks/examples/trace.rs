@@ -18,7 +18,7 @@ fn main() -> anyhow::Result<()> {
         grasp,
         ScriptConfig::default(),
     )?;
-    let mut sim = vt_sim::RapierSim::new(scene.spec.clone())?;
+    let mut sim = scene.sim()?;
     let mut ep = HandEpisode::new(&scene.hand, model.num_dofs(), 5, ObjectProbe::default());
     ep.reset(&mut sim, seed)?;
     policy.reset(&ep.obs, seed)?;

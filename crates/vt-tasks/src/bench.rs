@@ -6,7 +6,7 @@ use crate::scene::{GraspScene, SceneConfig};
 use crate::Result;
 use serde::Serialize;
 use std::time::Instant;
-use vt_sim::{Body, CommandMode, Contact, ObjectId, RapierSim, Simulator};
+use vt_sim::{Body, CommandMode, Contact, ObjectId, Simulator};
 
 /// Grasp stability measured during the timed hold (DESIGN.md §3 / issue 2, "Stability").
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -63,8 +63,8 @@ fn closed_hand(hand: &HandLayout, q: &mut [f32], close: f32) {
 
 /// A world with the ball grasped and lifted by [`grasp_ball`].
 pub struct HeldBall {
-    /// The world.
-    pub sim: RapierSim,
+    /// The world, on the scene's configured backend.
+    pub sim: Box<dyn Simulator>,
     /// Object height gained since reset (m).
     pub lifted_m: f64,
     /// The object's pose in the palm frame right after the lift.
@@ -86,7 +86,7 @@ pub fn grasp_ball(scene: &GraspScene) -> Result<HeldBall> {
     let mut q0 = spec.initial_joint_positions.clone().unwrap_or_default();
     q0[arty.0] = (grasp_arty + 0.05) as f64;
     spec.initial_joint_positions = Some(q0.clone());
-    let mut sim = RapierSim::new(spec)?;
+    let mut sim = crate::build_sim(&spec, &scene.config)?;
     let dt = sim.dt();
     let n = sim.model().num_dofs();
     let mut cmd: Vec<f32> = q0.iter().map(|&v| v as f32).collect();

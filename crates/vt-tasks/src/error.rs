@@ -54,10 +54,11 @@ pub enum TaskError {
         /// What is wrong.
         message: String,
     },
-    /// A grasping policy failed a conformance check ([`crate::check_grasp_policy`]).
+    /// A grasping policy or a grasp learner failed a conformance check
+    /// ([`crate::check_grasp_policy`], [`crate::train::check_grasp_learner`]).
     #[error("policy `{policy}` fails conformance check `{check}`: {message}")]
     Conformance {
-        /// The policy's name.
+        /// The policy's (or learner's) name.
         policy: String,
         /// The check.
         check: &'static str,

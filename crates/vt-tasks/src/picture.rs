@@ -163,7 +163,7 @@ pub fn learned_grasp_picture(
 ) -> Result<(Image, TrialResult)> {
     let (cfg, setup, actors) = crate::train::load_run(dir)?;
     let mut policy = actors.policy(&cfg, &setup)?;
-    let mut sim = vt_sim::RapierSim::new(setup.scene.spec.clone())?;
+    let mut sim = setup.sim()?;
     let (r, _) = run_trial(
         &mut sim,
         &setup.scene.hand,

@@ -8,7 +8,6 @@ use crate::scripted::{ScriptConfig, ScriptedGrasp};
 use crate::Result;
 use rayon::prelude::*;
 use serde::Serialize;
-use vt_sim::RapierSim;
 
 /// The reference grasp file of an object (`assets/grasps/<name>.toml`).
 pub fn grasp_path(object: &str) -> std::path::PathBuf {
@@ -47,6 +46,8 @@ pub fn eval_config_for(scene: &GraspScene, base: &EvalConfig) -> EvalConfig {
 pub struct EvalReport {
     /// The method.
     pub method: String,
+    /// The simulator backend the trials ran on (its [`vt_sim::Simulator::name`]).
+    pub backend: String,
     /// Per object, in the order given.
     pub objects: Vec<(String, ObjectReport)>,
     /// Mean success rate over the objects.
@@ -80,7 +81,7 @@ pub fn eval_scripted(
                 grasp,
                 script.clone(),
             )?;
-            let mut sim = RapierSim::new(scene.spec.clone())?;
+            let mut sim = scene.sim()?;
             let eval_cfg = eval_config_for(&scene, eval_cfg);
             let shake = shake.map(|s| s.for_object(&scene.object.name));
             let r = evaluate_object(
@@ -99,6 +100,7 @@ pub fn eval_scripted(
         objects.iter().map(|(_, r)| r.success_rate).sum::<f64>() / objects.len().max(1) as f64;
     let (t1, t2) = markdown_tables("Scripted", &objects);
     Ok(EvalReport {
+        backend: scene_cfg.backend.clone(),
         method: "scripted".into(),
         average_success_rate: avg,
         table1_markdown: t1,
@@ -146,7 +148,7 @@ pub fn select_by_physics(
     }
     let scene = GraspScene::for_object(scene_cfg, object.clone(), None)?;
     let eval = eval_config_for(&scene, &EvalConfig::default());
-    let mut sim = RapierSim::new(scene.spec.clone())?;
+    let mut sim = scene.sim()?;
     let mut successes = Vec::new();
     // (index, successes, half-periods survived, shakes) of the best so far.
     let mut best: Option<(usize, usize, usize, Vec<crate::eval::ShakeResult>)> = None;

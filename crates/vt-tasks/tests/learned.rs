@@ -55,7 +55,7 @@ fn ball_grasp_env(max_steps: usize) -> GraspEnv<RapierSim> {
 }
 
 /// A tiny but complete run: 2 NPG iterations of 4 trajectories, ~600 grasp-phase steps.
-fn tiny() -> TrainConfig {
+pub(crate) fn tiny() -> TrainConfig {
     let mut c = TrainConfig::default();
     c.approach.max_steps = 40;
     c.approach_training.iterations = 2;

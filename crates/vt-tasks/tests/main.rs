@@ -4,6 +4,7 @@
 //! `cargo test --release -p PACKAGE --test integration FILE::`.
 
 mod grasp_file;
+mod grasp_loop;
 mod harness;
 mod learned;
 mod policy_conformance;

@@ -260,6 +260,7 @@ impl TrainConfig {
     pub fn validate(&self) -> Result<()> {
         self.approach.validate()?;
         self.grasp.validate()?;
+        crate::backend(&self.scene.backend)?;
         let g = &self.grasp_training;
         let bad = |f: &str, m: String| TaskError::Invalid {
             what: format!("grasp_training.{f}"),

@@ -28,6 +28,7 @@
 //! * [`run_dir`] — the run directory's files ([`RunDir`]);
 //! * [`approach`] — the approach phase and the cache runs share ([`ApproachCache`]);
 //! * [`grasp_loop`] — the one grasp-phase loop and the [`GraspLearner`] interface it drives;
+//! * [`conformance`] — its dummy ([`NullGraspLearner`]) and check ([`check_grasp_learner`]);
 //! * [`off_policy`] — the multi-agent learner ([`OffPolicyTeam`]: MADDPG, MATD3), the
 //!   exploration and its prior;
 //! * [`on_policy`] — the single-agent learners ([`OnPolicyAgent`]: NPG, PPO, with DAPG);
@@ -38,6 +39,7 @@
 pub mod approach;
 pub mod bench;
 pub mod config;
+pub mod conformance;
 pub mod grasp_loop;
 pub mod method;
 pub mod metrics;
@@ -51,6 +53,7 @@ pub mod setup;
 pub use approach::ApproachCache;
 pub use bench::{bench_train, BenchTrainReport};
 pub use config::{ApproachTraining, FingerNet, GraspTraining, TrainConfig};
+pub use conformance::{check_grasp_learner, NullGraspLearner};
 pub use grasp_loop::{build_grasp_learner, train_grasp, GraspLearner, RoundTime};
 pub use method::{FingerKind, LearnerKind, Method, MethodEntry, METHODS};
 pub use networks::{actor_network, Actors};

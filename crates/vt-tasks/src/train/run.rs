@@ -229,6 +229,7 @@ pub fn eval_run(
     let (t1, t2) = crate::eval::markdown_tables(cfg.method.name(), &objects);
     Ok(crate::EvalReport {
         method: cfg.method.name().into(),
+        backend: sim.name().into(),
         average_success_rate: objects[0].1.success_rate,
         table1_markdown: t1,
         table2_markdown: if shake.is_some() { t2 } else { String::new() },
