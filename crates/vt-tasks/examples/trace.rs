@@ -1,4 +1,5 @@
 //! Prints a time trace of one scripted trial: object and palm heights, contacts, arm slide.
+//! Rapier only: it prints the backend's contact pairs (`RapierSim::debug_pairs`).
 //! `cargo run --release -p vt-tasks --example trace -- OBJECT [SEED]`
 use vt_sim::{Body, ObjectId, Simulator};
 use vt_tasks::eval::{GraspPolicy, Step};
@@ -18,7 +19,7 @@ fn main() -> anyhow::Result<()> {
         grasp,
         ScriptConfig::default(),
     )?;
-    let mut sim = scene.sim()?;
+    let mut sim = vt_sim::RapierSim::with_config(scene.spec.clone(), scene.config.rapier.clone())?;
     let mut ep = HandEpisode::new(&scene.hand, model.num_dofs(), 5, ObjectProbe::default());
     ep.reset(&mut sim, seed)?;
     policy.reset(&ep.obs, seed)?;
