@@ -1,6 +1,6 @@
 //! Before spending a training run on an object: can the grasp phase's action space grasp and
 //! lift it at all? Plays the training's hand-written exploration prior
-//! ([`vt_tasks::learn::Prior`]) in the grasp env of a run (its config and its trained approach
+//! ([`vt_tasks::train::off_policy::Prior`]) in the grasp env of a run (its config and its trained approach
 //! actor): every finger closes fully (a = +1: the reference grasp plus the squeeze), arm and
 //! wrist hold the reference posture (a = 0), and after `CLOSE` control steps the lift action is
 //! `LIFT` (with the default IK lift, 0.75 raises the palm 15 cm). `STD` is the exploration
@@ -11,8 +11,8 @@
 //! [ARM_RHO]` (defaults 5, 130, 0.75, 0, the run's arm noise correlation). `vt-magic train --steps 0 --object NAME --out DIR` makes a run
 //! with only the approach trained. Episodes are seeded 10 000.. (not evaluation seeds).
 
-use vt_tasks::learn::{play_episode, EpisodeLog, Exploration, PriorEpisode};
 use vt_tasks::train::load_run;
+use vt_tasks::train::off_policy::{play_episode, EpisodeLog, Exploration, PriorEpisode};
 use vt_tasks::{GraspEnv, GraspOutcome, NetActor};
 
 fn main() -> anyhow::Result<()> {

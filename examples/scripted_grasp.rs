@@ -4,8 +4,8 @@
 //! `cargo run --release --example scripted_grasp -- [OBJECT] [TRIALS]` (default: ball, 5).
 
 use vt_tasks::eval::{run_trial, EvalConfig};
+use vt_tasks::grasp::scripted::{ScriptConfig, ScriptedGrasp};
 use vt_tasks::grasp::ReferenceGrasp;
-use vt_tasks::scripted::{ScriptConfig, ScriptedGrasp};
 use vt_tasks::{eval_config_for, grasp_path, GraspScene, SceneConfig};
 
 fn main() -> anyhow::Result<()> {

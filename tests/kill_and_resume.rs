@@ -74,7 +74,7 @@ fn all_files_load(dir: &Path) -> u64 {
             }
             "policy.safetensors" => {} // loaded with the run below
             "train.json" => {
-                let t: vt_tasks::sweep::TrainSummary =
+                let t: vt_tasks::results::sweep::TrainSummary =
                     serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
                 assert!(t.env_steps >= BUDGET && t.wall_s > 0.0, "{t:?}");
             }
@@ -184,7 +184,7 @@ fn a_run_killed_with_sigkill_resumes_where_its_checkpoint_was() {
     let end = all_files_load(&out);
     assert!(end >= BUDGET, "resumed run stopped at {end}");
     // Trained to its budget, without --json: the run says so itself (what sweep/report read).
-    let summary: vt_tasks::sweep::TrainSummary =
+    let summary: vt_tasks::results::sweep::TrainSummary =
         serde_json::from_str(&std::fs::read_to_string(out.join("train.json")).unwrap()).unwrap();
     assert_eq!(summary.env_steps, end);
     let after = std::fs::read_to_string(out.join("metrics.csv")).unwrap();

@@ -487,7 +487,9 @@ fn sweep_trains_evaluates_reports_a_failed_run_and_does_not_retrain() {
         std::fs::read(cached.join("approach_policy.safetensors")).unwrap(),
         std::fs::read(ball.join("approach_policy.safetensors")).unwrap()
     );
-    let keys = vt_tasks::sweep::SweepDir(out.clone()).scan().unwrap();
+    let keys = vt_tasks::results::sweep::SweepDir(out.clone())
+        .scan()
+        .unwrap();
     assert!(keys.iter().all(|k| k.method == "vt-magic"), "{keys:?}");
     let train: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(ball.join("train.json")).unwrap()).unwrap();
@@ -656,7 +658,7 @@ fn a_sweep_stopped_by_ctrl_c_exits_130_and_continues_from_the_checkpoint() {
     let err = String::from_utf8_lossy(&again.stderr);
     assert!(again.status.success(), "{err}");
     assert!(err.contains("1 to resume"), "{err}");
-    let train: vt_tasks::sweep::TrainSummary =
+    let train: vt_tasks::results::sweep::TrainSummary =
         serde_json::from_str(&std::fs::read_to_string(run.join("train.json")).unwrap()).unwrap();
     assert_eq!(train.env_steps, at_stop, "continued from the checkpoint");
     assert!(run.join("eval.json").exists());

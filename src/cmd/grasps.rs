@@ -195,7 +195,7 @@ impl SynthJob<'_> {
                 spec,
                 candidates,
                 &seeds,
-                &vt_tasks::scripted::ScriptConfig::default(),
+                &vt_tasks::grasp::scripted::ScriptConfig::default(),
                 self.shake_check.then_some(&shake_cfg),
             )?;
             g.method += &physics_note(&check, self.physics_trials);

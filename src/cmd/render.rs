@@ -4,9 +4,9 @@
 
 use std::path::PathBuf;
 use vt_tasks::eval::{run_trial, EvalConfig};
+use vt_tasks::grasp::scripted::{ScriptConfig, ScriptedGrasp};
 use vt_tasks::grasp::ReferenceGrasp;
-use vt_tasks::picture::{learned_grasp_picture, reference_picture, sim_picture};
-use vt_tasks::scripted::{ScriptConfig, ScriptedGrasp};
+use vt_tasks::results::picture::{learned_grasp_picture, reference_picture, sim_picture};
 use vt_tasks::{grasp_path, GraspScene};
 
 /// Arguments of `vt-magic render`.

@@ -1,10 +1,10 @@
 //! `vt-magic report`: a sweep's results as the paper's Tables 1–4 (Markdown and CSV, the
 //! paper's numbers beside ours), learning curves per object, the Fig. 4 grid of final grasps
-//! and an index (`vt_tasks::report` does the work).
+//! and an index (`vt_tasks::results::report` does the work).
 
 use std::path::PathBuf;
-use vt_tasks::report::{write_report, ReportContext};
-use vt_tasks::sweep::SweepDir;
+use vt_tasks::results::report::{write_report, ReportContext};
+use vt_tasks::results::sweep::SweepDir;
 
 /// Arguments of `vt-magic report`.
 #[derive(clap::Args, Debug)]

@@ -4,7 +4,7 @@
 use indicatif::{MultiProgress, ProgressBar};
 use std::path::PathBuf;
 use vt_tasks::eval::{EvalConfig, ShakeConfig};
-use vt_tasks::scripted::ScriptConfig;
+use vt_tasks::grasp::scripted::ScriptConfig;
 
 /// Arguments shared by both commands.
 #[derive(clap::Args, Debug)]

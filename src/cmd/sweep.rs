@@ -1,5 +1,5 @@
 //! `vt-magic sweep`: every (method, object, seed) of a grid as one `vt-magic train` and one
-//! `vt-magic eval` child process, into the layout of `vt_tasks::sweep`
+//! `vt-magic eval` child process, into the layout of `vt_tasks::results::sweep`
 //! (`OUT/<method>/<object>/seed<S>`), `--jobs` at a time. A run's state is read from its files
 //! (eval.json: finished; train.json: trained; config.toml: interrupted, resumed with
 //! `--resume`), so a sweep started again after a kill or a crash continues where each run's last
@@ -13,7 +13,7 @@ use std::path::PathBuf;
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use vt_tasks::sweep::{
+use vt_tasks::results::sweep::{
     budget, env_steps_done, RunKey, RunState, SweepDir, APPROACH_CACHE, EVAL_JSON, EVAL_LOG,
     SWEEP_JSON, TRAIN_JSON, TRAIN_LOG,
 };

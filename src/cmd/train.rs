@@ -66,7 +66,7 @@ fn config_of(args: &Args) -> anyhow::Result<TrainConfig> {
             // longer trained to its budget: its train.json (if any) would say it is.
             c.grasp_training.env_steps = s;
             vt_tasks::write_atomic(&args.out.join("config.toml"), c.to_toml().as_bytes())?;
-            let stale = args.out.join(vt_tasks::sweep::TRAIN_JSON);
+            let stale = args.out.join(vt_tasks::results::sweep::TRAIN_JSON);
             if stale.exists() {
                 std::fs::remove_file(&stale)
                     .with_context(|| format!("cannot remove {}", stale.display()))?;
@@ -177,7 +177,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     // read), whether or not a sweep started it.
     if !report.interrupted {
         vt_tasks::write_atomic(
-            &report.run.join(vt_tasks::sweep::TRAIN_JSON),
+            &report.run.join(vt_tasks::results::sweep::TRAIN_JSON),
             serde_json::to_string_pretty(&out)?.as_bytes(),
         )?;
     }

@@ -6,7 +6,7 @@
 use nalgebra::{Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use std::time::Instant;
-use vt_tasks::quality::{GraspContact, GraspQualityConfig, TorqueScale};
+use vt_tasks::grasp::quality::{GraspContact, GraspQualityConfig, TorqueScale};
 
 fn on_sphere(d: Vector3<f64>, r: f64) -> GraspContact {
     let d = d.normalize();

@@ -3,8 +3,8 @@
 //! `cargo run --release -p vt-tasks --example trace -- OBJECT [SEED]`
 use vt_sim::{Body, ObjectId, Simulator};
 use vt_tasks::eval::{GraspPolicy, Step};
+use vt_tasks::grasp::scripted::{ScriptConfig, ScriptedGrasp};
 use vt_tasks::grasp::ReferenceGrasp;
-use vt_tasks::scripted::{ScriptConfig, ScriptedGrasp};
 use vt_tasks::*;
 
 fn main() -> anyhow::Result<()> {
@@ -43,11 +43,11 @@ fn main() -> anyhow::Result<()> {
                 let poses: Vec<_> = (0..model.links.len())
                     .map(|l| sim.link_pose(vt_sim::LinkId(l)))
                     .collect::<Result<_, _>>()?;
-                let img = vt_tasks::picture::grasp_picture(
+                let img = vt_tasks::results::picture::grasp_picture(
                     &model,
                     &scene.hand,
                     &poses,
-                    &vt_tasks::picture::Surroundings {
+                    &vt_tasks::results::picture::Surroundings {
                         object: (&scene.object, obs.object_pose),
                         table: scene.spec.table.as_ref(),
                         view_size: (640, 480),

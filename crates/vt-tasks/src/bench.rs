@@ -1,8 +1,8 @@
 //! `bench-sim`: physics throughput on the full grasp scene (arm + hand + table + an object, the
 //! fingers closed on it under Position control), with T independent worlds on T threads.
 
-use crate::hand::{HandLayout, Part};
-use crate::scene::{GraspScene, SceneConfig};
+use crate::task::grasp_scene::{GraspScene, SceneConfig};
+use crate::task::hand::{HandLayout, Part};
 use crate::Result;
 use serde::Serialize;
 use std::time::Instant;

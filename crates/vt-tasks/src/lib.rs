@@ -1,59 +1,57 @@
 //! vt-tasks: the hand tasks. It composes the simulator, sensors, networks and learners into the
 //! paper's approach and grasp phases, baselines, ablations and evaluation. It is the only crate
-//! that knows there is a hand (see [`hand`]).
+//! that knows there is a hand ([`task::hand`]). README.md beside this crate's Cargo.toml says
+//! how to use it.
+//!
+//! The task library:
+//! * [`task`] — the hand, the scene, the simulator backends, observations and actions, the
+//!   learned policy, assets;
+//! * [`envs`] — the approach and grasp phases as RL environments;
+//! * [`grasp`] — reference grasps: the file, synthesis, quality metrics, the scripted executor,
+//!   the physics check;
+//! * [`eval`] — the paper's evaluation harness: success, hold, shake test, tables;
+//! * [`bench`] — `bench-sim`: physics throughput and the grasp's stability.
+//!
+//! The application (what the `vt-magic` CLI runs):
+//! * [`train`] — the method registry, configs, run directories, the one grasp-phase loop,
+//!   the learners in it, `bench-train`;
+//! * [`results`] — sweeps, the report, plots, pictures.
+//!
+//! [`error`]'s [`TaskError`] is the crate's one error type; [`io`] writes files atomically.
 #![warn(missing_docs)]
 
-mod action;
-mod approach;
-mod assets;
-mod backend;
-mod bench;
-mod conformance;
-mod control;
-mod error;
+pub mod bench;
+pub mod envs;
+pub mod error;
 pub mod eval;
 pub mod grasp;
-mod grasp_env;
-pub mod hand;
-mod io;
-pub mod observe;
-pub mod picture;
-pub mod plot;
-mod policy;
-pub mod quality;
-pub mod report;
-mod runner;
-mod scene;
-pub mod scripted;
-pub mod sweep;
+pub mod io;
+pub mod results;
+pub mod task;
 pub mod train;
 
-pub use action::{ActionMap, Commander, CLOSURE_AT_REFERENCE};
-pub use approach::{
+// The flat API the CLI and most users need.
+pub use bench::{bench_sim, grasp_ball, BenchSimReport, HeldBall, StabilityReport};
+pub use envs::approach::{
     approach_commander, approach_reward, evaluate_approach, Actor, ApproachConfig, ApproachDriver,
     ApproachEnv, ApproachReport, NetActor, PregraspCounter,
 };
-pub use assets::{
+pub use envs::grasp::{
+    aim_commander, grasp_commander, reference_posture, GraspConfig, GraspEnv, GraspOutcome,
+};
+pub use error::{Result, TaskError};
+pub use eval::{eval_config_for, eval_scripted, grasp_path, object_com, object_points, EvalReport};
+pub use grasp::{select_by_physics, PhysicsCheck};
+pub use io::{write_atomic, RunLock};
+pub use task::action::{ActionMap, Commander, CLOSURE_AT_REFERENCE};
+pub use task::assets::{
     asset_path, default_urdf, object_path, resolve_asset, resolve_object, write_generated_object,
     MeshObjectOptions, DEFAULT_DENSITY, DEFAULT_FRICTION, DEFAULT_URDF, MAX_OBJECT_SIZE,
     PAPER_OBJECTS,
 };
-pub use backend::{backend, build_sim, BackendEntry, BACKENDS, DEFAULT_BACKEND};
-pub use bench::{bench_sim, grasp_ball, BenchSimReport, HeldBall, StabilityReport};
-pub use conformance::{check_grasp_policy, DummyGraspPolicy};
-pub use control::{Failure, HandEpisode, HoldLimits, HoldTracker, ObjectProbe, Observation};
-pub use error::{Result, TaskError};
-pub use grasp_env::{
-    aim_commander, grasp_commander, reference_posture, GraspConfig, GraspEnv, GraspOutcome,
-};
-pub use hand::{Finger, HandLayout, Part};
-pub use io::{write_atomic, RunLock};
-pub use policy::{LearnedPolicy, Phase};
-pub use runner::{
-    eval_config_for, eval_scripted, grasp_path, object_com, object_points, select_by_physics,
-    EvalReport, PhysicsCheck,
-};
-pub use scene::{GraspScene, SceneConfig};
-
-/// The grasp phase's off-policy rounds, exploration and prior (moved to [`train::off_policy`]).
-pub use train::off_policy as learn;
+pub use task::backend::{backend, build_sim, BackendEntry, BACKENDS, DEFAULT_BACKEND};
+pub use task::conformance::{check_grasp_policy, DummyGraspPolicy};
+pub use task::control::{Failure, HandEpisode, HoldLimits, HoldTracker, ObjectProbe, Observation};
+pub use task::grasp_scene::{GraspScene, SceneConfig};
+pub use task::hand::{Finger, HandLayout, Part};
+pub use task::policy::{LearnedPolicy, Phase};

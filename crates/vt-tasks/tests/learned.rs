@@ -9,7 +9,7 @@ use vt_marl::{check_env, check_parallel_env, ParallelEnv};
 use vt_sim::{Body, Contact, LinkId, ObjectId, RapierSim};
 use vt_tasks::eval::EvalConfig;
 use vt_tasks::grasp::ReferenceGrasp;
-use vt_tasks::observe::Tactile;
+use vt_tasks::task::observe::Tactile;
 use vt_tasks::train::{train, FingerNet, Progress, TrainConfig};
 use vt_tasks::*;
 
@@ -111,7 +111,7 @@ fn grasp_env_passes_check_parallel_env() {
 /// holds arm and wrist at the reference and lifts only after its closing steps.
 #[test]
 fn prior_episodes_close_every_finger_and_lift_after_the_closing() {
-    use vt_tasks::learn::{play_episode, EpisodeLog, Exploration, Prior, PriorEpisode};
+    use vt_tasks::train::off_policy::{play_episode, EpisodeLog, Exploration, Prior, PriorEpisode};
     let prior = Prior::default();
     let drawn = (0..2000u64)
         .filter(|&s| prior.draw(s, 0, 100_000).is_some())

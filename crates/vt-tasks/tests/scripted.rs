@@ -4,8 +4,8 @@
 
 use vt_sim::RapierSim;
 use vt_tasks::eval::*;
+use vt_tasks::grasp::scripted::{ScriptConfig, ScriptedGrasp};
 use vt_tasks::grasp::ReferenceGrasp;
-use vt_tasks::scripted::{ScriptConfig, ScriptedGrasp};
 use vt_tasks::*;
 
 /// Wraps a policy and records the range of one joint's commands.

@@ -2,9 +2,13 @@
 //! geometry they need.
 
 mod geometry;
+pub mod quality;
 mod reference;
+pub mod scripted;
+mod select;
 mod synth;
 
 pub use geometry::{hand_primitives, ObjectField};
-pub use reference::{GraspContact, GraspQuality, ReferenceGrasp};
+pub use reference::{ReferenceContact, ReferenceGrasp, ReferenceQuality};
+pub use select::{select_by_physics, PhysicsCheck};
 pub use synth::{synthesize, synthesize_candidates, SynthConfig};

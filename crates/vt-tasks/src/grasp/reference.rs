@@ -27,16 +27,17 @@
 //! normal = [..]                     # inward unit normal
 //! ```
 
-use crate::hand::Part;
+use crate::task::hand::Part;
 use crate::{Result, TaskError};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// One contact of a reference grasp.
+/// One contact of a reference grasp, as its file stores it (the link touching; the metric's
+/// own contact type is [`crate::grasp::quality::GraspContact`]).
 #[derive(Debug, Clone, PartialEq)]
-pub struct GraspContact {
+pub struct ReferenceContact {
     /// The hand link touching.
     pub link: String,
     /// Contact point on the object surface, object frame (m).
@@ -45,9 +46,10 @@ pub struct GraspContact {
     pub normal: Vector3<f64>,
 }
 
-/// How good a reference grasp is.
+/// How good a reference grasp is, as its file records it (computed by
+/// [`crate::grasp::quality::GraspQuality`] and the geometry checks).
 #[derive(Debug, Clone, PartialEq)]
-pub struct GraspQuality {
+pub struct ReferenceQuality {
     /// Fingertip-to-surface signed distance per finger (m).
     pub fingertip_distance_m: Vec<(Part, f64)>,
     /// Deepest penetration of any hand link into the object (m, ≥ 0).
@@ -56,11 +58,11 @@ pub struct GraspQuality {
     pub epsilon: f64,
     /// Whether the contacts are force closure.
     pub force_closure: bool,
-    /// Lift capacity ([`crate::quality::QualityReport::lift`]): upward force at the centre of
+    /// Lift capacity ([`crate::grasp::quality::QualityReport::lift`]): upward force at the centre of
     /// mass per unit total normal force; holding a weight W takes a total normal force W / lift.
     pub lift: f64,
     /// The contacts.
-    pub contacts: Vec<GraspContact>,
+    pub contacts: Vec<ReferenceContact>,
 }
 
 /// A single static reference grasp (paper: "a single static reference grasp" per object).
@@ -81,7 +83,7 @@ pub struct ReferenceGrasp {
     /// Fingertip targets in the object frame (m), thumb first.
     pub fingertips: Vec<(Part, Point3<f64>)>,
     /// Quality record.
-    pub quality: GraspQuality,
+    pub quality: ReferenceQuality,
     /// How the grasp was found.
     pub method: String,
 }
@@ -260,7 +262,7 @@ impl ReferenceGrasp {
                     format!("{n:?} is not a unit vector"),
                 ));
             }
-            contacts.push(GraspContact {
+            contacts.push(ReferenceContact {
                 link: c.link.clone(),
                 point: Point3::from(c.point),
                 normal: n,
@@ -276,7 +278,7 @@ impl ReferenceGrasp {
             joints: f.joints.into_iter().collect(),
             via: f.via.into_iter().collect(),
             fingertips,
-            quality: GraspQuality {
+            quality: ReferenceQuality {
                 fingertip_distance_m: f
                     .quality
                     .fingertip_distance_m
@@ -309,21 +311,22 @@ impl ReferenceGrasp {
     }
 
     /// Measures the grasp's recorded contacts again with `metric` on `object` (torques about
-    /// its centre of mass, [`crate::quality::TorqueScale::of_object`]): force closure, ε and the
+    /// its centre of mass, [`crate::grasp::quality::TorqueScale::of_object`]): force closure, ε and the
     /// lift capacity, to check a file or to fill in what an older file lacks.
     pub fn measure(
         &self,
         object: &vt_sim::ObjectSpec,
-        metric: &crate::quality::GraspQualityConfig,
-    ) -> Result<crate::quality::QualityReport> {
-        let contacts: Vec<crate::quality::GraspContact> = self
+        metric: &crate::grasp::quality::GraspQualityConfig,
+    ) -> Result<crate::grasp::quality::QualityReport> {
+        let contacts: Vec<crate::grasp::quality::GraspContact> = self
             .quality
             .contacts
             .iter()
-            .map(|c| crate::quality::GraspContact::new(c.point, c.normal))
+            .map(|c| crate::grasp::quality::GraspContact::new(c.point, c.normal))
             .collect();
-        metric
-            .build()?
-            .evaluate(&contacts, &crate::quality::TorqueScale::of_object(object)?)
+        metric.build()?.evaluate(
+            &contacts,
+            &crate::grasp::quality::TorqueScale::of_object(object)?,
+        )
     }
 }

@@ -7,23 +7,23 @@
 //!    pre-grasp 5 cm above the grasp), fingers pointing at a yaw ψ, offset (x, y) from the
 //!    object's centre of mass; the palm is lowered until the open hand is `gap` from the object
 //!    (or the table), within the heights the arm can reach and still lift by the scripted
-//!    executor's lift ([`crate::scripted::DEFAULT_LIFT_M`]).
+//!    executor's lift ([`crate::grasp::scripted::DEFAULT_LIFT_M`]).
 //! 2. Each finger closes along a synergy (proportional flexion of its joints; thumb: one of a
 //!    few opposition postures, or one from a sampled map of its workspace that reaches the
 //!    surface opposite the fingers — straight from open, or through a via posture where the
 //!    straight line would run into the object) until one of its links touches the object or
 //!    the table.
 //! 3. The touching links give contacts (points, inward normals); the grasp's quality is the
-//!    Ferrari–Canny ε of their soft-finger friction cones ([`crate::quality`]).
+//!    Ferrari–Canny ε of their soft-finger friction cones ([`crate::grasp::quality`]).
 //! 4. The best candidate of the grid is refined by a seeded local random search.
 
 use super::geometry::{
     hand_primitives, primitive_distance, probe_points, HandPrimitive, ObjectField,
 };
-use super::reference::{GraspContact, GraspQuality, ReferenceGrasp};
-use crate::hand::{HandLayout, Part};
-use crate::quality::{GraspQuality as Metric, GraspQualityConfig, TorqueScale};
-use crate::scripted::DEFAULT_LIFT_M;
+use super::reference::{ReferenceContact, ReferenceGrasp, ReferenceQuality};
+use crate::grasp::quality::{GraspQuality as Metric, GraspQualityConfig, TorqueScale};
+use crate::grasp::scripted::DEFAULT_LIFT_M;
+use crate::task::hand::{HandLayout, Part};
 use crate::Result;
 use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
@@ -79,7 +79,7 @@ pub struct SynthConfig {
     /// The quality metric recorded in the file [`GraspQualityConfig::default`: μ 0.5, soft
     /// finger, 8-edge cones].
     pub quality: GraspQualityConfig,
-    /// Weight of the lift capacity ([`crate::quality::QualityReport::lift`]) next to ε in the
+    /// Weight of the lift capacity ([`crate::grasp::quality::QualityReport::lift`]) next to ε in the
     /// score of a force-closure grasp [5; 0: ε alone]. ε weighs every wrench direction alike;
     /// a heavy object held off its centre of mass needs the lift direction: with 0, the
     /// water bottle's best grasps need 31 N (with thumb vias) or 62 N (without) of grip and
@@ -174,7 +174,7 @@ struct Candidate {
     palm: Isometry3<f64>,
     /// Joint positions (one per model DoF; arm and wrist zero).
     q: Vec<f64>,
-    contacts: Vec<GraspContact>,
+    contacts: Vec<ReferenceContact>,
     score: f64,
 }
 
@@ -233,7 +233,7 @@ type VoxelMap = std::collections::HashMap<(i32, i32, i32), usize>;
 struct ThumbOption {
     posture: [f64; 5],
     closure: f64,
-    contact: Option<GraspContact>,
+    contact: Option<ReferenceContact>,
     variant: usize,
     /// The via posture the thumb closes through (none: straight from open).
     via: Option<[f64; 5]>,
@@ -397,7 +397,7 @@ impl<'a> Ctx<'a> {
         variant: usize,
         palm: &Isometry3<f64>,
         q: &mut [f64],
-    ) -> (f64, Option<GraspContact>) {
+    ) -> (f64, Option<ReferenceContact>) {
         let idx = self.finger_parts(part);
         let mut prev = 0.0;
         let steps = 25;
@@ -425,7 +425,7 @@ impl<'a> Ctx<'a> {
                     let normal = -self.field.normal(&point);
                     return (
                         lo,
-                        Some(GraspContact {
+                        Some(ReferenceContact {
                             link: self.model.links[self.prims[i].link.0].name.clone(),
                             point,
                             normal,
@@ -565,9 +565,9 @@ impl<'a> Ctx<'a> {
         p: &Params,
         palm: &Isometry3<f64>,
         q: &[f64],
-        row: &[(f64, Option<GraspContact>)],
+        row: &[(f64, Option<ReferenceContact>)],
     ) -> Vec<ThumbOption> {
-        let cs: Vec<&GraspContact> = row.iter().filter_map(|r| r.1.as_ref()).collect();
+        let cs: Vec<&ReferenceContact> = row.iter().filter_map(|r| r.1.as_ref()).collect();
         if cs.len() < 2 {
             return Vec::new();
         }
@@ -591,8 +591,9 @@ impl<'a> Ctx<'a> {
         targets.dedup_by_key(|t| t.1);
         let [distal, middle, _] = self.hand.thumb().links;
         let tip_names = [distal, middle].map(|l| self.model.links[l.0].name.as_str());
-        let opposes =
-            |c: &GraspContact| -c.normal.dot(&dir) >= 0.5 && tip_names.contains(&c.link.as_str());
+        let opposes = |c: &ReferenceContact| {
+            -c.normal.dot(&dir) >= 0.5 && tip_names.contains(&c.link.as_str())
+        };
         let mut out = Vec::new();
         for &(_, sample) in targets.iter().take(3) {
             self.thumb_ik = self.thumb_samples[sample];
@@ -639,7 +640,7 @@ impl<'a> Ctx<'a> {
         p: &Params,
         palm: &Isometry3<f64>,
         q: &[f64],
-        opposes: &dyn Fn(&GraspContact) -> bool,
+        opposes: &dyn Fn(&ReferenceContact) -> bool,
     ) -> Option<ThumbOption> {
         let idx = self.finger_parts(Part::Thumb);
         let joints = self.hand.joints(Part::Thumb);
@@ -724,7 +725,7 @@ impl<'a> Ctx<'a> {
             }
             for w in pts.into_iter().take(4) {
                 let point = self.field.project(&w);
-                contacts.push(GraspContact {
+                contacts.push(ReferenceContact {
                     link: self.model.links[self.hand.palm.0].name.clone(),
                     point,
                     normal: -self.field.normal(&point),
@@ -764,7 +765,7 @@ impl<'a> Ctx<'a> {
         let palm_name = self.model.links[self.hand.palm.0].name.clone();
         // Rank the combinations by a cheap proxy (contacts, and how well their normals
         // balance), then measure ε on the few most promising only: the exact hull costs ms.
-        let mut combos: Vec<(f64, usize, &ThumbOption, Vec<GraspContact>)> = Vec::new();
+        let mut combos: Vec<(f64, usize, &ThumbOption, Vec<ReferenceContact>)> = Vec::new();
         for (s, row) in finger_res.iter().enumerate() {
             for th in thumb_res.iter().chain(opposed[s].iter()) {
                 let mut cs = contacts.clone();
@@ -783,9 +784,9 @@ impl<'a> Ctx<'a> {
         combos.sort_by(|a, b| b.0.total_cmp(&a.0));
         let mut best: Option<Candidate> = None;
         for (_, s, th, cs) in combos.into_iter().take(3) {
-            let qc: Vec<crate::quality::GraspContact> = cs
+            let qc: Vec<crate::grasp::quality::GraspContact> = cs
                 .iter()
-                .map(|c| crate::quality::GraspContact::new(c.point, c.normal))
+                .map(|c| crate::grasp::quality::GraspContact::new(c.point, c.normal))
                 .collect();
             let (force_closure, epsilon, signed, lift) =
                 match self.metric.evaluate(&qc, &self.tscale) {
@@ -1035,10 +1036,10 @@ fn finish(ctx: &mut Ctx, object: &ObjectSpec, best: Candidate, evaluated: usize)
     let (d, _, _, _) = ctx.distances(&best.q, &all, &best.palm, f64::INFINITY);
     // Re-score the chosen grasp with the recorded metric.
     let final_metric = ctx.cfg.quality.build();
-    let qc: Vec<crate::quality::GraspContact> = best
+    let qc: Vec<crate::grasp::quality::GraspContact> = best
         .contacts
         .iter()
-        .map(|c| crate::quality::GraspContact::new(c.point, c.normal))
+        .map(|c| crate::grasp::quality::GraspContact::new(c.point, c.normal))
         .collect();
     let (force_closure, epsilon, lift) = final_metric
         .and_then(|m| m.evaluate(&qc, &ctx.tscale))
@@ -1066,7 +1067,7 @@ fn finish(ctx: &mut Ctx, object: &ObjectSpec, best: Candidate, evaluated: usize)
         palm: best.palm,
         joints,
         fingertips,
-        quality: GraspQuality {
+        quality: ReferenceQuality {
             fingertip_distance_m: fingertip_distance,
             max_penetration_m: (-d).max(0.0),
             epsilon,

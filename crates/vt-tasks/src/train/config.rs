@@ -2,9 +2,9 @@
 //! each default's reason and evidence in its doc.
 
 use super::method::{FingerKind, LearnerKind, Method};
-use crate::approach::ApproachConfig;
-use crate::grasp_env::GraspConfig;
-use crate::scene::SceneConfig;
+use crate::envs::approach::ApproachConfig;
+use crate::envs::grasp::GraspConfig;
+use crate::task::grasp_scene::SceneConfig;
 use crate::train::off_policy::Exploration;
 use crate::{Result, TaskError};
 use serde::{Deserialize, Serialize};
@@ -101,7 +101,7 @@ pub struct GraspTraining {
     pub npg: NpgConfig,
     /// The single-agent PPO methods' learner (`sappo`, `vt-sappo`) [CleanRL's defaults except
     /// γ 0.98 as MADDPG's, no observation normalisation (the observations are already scaled,
-    /// [`crate::observe::ObsScales`], and the deployed actor then needs no statistics), the
+    /// [`crate::task::observe::ObsScales`], and the deployed actor then needs no statistics), the
     /// learning-rate schedule over the grasp budget].
     pub ppo: vt_marl::PpoConfig,
     /// Hidden widths of the arm and wrist actors (ReLU, tanh output) [64, 64; openai/maddpg].

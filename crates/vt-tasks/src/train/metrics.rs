@@ -2,7 +2,7 @@
 //! diagnostics since the last row ([`Window`]).
 
 use super::off_policy::EpisodeLog;
-use crate::grasp_env::GraspOutcome;
+use crate::envs::grasp::GraspOutcome;
 
 /// The header of `metrics.csv`.
 pub(crate) fn metrics_header() -> String {

@@ -5,7 +5,7 @@ use super::config::FingerNet;
 use super::method::LearnerKind;
 use super::setup::grasp_env;
 use super::{Setup, TrainConfig};
-use crate::approach::{ApproachEnv, NetActor};
+use crate::envs::approach::{ApproachEnv, NetActor};
 use crate::{Actor, LearnedPolicy, Result};
 use std::path::Path;
 use vt_marl::{Checkpoint, Npg, NpgConfig, TeamEnv};
@@ -79,10 +79,10 @@ pub fn actor_network(
     let finger = i >= 2;
     // A finger's fusion config from its observation layout `[visual | tactile | gate]`.
     let fusion = |fc: &FusionActorConfig| {
-        let gate = crate::observe::Tactile::PER_FINGER + 1;
+        let gate = crate::task::observe::Tactile::PER_FINGER + 1;
         FusionActorConfig {
             visual_dim: obs_dim - gate,
-            tactile_dim: crate::observe::Tactile::PER_FINGER,
+            tactile_dim: crate::task::observe::Tactile::PER_FINGER,
             act_dim,
             tactile_gate: TactileGate::InputColumn,
             ..fc.clone()

@@ -169,7 +169,7 @@ pub(crate) fn plot_curve(run: &RunDir, cfg: &TrainConfig) -> Result<()> {
     if !run.metrics().exists() {
         return Ok(());
     }
-    crate::plot::learning_curve(
+    crate::results::plot::learning_curve(
         &run.metrics(),
         &run.curve(),
         &format!("{} on {}", cfg.method.name(), cfg.object),

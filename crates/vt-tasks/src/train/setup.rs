@@ -2,12 +2,12 @@
 //! evaluation protocol, and the worlds and grasp envs on the configured backend.
 
 use super::TrainConfig;
-use crate::approach::Actor;
+use crate::envs::approach::Actor;
+use crate::envs::grasp::GraspEnv;
+use crate::eval::objects::{eval_config_for, grasp_path};
 use crate::eval::EvalConfig;
 use crate::grasp::ReferenceGrasp;
-use crate::grasp_env::GraspEnv;
-use crate::runner::{eval_config_for, grasp_path};
-use crate::scene::GraspScene;
+use crate::task::grasp_scene::GraspScene;
 use crate::{Result, TaskError};
 use vt_sim::Simulator;
 

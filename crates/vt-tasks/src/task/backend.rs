@@ -5,7 +5,7 @@
 //! [`vt_sim::Simulator`] (passing [`vt_sim::check_simulator`]) plus one entry in [`BACKENDS`]
 //! (and, if it has settings of its own, a section of [`crate::SceneConfig`] as `rapier` has).
 
-use crate::scene::SceneConfig;
+use crate::task::grasp_scene::SceneConfig;
 use crate::{Result, TaskError};
 use vt_sim::{RapierSim, SceneSpec, ScriptedSim, Simulator};
 

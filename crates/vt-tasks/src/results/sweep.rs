@@ -198,7 +198,7 @@ fn metrics_column<T: std::str::FromStr>(dir: &Path, name: &str) -> Option<Vec<T>
     )
 }
 
-/// Training episodes that followed the exploration prior ([`crate::learn::Prior`]): the sum of
+/// Training episodes that followed the exploration prior ([`crate::train::off_policy::Prior`]): the sum of
 /// the `prior_episodes` column of the run's `metrics.csv`, `None` without the file or the
 /// column (runs of versions before the prior).
 pub fn prior_episodes_done(dir: &Path) -> Option<u64> {

@@ -3,7 +3,7 @@
 //! state they need ([`Commander`]). Shared by the training environments and the learned policy
 //! in the harness, so that both turn the same action into the same command.
 
-use crate::hand::{HandLayout, Part};
+use crate::task::hand::{HandLayout, Part};
 use crate::{Result, TaskError};
 use serde::{Deserialize, Serialize};
 use vt_sim::{JointKind, RobotModel};

@@ -9,7 +9,7 @@
 //! [`HandEpisode::clearance`], [`HandEpisode::touching`], [`HoldTracker`]) are measured at the
 //! object's centre of mass and on its surface points, as the harness has always measured them.
 
-use crate::hand::HandLayout;
+use crate::task::hand::HandLayout;
 use crate::Result;
 use nalgebra::{Isometry3, Point3};
 use serde::{Deserialize, Serialize};

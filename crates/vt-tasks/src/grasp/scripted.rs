@@ -7,7 +7,7 @@
 
 use crate::eval::{GraspPolicy, Observation, Step};
 use crate::grasp::ReferenceGrasp;
-use crate::hand::{HandLayout, Part};
+use crate::task::hand::{HandLayout, Part};
 use crate::{Result, TaskError};
 use nalgebra::{Isometry3, Translation3};
 use serde::{Deserialize, Serialize};

@@ -17,12 +17,12 @@
 //!   object is knocked away (the same rule: a penalty) or the state is not finite;
 //!   `truncated` at the step limit.
 
-use crate::action::{ActionMap, Commander};
-use crate::approach::{check_obs, env_err, Actor, ApproachConfig, ApproachDriver};
-use crate::control::{Failure, HandEpisode, ObjectProbe};
+use crate::envs::approach::{check_obs, env_err, Actor, ApproachConfig, ApproachDriver};
 use crate::grasp::ReferenceGrasp;
-use crate::hand::{HandLayout, Part};
-use crate::observe::{GraspObserver, GraspTargets, ObsScales};
+use crate::task::action::{ActionMap, Commander};
+use crate::task::control::{Failure, HandEpisode, ObjectProbe};
+use crate::task::hand::{HandLayout, Part};
+use crate::task::observe::{GraspObserver, GraspTargets, ObsScales};
 use crate::{Result, TaskError};
 use serde::{Deserialize, Serialize};
 use vt_marl::{AgentSpec, BoxSpace, MarlError, ParallelEnv, ParallelEnvSpec, ParallelStep};
@@ -273,7 +273,7 @@ pub fn grasp_commander(
 
 /// The episode's reference arm posture (one value per DoF) for [`ActionMap::Reference`]: the
 /// arm and wrist angles that put the palm at the reference grasp's palm pose on the object where
-/// it lies now (inverse kinematics from `obs.q`, [`crate::scripted::reach_palm`], as the
+/// it lies now (inverse kinematics from `obs.q`, [`crate::grasp::scripted::reach_palm`], as the
 /// scripted executor reaches), the fingers as they are. Where the pose cannot be reached (the
 /// object knocked out of reach) the current joint positions: the policy then corrects from
 /// where it is.
@@ -285,7 +285,7 @@ pub fn reference_posture(
 ) -> Vec<f32> {
     let palm = obs.object_pose.cast::<f64>() * grasp.palm;
     let q0: Vec<f64> = obs.q.iter().map(|&v| v as f64).collect();
-    match crate::scripted::reach_palm(model, hand, &grasp.object, &palm, &q0) {
+    match crate::grasp::scripted::reach_palm(model, hand, &grasp.object, &palm, &q0) {
         Ok(q) => q.iter().map(|&v| v as f32).collect(),
         Err(_) => obs.q.clone(),
     }
@@ -314,7 +314,7 @@ pub fn aim_commander(
     for f in [1.0, 0.75, 0.6] {
         let mut up = palm;
         up.translation.vector.z += f * h as f64;
-        if let Ok(q) = crate::scripted::reach_palm(model, hand, &grasp.object, &up, &q0) {
+        if let Ok(q) = crate::grasp::scripted::reach_palm(model, hand, &grasp.object, &up, &q0) {
             let q: Vec<f32> = q.iter().map(|&v| v as f32).collect();
             commander.set_lift_posture(&q);
             return;

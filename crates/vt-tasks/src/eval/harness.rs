@@ -7,9 +7,9 @@
 //!   frame, or `Fall`; for the water bottle, the number of half-periods survived;
 //! - reports as JSON and as Markdown tables in the layout of the paper's Tables 1 and 2.
 
-pub use crate::control::{Failure, Observation};
-use crate::control::{HandEpisode, HoldLimits, HoldTracker, ObjectProbe};
-use crate::hand::HandLayout;
+pub use crate::task::control::{Failure, Observation};
+use crate::task::control::{HandEpisode, HoldLimits, HoldTracker, ObjectProbe};
+use crate::task::hand::HandLayout;
 use crate::Result;
 use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};

@@ -9,7 +9,7 @@ use std::path::Path;
 use vt_sim::render::Image;
 
 /// DejaVu Sans Mono (Bitstream Vera licence, `assets/fonts/LICENSE-DejaVu.txt`).
-static FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSansMono.ttf");
+static FONT: &[u8] = include_bytes!("../../../../assets/fonts/DejaVuSansMono.ttf");
 
 fn register() {
     static ONCE: std::sync::Once = std::sync::Once::new();

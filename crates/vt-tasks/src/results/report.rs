@@ -1,4 +1,4 @@
-//! `vt-magic report`: a sweep's results ([`crate::sweep`]) in the layout of the paper's Tables
+//! `vt-magic report`: a sweep's results ([`crate::results::sweep`]) in the layout of the paper's Tables
 //! 1–4 with the paper's numbers beside ours, a learning curve per object (every method, mean
 //! over seeds), the paper's Fig. 4 (final learned grasps, one column per method), and an
 //! index. Runs or methods that are missing give "—" cells, never an error: a report of a sweep
@@ -10,8 +10,8 @@
 
 use crate::eval::pretty;
 use crate::io::{copy_atomic, write_atomic};
-use crate::plot::{csv_columns, image_grid, line_chart, Panel, Series, Tile};
-use crate::sweep::{RunRecord, SweepDir, SWEEP_JSON};
+use crate::results::plot::{csv_columns, image_grid, line_chart, Panel, Series, Tile};
+use crate::results::sweep::{RunRecord, SweepDir, SWEEP_JSON};
 use crate::train::Method;
 use crate::{Part, Result, PAPER_OBJECTS};
 use std::collections::BTreeMap;
@@ -244,7 +244,7 @@ impl SweepResults {
         &'a self,
         method: &'a str,
         object: &'a str,
-    ) -> impl Iterator<Item = &'a crate::sweep::EvalSummary> + 'a {
+    ) -> impl Iterator<Item = &'a crate::results::sweep::EvalSummary> + 'a {
         self.runs
             .iter()
             .filter(move |r| r.key.method == method && r.key.object == object)
@@ -527,7 +527,7 @@ const FAILURE_KINDS: [(&str, &str); 6] = [
 ];
 
 /// Which [`FAILURE_KINDS`] column a failed trial counts in.
-fn failure_kind(f: &crate::sweep::FailureSummary) -> usize {
+fn failure_kind(f: &crate::results::sweep::FailureSummary) -> usize {
     match f.why.as_str() {
         "not_lifted" if f.max_rise_m.is_some_and(|h| h >= HOVER_FROM_M) => 1,
         "not_lifted" => 0,
@@ -767,13 +767,15 @@ pub fn fig4(res: &SweepResults, out: &Path) -> Result<Vec<String>> {
                 .find(|r| crate::train::RunDir(r.dir.clone()).policy().exists());
             let tile = match run {
                 None => Tile::Missing("— (no trained run)".into()),
-                Some(r) => match crate::picture::learned_grasp_picture(&r.dir, 0, (240, 180)) {
-                    Ok((img, _)) => Tile::Image(img),
-                    Err(e) => {
-                        problems.push(format!("{}: Fig. 4 tile: {e}", r.key));
-                        Tile::Missing("— (could not draw)".into())
+                Some(r) => {
+                    match crate::results::picture::learned_grasp_picture(&r.dir, 0, (240, 180)) {
+                        Ok((img, _)) => Tile::Image(img),
+                        Err(e) => {
+                            problems.push(format!("{}: Fig. 4 tile: {e}", r.key));
+                            Tile::Missing("— (could not draw)".into())
+                        }
                     }
-                },
+                }
             };
             row.push(tile);
         }
@@ -823,8 +825,8 @@ pub struct ReportSummary {
 pub const ARCHIVED_RUN_FILES: [&str; 4] = [
     "config.toml",
     "metrics.csv",
-    crate::sweep::TRAIN_JSON,
-    crate::sweep::EVAL_JSON,
+    crate::results::sweep::TRAIN_JSON,
+    crate::results::sweep::EVAL_JSON,
 ];
 
 /// The archive's directory inside a report's `out`: a sweep root of its own.

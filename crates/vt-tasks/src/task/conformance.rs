@@ -1,9 +1,9 @@
 //! [`DummyGraspPolicy`] and [`check_grasp_policy`]: the dummy and the conformance check that
 //! every trait of the workspace ships (ARCHITECTURE.md), here for [`GraspPolicy`].
 
-use crate::control::{HandEpisode, ObjectProbe, Observation};
 use crate::eval::{GraspPolicy, Step};
-use crate::hand::HandLayout;
+use crate::task::control::{HandEpisode, ObjectProbe, Observation};
+use crate::task::hand::HandLayout;
 use crate::{Result, TaskError};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use vt_sim::{CommandMode, Simulator};

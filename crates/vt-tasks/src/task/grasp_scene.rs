@@ -1,7 +1,7 @@
 //! The grasp scene: the hand model on its arm, a table and one object, as a [`SceneSpec`].
 
-use crate::assets::{resolve_asset, resolve_object, MeshObjectOptions, DEFAULT_URDF};
-use crate::hand::HandLayout;
+use crate::task::assets::{resolve_asset, resolve_object, MeshObjectOptions, DEFAULT_URDF};
+use crate::task::hand::HandLayout;
 use crate::Result;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;

@@ -2,7 +2,7 @@
 //! [`vt_marl::Env`], trained by NPG: from the scene's initial arm pose, bring the grasp point
 //! to the pre-grasp (the reference palm pose raised 5 cm, fingers extended) and stay there.
 //!
-//! * observation ([`crate::observe::approach_obs`]): 30 joint angles, grasp point → pre-grasp
+//! * observation ([`crate::task::observe::approach_obs`]): 30 joint angles, grasp point → pre-grasp
 //!   vector, the 5 fingertip → pre-grasp-fingertip distances;
 //! * action: 30 values in [−1, 1] through [`ApproachConfig`]'s [`ActionMap`]s; the arm's three
 //!   rotation joints are [`ActionMap::Fixed`] (translation only), their 3 action values ignored;
@@ -11,11 +11,11 @@
 //! * `terminated` when `T_t > 30` (success), with a bonus (see
 //!   [`ApproachConfig::terminal_value`]); `truncated` at the step limit.
 
-use crate::action::{ActionMap, Commander};
-use crate::control::{HandEpisode, ObjectProbe, Observation};
 use crate::grasp::ReferenceGrasp;
-use crate::hand::{HandLayout, Part};
-use crate::observe::{approach_obs, approach_obs_dim, GraspTargets, ObsScales};
+use crate::task::action::{ActionMap, Commander};
+use crate::task::control::{HandEpisode, ObjectProbe, Observation};
+use crate::task::hand::{HandLayout, Part};
+use crate::task::observe::{approach_obs, approach_obs_dim, GraspTargets, ObsScales};
 use crate::{Result, TaskError};
 use serde::{Deserialize, Serialize};
 use vt_marl::{BoxSpace, Env, EnvSpec, MarlError, Step};
@@ -321,7 +321,7 @@ impl<S: Simulator> Env for ApproachEnv<S> {
         let terminated = self.counter.succeeded(&self.cfg);
         if terminated && self.cfg.terminal_value {
             reward += reward
-                * crate::grasp_env::terminal_factor(
+                * crate::envs::grasp::terminal_factor(
                     self.cfg.terminal_gamma,
                     self.cfg.max_steps.saturating_sub(self.t),
                 );

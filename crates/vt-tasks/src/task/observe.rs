@@ -8,9 +8,9 @@
 //! decimetres (`distance_scale` = 10 /m, so that the 5–20 cm the hand travels are O(1)
 //! inputs), contact forces in units of 10 N (`force_scale` = 0.1 /N).
 
-use crate::control::Observation;
 use crate::grasp::ReferenceGrasp;
-use crate::hand::{HandLayout, Part};
+use crate::task::control::Observation;
+use crate::task::hand::{HandLayout, Part};
 use crate::{Result, TaskError};
 use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 use serde::{Deserialize, Serialize};

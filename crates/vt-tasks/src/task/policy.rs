@@ -4,13 +4,13 @@
 //! harness judges exactly what was trained. After the grasp phase's step limit the grasp
 //! actors keep acting (the harness's hold and shake).
 
-use crate::action::Commander;
-use crate::approach::{Actor, ApproachConfig, ApproachDriver};
+use crate::envs::approach::{Actor, ApproachConfig, ApproachDriver};
+use crate::envs::grasp::{aim_commander, grasp_commander, GraspConfig};
 use crate::eval::{GraspPolicy, Observation, Step};
 use crate::grasp::ReferenceGrasp;
-use crate::grasp_env::{aim_commander, grasp_commander, GraspConfig};
-use crate::hand::{HandLayout, Part};
-use crate::observe::{GraspObserver, GraspTargets};
+use crate::task::action::Commander;
+use crate::task::hand::{HandLayout, Part};
+use crate::task::observe::{GraspObserver, GraspTargets};
 use crate::{Result, TaskError};
 use vt_sim::{CommandMode, RobotModel};
 

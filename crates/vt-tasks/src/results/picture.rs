@@ -4,7 +4,7 @@
 
 use crate::eval::{run_trial, TrialResult};
 use crate::grasp::ReferenceGrasp;
-use crate::hand::{HandLayout, Part};
+use crate::task::hand::{HandLayout, Part};
 use crate::{GraspScene, Result};
 use nalgebra::{Isometry3, Vector3};
 use std::path::Path;
