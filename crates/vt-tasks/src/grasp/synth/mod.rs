@@ -30,6 +30,12 @@ use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 use vt_sim::{LinkId, ObjectSpec, RobotModel};
 
+mod reach;
+mod thumb;
+
+use reach::*;
+use thumb::*;
+
 /// The best grasp of [`synthesize_candidates`].
 pub fn synthesize(
     model: &RobotModel,
@@ -130,19 +136,6 @@ impl Default for SynthConfig {
     }
 }
 
-/// Closed postures of the thumb (THJ4, THJ3, THJ2, THJ1, THJ0; rad) the search may close to.
-const THUMB_POSTURES: [[f64; 5]; 9] = [
-    [0.5, 1.0, 0.0, 0.3, -0.6],
-    [1.0, 1.2, 0.0, 0.5, -0.5],
-    [0.8, 1.3, 0.2, 0.0, -1.0],
-    [1.0, 0.6, 0.2, 0.5, -0.3],
-    [0.3, 0.6, 0.0, 0.3, -0.5],
-    [0.3, 1.3, 0.0, 0.3, -0.5],
-    [0.7, 0.8, 0.0, 0.3, -0.8],
-    [1.0, 1.0, 0.0, 0.2, -1.2],
-    [0.6, 1.2, -0.2, 0.5, -0.2],
-];
-
 /// A candidate's free parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Params {
@@ -227,71 +220,10 @@ type ReachKey = (i64, i64, i64, i64);
 /// Voxel → index of a thumb posture whose tip lies in it.
 type VoxelMap = std::collections::HashMap<(i32, i32, i32), usize>;
 
-/// A thumb posture tried by the search: closed by `closure` (0..1) to first `contact`;
-/// `variant` indexes [`THUMB_POSTURES`], or is its length for a workspace posture.
-#[derive(Debug, Clone)]
-struct ThumbOption {
-    posture: [f64; 5],
-    closure: f64,
-    contact: Option<ReferenceContact>,
-    variant: usize,
-    /// The via posture the thumb closes through (none: straight from open).
-    via: Option<[f64; 5]>,
-}
-
 /// The 6 mm voxel of a point (palm frame) in the thumb's workspace map.
 fn voxel(p: &Vector3<f64>) -> (i32, i32, i32) {
     let v = |x: f64| (x / 0.006).floor() as i32;
     (v(p.x), v(p.y), v(p.z))
-}
-
-/// Samples the thumb's postures (seeded, uniform within its joint limits) and maps each voxel
-/// its tip reaches (palm frame) to one sample (the first drawn).
-fn thumb_workspace(
-    model: &RobotModel,
-    hand: &HandLayout,
-    samples: usize,
-) -> (Vec<[f64; 5]>, VoxelMap) {
-    let thumb = hand.joints(Part::Thumb);
-    let tip = hand.thumb().tip;
-    let postures = thumb_postures(model, hand, samples, 7);
-    let mut q = vec![0.0; model.num_dofs()];
-    let mut map = std::collections::HashMap::new();
-    for (i, posture) in postures.iter().enumerate() {
-        for (id, v) in thumb.iter().zip(posture) {
-            q[id.0] = *v;
-        }
-        let fk = model.forward_kinematics(&q);
-        let at = (fk[hand.palm.0].inverse() * fk[tip.0]).translation.vector;
-        map.entry(voxel(&at)).or_insert(i);
-    }
-    (postures, map)
-}
-
-/// `n` thumb postures (THJ4..THJ0), uniform within its joint limits, drawn with `seed`.
-fn thumb_postures(model: &RobotModel, hand: &HandLayout, n: usize, seed: u64) -> Vec<[f64; 5]> {
-    let limits = model.dof_limits();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    (0..n)
-        .map(|_| {
-            let mut v = [0.0; 5];
-            for (x, id) in v.iter_mut().zip(hand.joints(Part::Thumb)) {
-                let (lo, hi) = limits[id.0];
-                *x = if lo < hi { rng.gen_range(lo..hi) } else { lo };
-            }
-            v
-        })
-        .collect()
-}
-
-/// Palm-down orientation with the fingers pointing at `yaw` in the object's xy plane:
-/// palm +y up, palm +z (fingers) horizontal.
-fn palm_rotation(yaw: f64, pitch: f64) -> UnitQuaternion<f64> {
-    let z = Vector3::new(yaw.cos(), yaw.sin(), 0.0);
-    let y = Vector3::z();
-    let x = y.cross(&z);
-    UnitQuaternion::from_rotation_matrix(&Rotation3::from_basis_unchecked(&[x, y, z]))
-        * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), pitch)
 }
 
 impl<'a> Ctx<'a> {
@@ -437,233 +369,6 @@ impl<'a> Ctx<'a> {
             prev = c;
         }
         (1.0, None)
-    }
-
-    /// The palm-origin heights (object frame) between which the arm can hold the palm at `rot`
-    /// over the offset (x, y) and still lift it by the script's lift ([`DEFAULT_LIFT_M`], + a
-    /// margin): found by inverse kinematics
-    /// aimed far below and far above, whose joint limits stop it at the reachable extremes.
-    fn reach(&mut self, rot: &UnitQuaternion<f64>, x: f64, y: f64) -> Option<(f64, f64)> {
-        let (yaw, pitch, _) = rot.euler_angles();
-        let key = (
-            (yaw * 100.0).round() as i64,
-            (pitch * 100.0).round() as i64,
-            (x * 200.0).round() as i64,
-            (y * 200.0).round() as i64,
-        );
-        if let Some(v) = self.reach_cache.get(&key) {
-            return *v;
-        }
-        let g = rot * self.grasp_point;
-        let (cx, cy) = (self.com.x + x - g.x, self.com.y + y - g.y);
-        let feasible = |z: f64| {
-            self.arm_reaches(
-                &(self.object_world * Isometry3::from_parts(Translation3::new(cx, cy, z), *rot)),
-            )
-        };
-        // A height the arm surely reaches if any: mid-range above the object's top.
-        let top = self.field_top();
-        let (z0, z1) = (self.table_z - 0.05, top + 0.35);
-        let n = 24;
-        let zs: Vec<f64> = (0..=n)
-            .map(|k| z0 + (z1 - z0) * k as f64 / n as f64)
-            .collect();
-        let ok: Vec<bool> = zs.iter().map(|&z| feasible(z)).collect();
-        let (Some(first), Some(last)) = (ok.iter().position(|&o| o), ok.iter().rposition(|&o| o))
-        else {
-            self.reach_cache.insert(key, None);
-            return None;
-        };
-        // Refine both ends by bisection.
-        let refine = |mut good: f64, mut bad: f64| {
-            for _ in 0..8 {
-                let mid = 0.5 * (good + bad);
-                if feasible(mid) {
-                    good = mid;
-                } else {
-                    bad = mid;
-                }
-            }
-            good
-        };
-        let lo = if first == 0 {
-            zs[0]
-        } else {
-            refine(zs[first], zs[first - 1])
-        };
-        let hi = if last == n {
-            zs[n]
-        } else {
-            refine(zs[last], zs[last + 1])
-        };
-        let bounds = (lo + 0.005, hi - DEFAULT_LIFT_M - 0.005);
-        let v = (bounds.0 < bounds.1).then_some(bounds);
-        self.reach_cache.insert(key, v);
-        v
-    }
-
-    /// Whether inverse kinematics from the start pose puts the palm at `target` (world) within
-    /// 1 mm and 0.01 rad.
-    fn arm_reaches(&self, target: &Isometry3<f64>) -> bool {
-        let opts = vt_sim::IkOptions {
-            orientation_weight: 1.0,
-            ..Default::default()
-        };
-        let sol = vt_sim::solve_ik(
-            self.model,
-            self.hand.palm,
-            target,
-            &self.q_start,
-            &self.carrier,
-            &opts,
-        );
-        sol.position_error < 1e-3 && sol.orientation_error < 0.01
-    }
-
-    /// Whether the arm reaches the grasp `palm` (object frame), and the script's lift
-    /// ([`DEFAULT_LIFT_M`], + 5 mm) above it,
-    /// with the object at each extreme of the placement noise (x, y ± noise, yaw ± noise).
-    fn reachable_under_noise(&self, palm: &Isometry3<f64>) -> bool {
-        let (dxy, dyaw) = self.placement_noise;
-        for (sx, sy, syaw) in [
-            (1.0, 1.0, 1.0),
-            (1.0, -1.0, -1.0),
-            (-1.0, 1.0, -1.0),
-            (-1.0, -1.0, 1.0),
-            (1.0, 1.0, -1.0),
-            (-1.0, -1.0, -1.0),
-            (1.0, -1.0, 1.0),
-            (-1.0, 1.0, 1.0),
-        ] {
-            let shift = Isometry3::from_parts(
-                Translation3::new(sx * dxy, sy * dxy, 0.0),
-                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), syaw * dyaw),
-            );
-            let at = self.object_world * shift * palm;
-            for lift in [0.0, DEFAULT_LIFT_M + 0.005] {
-                if !self.arm_reaches(&(Translation3::new(0.0, 0.0, lift) * at)) {
-                    return false;
-                }
-            }
-        }
-        true
-    }
-
-    /// Highest point of the object (object frame z, m).
-    fn field_top(&self) -> f64 {
-        self.top
-    }
-
-    /// Thumb postures opposing the fingers' contacts `row` (closures and contacts of index,
-    /// middle, ring, little): surface points of the object whose inward normal opposes the
-    /// fingers' mean push, and that the thumb tip reaches (a lookup in the sampled thumb
-    /// workspace), ranked by opposition; each of the best few gives the posture of the sample
-    /// that reaches it, closed to first contact like the fixed postures.
-    /// Returns those that touch.
-    fn opposing_thumbs(
-        &mut self,
-        p: &Params,
-        palm: &Isometry3<f64>,
-        q: &[f64],
-        row: &[(f64, Option<ReferenceContact>)],
-    ) -> Vec<ThumbOption> {
-        let cs: Vec<&ReferenceContact> = row.iter().filter_map(|r| r.1.as_ref()).collect();
-        if cs.len() < 2 {
-            return Vec::new();
-        }
-        let push = cs.iter().map(|c| c.normal).sum::<Vector3<f64>>();
-        let Some(dir) = push.try_normalize(1e-9) else {
-            return Vec::new();
-        };
-        let inv = palm.inverse();
-        let mut targets: Vec<(f64, usize)> = Vec::new();
-        for (pt, n_in) in &self.surface {
-            let opposition = -n_in.dot(&dir);
-            if opposition < 0.5 || pt.z < self.table_z + 0.008 {
-                continue;
-            }
-            let local = inv * pt;
-            if let Some(&sample) = self.thumb_workspace.get(&voxel(&local.coords)) {
-                targets.push((opposition, sample));
-            }
-        }
-        targets.sort_by(|a, b| b.0.total_cmp(&a.0));
-        targets.dedup_by_key(|t| t.1);
-        let [distal, middle, _] = self.hand.thumb().links;
-        let tip_names = [distal, middle].map(|l| self.model.links[l.0].name.as_str());
-        let opposes = |c: &ReferenceContact| {
-            -c.normal.dot(&dir) >= 0.5 && tip_names.contains(&c.link.as_str())
-        };
-        let mut out = Vec::new();
-        for &(_, sample) in targets.iter().take(3) {
-            self.thumb_ik = self.thumb_samples[sample];
-            let straight = self.thumb_option(p, palm, q, None);
-            if !straight.contact.as_ref().is_some_and(opposes) {
-                if let Some(via) = self.thumb_via(p, palm, q, &opposes) {
-                    out.push(via);
-                    continue;
-                }
-            }
-            if straight.contact.is_some() {
-                out.push(straight);
-            }
-        }
-        out
-    }
-
-    /// Closes the thumb to the posture `thumb_ik` (from open, or through `via`).
-    fn thumb_option(
-        &mut self,
-        p: &Params,
-        palm: &Isometry3<f64>,
-        q: &[f64],
-        via: Option<[f64; 5]>,
-    ) -> ThumbOption {
-        self.thumb_from = via.unwrap_or([0.0; 5]);
-        let mut qq = q.to_vec();
-        let (closure, contact) = self.close(Part::Thumb, p, THUMB_POSTURES.len(), palm, &mut qq);
-        self.thumb_from = [0.0; 5];
-        ThumbOption {
-            posture: self.thumb_ik,
-            closure,
-            contact,
-            variant: THUMB_POSTURES.len(),
-            via,
-        }
-    }
-
-    /// The first via posture ([`SynthConfig::thumb_via_samples`]) through which the thumb
-    /// reaches the posture `thumb_ik` with a contact that `opposes`: the path open → via stays
-    /// clear (3 mm) of the object and the table, via → target closes to first contact.
-    fn thumb_via(
-        &mut self,
-        p: &Params,
-        palm: &Isometry3<f64>,
-        q: &[f64],
-        opposes: &dyn Fn(&ReferenceContact) -> bool,
-    ) -> Option<ThumbOption> {
-        let idx = self.finger_parts(Part::Thumb);
-        let joints = self.hand.joints(Part::Thumb);
-        let mut qq = q.to_vec();
-        for k in 0..self.thumb_vias.len() {
-            let via = self.thumb_vias[k];
-            let clear = (1..=10).all(|s| {
-                let c = s as f64 / 10.0;
-                for (id, v) in joints.iter().zip(via) {
-                    qq[id.0] = v * c;
-                }
-                let (d_obj, d_tab, _, _) = self.distances(&qq, &idx, palm, 0.003);
-                d_obj > 0.003 && d_tab > 0.003
-            });
-            if !clear {
-                continue;
-            }
-            let option = self.thumb_option(p, palm, q, Some(via));
-            if option.contact.as_ref().is_some_and(opposes) {
-                return Some(option);
-            }
-        }
-        None
     }
 
     fn evaluate(&mut self, p: Params) -> Option<Candidate> {
