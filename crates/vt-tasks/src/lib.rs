@@ -17,10 +17,12 @@
 //!   the learners in it, `bench-train`;
 //! * [`results`] — sweeps, the report, plots, pictures.
 //!
-//! [`error`]'s [`TaskError`] is the crate's one error type; [`io`] writes files atomically.
+//! [`error`]'s [`TaskError`] is the crate's one error type; [`io`] writes files atomically;
+//! [`csv_file`] reads and writes its CSV files.
 #![warn(missing_docs)]
 
 pub mod bench;
+pub mod csv_file;
 pub mod envs;
 pub mod error;
 pub mod eval;

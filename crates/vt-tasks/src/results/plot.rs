@@ -20,7 +20,7 @@ fn register() {
 }
 
 /// One line of a chart: a label and its (x, y) points.
-pub type Series = (String, Vec<(f64, f64)>);
+pub use crate::csv_file::Series;
 
 /// One panel of a chart.
 pub struct Panel<'a> {
@@ -215,34 +215,9 @@ fn min_max(v: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
 }
 
 /// Reads a CSV's columns `x` and each of `ys` (rows with an empty or unparsable cell are
-/// skipped for that column).
+/// skipped for that column; [`crate::csv_file::xy_columns`]).
 pub fn csv_columns(path: &Path, x: &str, ys: &[&str]) -> Result<Vec<Series>> {
-    let text = std::fs::read_to_string(path).map_err(|source| TaskError::Io {
-        path: path.to_owned(),
-        source,
-    })?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name);
-    let xi = col(x).ok_or_else(|| TaskError::Config {
-        path: path.to_owned(),
-        element: format!("column `{x}`"),
-        message: "missing".into(),
-    })?;
-    let mut out: Vec<Series> = ys.iter().map(|y| (y.to_string(), Vec::new())).collect();
-    let idx: Vec<Option<usize>> = ys.iter().map(|y| col(y)).collect();
-    for line in lines {
-        let c: Vec<&str> = line.split(',').collect();
-        let Some(xv) = c.get(xi).and_then(|v| v.parse::<f64>().ok()) else {
-            continue;
-        };
-        for (k, i) in idx.iter().enumerate() {
-            if let Some(v) = i.and_then(|i| c.get(i)).and_then(|v| v.parse::<f64>().ok()) {
-                out[k].1.push((xv, v));
-            }
-        }
-    }
-    Ok(out)
+    crate::csv_file::xy_columns(path, x, ys)
 }
 
 /// The learning curve of a run (`metrics.csv` → `curve.png`): the agents' mean returns per

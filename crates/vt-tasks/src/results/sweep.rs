@@ -171,31 +171,18 @@ pub fn budget(dir: &Path) -> Result<Option<u64>> {
     })))
 }
 
-/// Grasp-phase env steps done: the first column of the last row of the run's `metrics.csv`
+/// Grasp-phase env steps done: the `env_steps` of the last row of the run's `metrics.csv`
 /// (0 without one).
 pub fn env_steps_done(dir: &Path) -> u64 {
-    std::fs::read_to_string(dir.join("metrics.csv"))
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .skip(1)
-                .filter_map(|l| l.split(',').next()?.parse::<u64>().ok())
-                .last()
-        })
+    crate::csv_file::column::<u64>(&dir.join("metrics.csv"), "env_steps")
+        .and_then(|c| c.last().copied())
         .unwrap_or(0)
 }
 
 /// The parsable values of column `name` of the run's `metrics.csv`, in row order; `None`
 /// without the file or the column.
 fn metrics_column<T: std::str::FromStr>(dir: &Path, name: &str) -> Option<Vec<T>> {
-    let text = std::fs::read_to_string(dir.join("metrics.csv")).ok()?;
-    let mut lines = text.lines();
-    let col = lines.next()?.split(',').position(|h| h == name)?;
-    Some(
-        lines
-            .filter_map(|l| l.split(',').nth(col)?.parse::<T>().ok())
-            .collect(),
-    )
+    crate::csv_file::column(&dir.join("metrics.csv"), name)
 }
 
 /// Training episodes that followed the exploration prior ([`crate::train::off_policy::Prior`]): the sum of

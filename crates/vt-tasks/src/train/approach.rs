@@ -5,17 +5,34 @@
 use super::config::ApproachTraining;
 use super::networks::approach_learner;
 use super::run::Progress;
-use super::run_dir::csv_append;
 use super::setup::EVAL_SEEDS;
 use super::{RunDir, Setup, TrainConfig};
+use crate::csv_file::{self, Fixed};
 use crate::envs::approach::{ApproachConfig, ApproachDriver, ApproachEnv, NetActor};
 use crate::io::{copy_atomic, write_atomic};
 use crate::task::grasp_scene::SceneConfig;
 use crate::{evaluate_approach, Result, TaskError};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use vt_marl::{Checkpoint, Learner};
 use vt_nets::Network;
+
+/// One row of `approach.csv`: an approach iteration that was evaluated on the held-aside
+/// placements.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ApproachRow {
+    /// The NPG iteration (from 0).
+    pub iteration: usize,
+    /// Wall time of the phase so far (s).
+    pub wall_s: Fixed<1>,
+    /// Approach env steps so far.
+    pub env_steps: u64,
+    /// Held-aside success of the iteration's deterministic actor.
+    pub held_aside_success: Fixed<3>,
+    /// `best` when it became the selected actor, `done` when the phase ended there, else
+    /// empty.
+    pub selected: String,
+}
 
 /// Trains the approach phase (or reloads it when finished); returns the selected actor, its
 /// held-aside success, the env steps and the wall time spent.
@@ -45,24 +62,15 @@ pub(crate) fn train_approach(
     let mut best: (f64, Box<dyn Network>) = (-1.0, npg.policy().box_clone());
     let mut it0 = 0;
     let mut wall0 = 0.0;
-    let header = "iteration,wall_s,env_steps,held_aside_success,selected";
     if resume && run.approach_learner().exists() {
         npg.load(&run.approach_learner())?;
         // The selection history is in approach.csv: the best so far, and whether it is done.
-        let text = std::fs::read_to_string(run.approach_csv()).unwrap_or_default();
         let mut done = false;
-        for line in text.lines().skip(1) {
-            let c: Vec<&str> = line.split(',').collect();
-            if c.len() < 5 {
-                continue;
-            }
-            it0 = c[0].parse::<usize>().unwrap_or(0) + 1;
-            wall0 = c[1].parse().unwrap_or(0.0);
-            let s: f64 = c[3].parse().unwrap_or(-1.0);
-            if s > best.0 {
-                best.0 = s;
-            }
-            done |= c[4] == "done";
+        for row in csv_file::read_rows::<ApproachRow>(&run.approach_csv())? {
+            it0 = row.iteration + 1;
+            wall0 = row.wall_s.0;
+            best.0 = best.0.max(row.held_aside_success.0);
+            done |= row.selected == "done";
         }
         if run.policy_approach().exists() {
             let c = Checkpoint::load(&run.policy_approach(), "approach-actor")?;
@@ -101,22 +109,22 @@ pub(crate) fn train_approach(
             }
             let done = last || r.success_rate >= a.stop_at;
             npg.save(&run.approach_learner(), false)?;
-            csv_append(
+            csv_file::append_row(
                 &run.approach_csv(),
-                header,
-                &format!(
-                    "{it},{:.1},{},{:.3},{}",
-                    wall0 + t0.elapsed().as_secs_f64(),
-                    Learner::env_steps(&npg),
-                    r.success_rate,
-                    if done {
+                &ApproachRow {
+                    iteration: it,
+                    wall_s: Fixed(wall0 + t0.elapsed().as_secs_f64()),
+                    env_steps: Learner::env_steps(&npg),
+                    held_aside_success: Fixed(r.success_rate),
+                    selected: if done {
                         "done"
                     } else if better {
                         "best"
                     } else {
                         ""
                     }
-                ),
+                    .into(),
+                },
             )?;
             progress(Progress::Approach(
                 it + 1,
@@ -231,8 +239,8 @@ impl ApproachCache {
         if self.dir.exists() {
             return Ok(());
         }
-        let done = std::fs::read_to_string(run.approach_csv())
-            .is_ok_and(|t| t.lines().last().is_some_and(|l| l.ends_with(",done")));
+        let done = csv_file::read_rows::<ApproachRow>(&run.approach_csv())
+            .is_ok_and(|rows| rows.last().is_some_and(|r| r.selected == "done"));
         if !done {
             return Ok(());
         }

@@ -10,12 +10,10 @@
 //! once however many multiples the round crossed; the next one is the next multiple after the
 //! round's env steps.
 
-use super::metrics::{metrics_header, Window};
+use super::metrics::Window;
 use super::networks::Actors;
 use super::run::{Progress, TrainReport};
-use super::run_dir::{
-    checkpoint, csv_append, csv_truncate, plot_curve, select, selection_on_resume,
-};
+use super::run_dir::{checkpoint, plot_curve, select, selection_on_resume, truncate_metrics};
 use super::{RunDir, Setup, TrainConfig};
 use crate::eval::run_trial;
 use crate::Result;
@@ -117,15 +115,14 @@ pub fn train_grasp(
     let mut wall0 = 0.0;
     if resume && run.grasp_learner().exists() {
         learner.learner_mut().load(&run.grasp_learner())?;
-        wall0 = csv_truncate(&run.metrics(), learner.env_steps())?;
+        wall0 = truncate_metrics(&run.metrics(), learner.env_steps())?;
         progress(Progress::Note(format!(
             "resumed the grasp phase at {} env steps",
             learner.env_steps()
         )));
     } else if resume {
-        csv_truncate(&run.metrics(), 0)?;
+        truncate_metrics(&run.metrics(), 0)?;
     }
-    let header = metrics_header();
     let mut window = Window::default();
     let (mut rollout_s, mut update_s) = (0.0, 0.0);
     let flops0 = learner.update_flops();
@@ -184,7 +181,7 @@ pub fn train_grasp(
                 learner.episodes(),
                 last_eval,
             );
-            csv_append(&run.metrics(), &header, &row)?;
+            crate::csv_file::append_row(&run.metrics(), &row)?;
             window = Window::default();
             plot_curve(run, cfg)?;
         }

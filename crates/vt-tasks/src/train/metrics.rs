@@ -2,16 +2,58 @@
 //! diagnostics since the last row ([`Window`]).
 
 use super::off_policy::EpisodeLog;
+use crate::csv_file::Fixed;
 use crate::envs::grasp::GraspOutcome;
+use serde::{Deserialize, Serialize};
 
-/// The header of `metrics.csv`.
-pub(crate) fn metrics_header() -> String {
-    let mut h = String::from("env_steps,wall_s,episodes");
-    for p in crate::Part::ALL {
-        h += &format!(",return_{}", p.name());
-    }
-    h += ",success,knocked_away,time_limit,faults,approach_ok,eval_success,critic_loss,actor_loss,team_return,prior_episodes,prior_success";
-    h
+/// One row of `metrics.csv`: the training episodes and updates since the previous row (its
+/// columns, in order, are the field names).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MetricsRow {
+    /// Grasp-phase env steps at the row.
+    pub env_steps: u64,
+    /// Wall time of the run so far (s).
+    pub wall_s: Fixed<1>,
+    /// Training episodes so far.
+    pub episodes: u64,
+    /// Mean return per episode of each agent ([`crate::Part::ALL`] order; empty for a
+    /// single-agent method).
+    pub return_arm: Option<Fixed<3>>,
+    /// See `return_arm`.
+    pub return_wrist: Option<Fixed<3>>,
+    /// See `return_arm`.
+    pub return_thumb: Option<Fixed<3>>,
+    /// See `return_arm`.
+    pub return_index: Option<Fixed<3>>,
+    /// See `return_arm`.
+    pub return_middle: Option<Fixed<3>>,
+    /// See `return_arm`.
+    pub return_ring: Option<Fixed<3>>,
+    /// See `return_arm`.
+    pub return_little: Option<Fixed<3>>,
+    /// Fraction of the actors' episodes that ended in a stable grasp.
+    pub success: Fixed<3>,
+    /// Episodes that knocked the object away.
+    pub knocked_away: usize,
+    /// Episodes that ran into the step limit.
+    pub time_limit: usize,
+    /// Episodes that ended in a fault.
+    pub faults: usize,
+    /// Episodes whose approach succeeded.
+    pub approach_ok: usize,
+    /// The latest periodic held-aside evaluation's success (repeated until the next one;
+    /// empty before the first).
+    pub eval_success: Option<Fixed<3>>,
+    /// Mean critic loss of the updates (0 without).
+    pub critic_loss: Fixed<4>,
+    /// Mean actor loss of the updates (0 without).
+    pub actor_loss: Fixed<4>,
+    /// Mean team return (the 7 agents' rewards summed) per episode.
+    pub team_return: Fixed<3>,
+    /// Episodes that followed the exploration prior (not in the columns above).
+    pub prior_episodes: usize,
+    /// Of which stable grasps.
+    pub prior_success: usize,
 }
 
 /// Training episodes since the last metrics row.
@@ -87,30 +129,55 @@ impl Window {
     pub(crate) fn success(&self) -> f64 {
         self.success as f64 / self.episodes.max(1) as f64
     }
-    pub(crate) fn row(&self, steps: u64, wall: f64, episodes: u64, eval: Option<f64>) -> String {
+    pub(crate) fn row(
+        &self,
+        steps: u64,
+        wall: f64,
+        episodes: u64,
+        eval: Option<f64>,
+    ) -> MetricsRow {
         let e = self.episodes.max(1) as f64;
-        let mut r = format!("{steps},{wall:.1},{episodes}");
-        for x in self.returns {
-            if self.team_only {
-                r.push(',');
-            } else {
-                r += &format!(",{:.3}", x / e);
-            }
-        }
-        r += &format!(
-            ",{:.3},{},{},{},{},{}",
-            self.success(),
-            self.knocked,
-            self.time_limit,
-            self.faults,
-            self.approach_ok,
-            eval.map_or(String::new(), |v| format!("{v:.3}"))
-        );
+        let r = |i: usize| (!self.team_only).then(|| Fixed(self.returns[i] / e));
         let u = self.updates.max(1) as f64;
-        r += &format!(",{:.4},{:.4}", self.critic_loss / u, self.actor_loss / u);
-        // The team return (the 7 agents' rewards summed) per episode: every method has it.
-        r += &format!(",{:.3}", self.team / e);
-        r += &format!(",{},{}", self.prior, self.prior_success);
-        r
+        MetricsRow {
+            env_steps: steps,
+            wall_s: Fixed(wall),
+            episodes,
+            return_arm: r(0),
+            return_wrist: r(1),
+            return_thumb: r(2),
+            return_index: r(3),
+            return_middle: r(4),
+            return_ring: r(5),
+            return_little: r(6),
+            success: Fixed(self.success()),
+            knocked_away: self.knocked,
+            time_limit: self.time_limit,
+            faults: self.faults,
+            approach_ok: self.approach_ok,
+            eval_success: eval.map(Fixed),
+            critic_loss: Fixed(self.critic_loss / u),
+            actor_loss: Fixed(self.actor_loss / u),
+            // The team return (the 7 agents' rewards summed) per episode: every method has it.
+            team_return: Fixed(self.team / e),
+            prior_episodes: self.prior,
+            prior_success: self.prior_success,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_per_agent_columns_are_named_after_the_agents() {
+        let text = crate::csv_file::to_string(&[Window::default().row(1, 0.0, 0, None)]).unwrap();
+        let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+        let returns: Vec<String> = crate::Part::ALL
+            .iter()
+            .map(|p| format!("return_{}", p.name()))
+            .collect();
+        assert_eq!(header[3..10], returns[..], "{header:?}");
     }
 }

@@ -69,41 +69,16 @@ impl RunDir {
     }
 }
 
-/// Appends `row` to the CSV file at `path` (with `header` first if the file is new), atomically.
-pub(crate) fn csv_append(path: &Path, header: &str, row: &str) -> Result<()> {
-    let mut text = std::fs::read_to_string(path).unwrap_or_default();
-    if text.is_empty() {
-        text.push_str(header);
-        text.push('\n');
+/// Keeps the header and the rows of `metrics.csv` at `path` up to `upto` env steps; returns
+/// the last kept row's wall time (0 without one): where a resumed run's clock continues.
+pub(crate) fn truncate_metrics(path: &Path, upto: u64) -> Result<f64> {
+    #[derive(Deserialize)]
+    struct Head {
+        env_steps: u64,
+        wall_s: f64,
     }
-    text.push_str(row);
-    text.push('\n');
-    write_atomic(path, text.as_bytes())
-}
-
-/// Keeps the header and the rows whose first column (env steps) is ≤ `upto`; returns the
-/// last kept row's wall time (second column) if any.
-pub(crate) fn csv_truncate(path: &Path, upto: u64) -> Result<f64> {
-    let Ok(text) = std::fs::read_to_string(path) else {
-        return Ok(0.0);
-    };
-    let mut out = String::new();
-    let mut wall = 0.0;
-    for (k, line) in text.lines().enumerate() {
-        let mut cols = line.split(',');
-        let steps = cols.next().and_then(|c| c.parse::<u64>().ok());
-        match steps {
-            None if k == 0 => {}
-            Some(s) if s <= upto => {
-                wall = cols.next().and_then(|c| c.parse().ok()).unwrap_or(wall);
-            }
-            _ => continue,
-        }
-        out.push_str(line);
-        out.push('\n');
-    }
-    write_atomic(path, out.as_bytes())?;
-    Ok(wall)
+    let last = crate::csv_file::retain_rows(path, |r: &Head| r.env_steps <= upto)?;
+    Ok(last.map_or(0.0, |r| r.wall_s))
 }
 
 /// The best held-aside success so far (from `selected.json` on resume; −1 before any), and a

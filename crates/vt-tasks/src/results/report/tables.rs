@@ -1,6 +1,7 @@
 //! The report's tables: success (Tables 1 and 4), shake (Tables 2 and 3), failures, in the paper's layout.
 
 use super::*;
+use crate::csv_file;
 
 /// A table as Markdown (the paper's layout) and as CSV (one row per cell, for scripts).
 #[derive(Debug, Clone, PartialEq)]
@@ -28,7 +29,7 @@ pub fn success_table(
         "{caption}\n\nSuccess (%) over each run's evaluation trials: mean ± s.d. over seeds \
          (seeds counted); \"—\": no evaluated run.\n\n| Object |"
     );
-    let mut csv = String::from("object,method,seeds,success_mean,success_sd,paper_success\n");
+    let mut rows: Vec<Vec<String>> = Vec::new();
     for m in methods {
         let _ = write!(md, " {} |", m.to_uppercase());
     }
@@ -41,13 +42,14 @@ pub fn success_table(
         for (k, m) in methods.iter().enumerate() {
             let s = res.success(m, o);
             let _ = write!(md, " {} |", s.map_or("—".into(), |s| s.show(100.0, 1)));
-            let _ = writeln!(
-                csv,
-                "{o},{m},{},{},{},",
-                s.map_or(0, |s| s.n),
+            rows.push(vec![
+                o.clone(),
+                m.clone(),
+                s.map_or(0, |s| s.n).to_string(),
                 opt(s.map(|s| s.mean)),
-                opt(s.and_then(|s| s.sd))
-            );
+                opt(s.and_then(|s| s.sd)),
+                String::new(),
+            ]);
             if let Some(s) = s {
                 means[k].push(s.mean);
             }
@@ -68,12 +70,14 @@ pub fn success_table(
             ),
         };
         let _ = write!(md, " {cell} |");
-        let _ = writeln!(
-            csv,
-            "average,{m},,{},,{}",
+        rows.push(vec![
+            "average".into(),
+            m.clone(),
+            String::new(),
             opt(avg),
-            opt(paper_success(paper, m))
-        );
+            String::new(),
+            opt(paper_success(paper, m)),
+        ]);
     }
     md += "\n| **Average (paper)** |";
     for m in methods {
@@ -85,6 +89,17 @@ pub fn success_table(
         );
     }
     md += "\n";
+    let csv = csv_file::records_to_string(
+        &[
+            "object",
+            "method",
+            "seeds",
+            "success_mean",
+            "success_sd",
+            "paper_success",
+        ],
+        &rows,
+    );
     Table { markdown: md, csv }
 }
 
@@ -106,10 +121,7 @@ pub fn shake_table(res: &SweepResults, caption: &str, methods: &[String]) -> Tab
     md += "\n|---|---|";
     md += &"---|".repeat(objects.len());
     md += "\n";
-    let mut csv = String::from(
-        "method,object,axis,seeds,fell,displacement_cm_mean,displacement_cm_sd,\
-         half_periods_mean,half_periods_sd,paper\n",
-    );
+    let mut rows: Vec<Vec<String>> = Vec::new();
     for m in methods {
         for (axis, label) in ["x", "y", "z"].iter().enumerate() {
             let name = if axis == 0 {
@@ -130,19 +142,37 @@ pub fn shake_table(res: &SweepResults, caption: &str, methods: &[String]) -> Tab
                     }
                     ShakeCell::HalfPeriods(s) => (s.n, 0, None, Some(s)),
                 };
-                let _ = writeln!(
-                    csv,
-                    "{m},{o},{label},{n},{fell},{},{},{},{},{}",
+                rows.push(vec![
+                    m.clone(),
+                    o.clone(),
+                    label.to_string(),
+                    n.to_string(),
+                    fell.to_string(),
                     opt(d.map(|s| s.mean)),
                     opt(d.and_then(|s| s.sd)),
                     opt(h.map(|s| s.mean)),
                     opt(h.and_then(|s| s.sd)),
-                    paper.map(|p| p.to_string()).unwrap_or_default()
-                );
+                    paper.map(|p| p.to_string()).unwrap_or_default(),
+                ]);
             }
             md += "\n";
         }
     }
+    let csv = csv_file::records_to_string(
+        &[
+            "method",
+            "object",
+            "axis",
+            "seeds",
+            "fell",
+            "displacement_cm_mean",
+            "displacement_cm_sd",
+            "half_periods_mean",
+            "half_periods_sd",
+            "paper",
+        ],
+        &rows,
+    );
     Table { markdown: md, csv }
 }
 
@@ -186,11 +216,9 @@ pub fn failure_table(res: &SweepResults, methods: &[String]) -> Table {
     md += "\n|---|---|---|";
     md += &"---|".repeat(FAILURE_KINDS.len());
     md += "\n";
-    let mut csv = String::from("method,object,runs,trials,successes");
-    for (_, name) in FAILURE_KINDS {
-        let _ = write!(csv, ",{name}");
-    }
-    csv += "\n";
+    let mut header = vec!["method", "object", "runs", "trials", "successes"];
+    header.extend(FAILURE_KINDS.iter().map(|(_, name)| *name));
+    let mut rows: Vec<Vec<String>> = Vec::new();
     for m in methods {
         let mut total = (0u64, 0u64, [0u64; FAILURE_KINDS.len()]);
         for o in res.objects() {
@@ -206,12 +234,18 @@ pub fn failure_table(res: &SweepResults, methods: &[String]) -> Table {
                     row.2[failure_kind(f)] += 1;
                 }
             }
-            let _ = write!(csv, "{m},{o},{},{},{}", evals.len(), row.0, row.1);
+            let mut cells = vec![
+                m.clone(),
+                o.clone(),
+                evals.len().to_string(),
+                row.0.to_string(),
+                row.1.to_string(),
+            ];
             for (k, n) in row.2.iter().enumerate() {
-                let _ = write!(csv, ",{n}");
+                cells.push(n.to_string());
                 total.2[k] += n;
             }
-            csv += "\n";
+            rows.push(cells);
             total.0 += row.0;
             total.1 += row.1;
         }
@@ -224,6 +258,7 @@ pub fn failure_table(res: &SweepResults, methods: &[String]) -> Table {
         }
         md += "\n";
     }
+    let csv = csv_file::records_to_string(&header, &rows);
     Table { markdown: md, csv }
 }
 
