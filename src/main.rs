@@ -1,5 +1,5 @@
 //! The `vt-magic` command-line interface: one subcommand per job (see README.md and
-//! ../shared/DESIGN.md section 6). Every subcommand with `--json` prints exactly one JSON
+//! docs/design.md §6). Every subcommand with `--json` prints exactly one JSON
 //! object on stdout; logs and progress bars go to stderr.
 //!
 //! Exit status: 0 on success, 2 on any error (bad arguments, bad input files, failed runs),

@@ -1,5 +1,5 @@
 //! `vt-magic bench-train`: grasp-phase training throughput of a method, network updates
-//! included (DESIGN.md §6) — the speed goal of a sweep, measured rather than asserted.
+//! included (docs/design.md §6) — the speed goal of a sweep, measured rather than asserted.
 
 /// Arguments of `vt-magic bench-train`.
 #[derive(clap::Args, Debug)]

@@ -31,6 +31,16 @@ pub struct Args {
     pub out: Option<PathBuf>,
 }
 
+/// What `eval --approach-only --json` prints.
+#[derive(serde::Serialize)]
+struct ApproachJson<'a> {
+    run: &'a std::path::Path,
+    approach_success_rate: f64,
+    trials: usize,
+    /// Mean control steps to a success (`null` without one).
+    mean_steps_to_success: Option<f64>,
+}
+
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     anyhow::ensure!(args.trials > 0, "--trials must be at least 1");
@@ -42,21 +52,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     if args.approach_only {
         let r = vt_tasks::train::eval_approach(&args.run, &eval)?;
-        let out = serde_json::json!({
-            "run": args.run,
-            "approach_success_rate": r.success_rate,
-            "trials": r.trials,
-            "mean_steps_to_success": if r.mean_steps_to_success.is_finite() {
-                Some(r.mean_steps_to_success)
-            } else {
-                None
-            },
-        });
+        let out = ApproachJson {
+            run: &args.run,
+            approach_success_rate: r.success_rate,
+            trials: r.trials,
+            mean_steps_to_success: r
+                .mean_steps_to_success
+                .is_finite()
+                .then_some(r.mean_steps_to_success),
+        };
         if let Some(path) = &args.out {
             vt_tasks::write_atomic(path, serde_json::to_string_pretty(&out)?.as_bytes())?;
         }
         if args.json {
-            println!("{out}");
+            println!("{}", serde_json::to_string(&out)?);
         } else {
             println!(
                 "approach: {:.0}% of {} placements",
@@ -83,7 +92,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         vt_tasks::write_atomic(path, serde_json::to_string_pretty(&out)?.as_bytes())?;
     }
     if args.json {
-        println!("{out}");
+        println!("{}", serde_json::to_string(&out)?);
     } else {
         for (name, r) in &report.objects {
             println!(

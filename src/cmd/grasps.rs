@@ -88,7 +88,7 @@ fn check(
     json: bool,
 ) -> anyhow::Result<()> {
     let metric = SynthConfig::default().quality;
-    let mut summary = serde_json::Map::new();
+    let mut summary = std::collections::BTreeMap::new();
     for spec in super::resolve_objects(&object, mesh)? {
         let path = dir.join(format!("{}.toml", spec.name));
         let mut g = vt_tasks::grasp::ReferenceGrasp::load(&path)?;
@@ -110,19 +110,19 @@ fn check(
         );
         summary.insert(
             spec.name.clone(),
-            serde_json::json!({
-                "path": path,
-                "force_closure": r.force_closure,
-                "epsilon": r.epsilon,
-                "lift": r.lift,
-                "mass_kg": spec.mass(),
-                "grip_needed_n": grip,
-                "recorded": {
-                    "force_closure": g.quality.force_closure,
-                    "epsilon": g.quality.epsilon,
-                    "lift": g.quality.lift,
+            CheckJson {
+                path: path.clone(),
+                force_closure: r.force_closure,
+                epsilon: r.epsilon,
+                lift: r.lift,
+                mass_kg: spec.mass(),
+                grip_needed_n: grip,
+                recorded: QualityJson {
+                    force_closure: g.quality.force_closure,
+                    epsilon: g.quality.epsilon,
+                    lift: g.quality.lift,
                 },
-            }),
+            },
         );
         if update {
             g.quality.force_closure = r.force_closure;
@@ -132,7 +132,7 @@ fn check(
         }
     }
     if json {
-        println!("{}", serde_json::Value::Object(summary));
+        println!("{}", serde_json::to_string(&summary)?);
     }
     Ok(())
 }
@@ -178,11 +178,7 @@ struct SynthJob<'a> {
 impl SynthJob<'_> {
     /// Synthesises, checks and writes the grasp of the object `spec` (`name` as given on the
     /// command line); returns its JSON summary.
-    fn run(
-        &self,
-        name: &str,
-        spec: &vt_sim::ObjectSpec,
-    ) -> anyhow::Result<(String, serde_json::Value)> {
+    fn run(&self, name: &str, spec: &vt_sim::ObjectSpec) -> anyhow::Result<(String, SynthJson)> {
         let t0 = std::time::Instant::now();
         let scene_cfg = vt_tasks::SceneConfig::default();
         let candidates = synthesize_candidates(self.model, self.hand, spec, &scene_cfg, self.cfg)
@@ -218,25 +214,61 @@ impl SynthJob<'_> {
             "wrote {}",
             path.display()
         );
-        let fingertips: serde_json::Map<String, serde_json::Value> = q
+        let fingertips: std::collections::BTreeMap<&'static str, f64> = q
             .fingertip_distance_m
             .iter()
-            .map(|(p, d)| (p.name().to_string(), serde_json::json!(d)))
+            .map(|(p, d)| (p.name(), *d))
             .collect();
         Ok((
             spec.name.clone(),
-            serde_json::json!({
-                "path": path,
-                "force_closure": q.force_closure,
-                "epsilon": q.epsilon,
-                "lift": q.lift,
-                "contacts": q.contacts.len(),
-                "max_penetration_m": q.max_penetration_m,
-                "fingertip_distance_m": fingertips,
-                "seconds": t0.elapsed().as_secs_f64(),
-            }),
+            SynthJson {
+                path: path.clone(),
+                force_closure: q.force_closure,
+                epsilon: q.epsilon,
+                lift: q.lift,
+                contacts: q.contacts.len(),
+                max_penetration_m: q.max_penetration_m,
+                fingertip_distance_m: fingertips,
+                seconds: t0.elapsed().as_secs_f64(),
+            },
         ))
     }
+}
+
+/// What `grasps check --json` says of one object: the quality measured now, and what its file
+/// records.
+#[derive(serde::Serialize)]
+struct CheckJson {
+    path: std::path::PathBuf,
+    force_closure: bool,
+    epsilon: f64,
+    lift: f64,
+    mass_kg: f64,
+    /// The total normal force the object's weight takes (N; `null` without lift capacity).
+    grip_needed_n: Option<f64>,
+    recorded: QualityJson,
+}
+
+/// A grasp file's recorded quality.
+#[derive(serde::Serialize)]
+struct QualityJson {
+    force_closure: bool,
+    epsilon: f64,
+    lift: f64,
+}
+
+/// What `grasps synth --json` says of one object's new grasp.
+#[derive(serde::Serialize)]
+pub struct SynthJson {
+    path: std::path::PathBuf,
+    force_closure: bool,
+    epsilon: f64,
+    lift: f64,
+    contacts: usize,
+    max_penetration_m: f64,
+    /// Per finger: fingertip-to-surface signed distance (m).
+    fingertip_distance_m: std::collections::BTreeMap<&'static str, f64>,
+    seconds: f64,
 }
 
 /// Runs the subcommand.
@@ -283,7 +315,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 physics_trials,
                 shake_check: !no_shake_check,
             };
-            let results: Vec<anyhow::Result<(String, serde_json::Value)>> = specs
+            let results: Vec<anyhow::Result<(String, SynthJson)>> = specs
                 .par_iter()
                 .map(|(name, spec)| {
                     let r = job.run(name, spec);
@@ -293,13 +325,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 })
                 .collect();
             bar.finish_and_clear();
-            let mut summary = serde_json::Map::new();
+            let mut summary = std::collections::BTreeMap::new();
             for r in results {
                 let (name, v) = r?;
                 summary.insert(name, v);
             }
             if json {
-                println!("{}", serde_json::Value::Object(summary));
+                println!("{}", serde_json::to_string(&summary)?);
             }
             Ok(())
         }

@@ -186,50 +186,106 @@ pub fn object_names(arg: &str) -> Vec<String> {
 
 /// The JSON report of an evaluation (`scripted --json`, `eval-scripted --json`, `eval --json`
 /// share it): per object the success rate, trials, failures with their typed reasons, the
-/// shake results; the average; the paper's Markdown tables if asked.
+/// shake results; the average; the paper's Markdown tables if asked (docs/design.md §6).
+#[derive(serde::Serialize)]
+pub struct ReportJson<'a> {
+    method: &'a str,
+    /// The simulator backend the trials ran on.
+    backend: &'a str,
+    objects: std::collections::BTreeMap<&'a str, ObjectJson<'a>>,
+    average_success_rate: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    table1_markdown: Option<&'a str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    table2_markdown: Option<&'a str>,
+}
+
+/// One object of a [`ReportJson`].
+#[derive(serde::Serialize)]
+struct ObjectJson<'a> {
+    success_rate: f64,
+    trials: usize,
+    successes: usize,
+    wall_s: f64,
+    failures: Vec<FailureJson<'a>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    approach_success_rate: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    shake: Option<Vec<ShakeJson>>,
+}
+
+/// A failed trial of an [`ObjectJson`].
+#[derive(serde::Serialize)]
+struct FailureJson<'a> {
+    seed: u64,
+    why: vt_tasks::Failure,
+    detail: &'a Option<String>,
+    max_rise_m: f64,
+    held_s: f64,
+}
+
+/// One shake of an [`ObjectJson`] (displacement in cm, `null` when the object fell).
+#[derive(serde::Serialize)]
+struct ShakeJson {
+    axis: &'static str,
+    seed: u64,
+    fell: bool,
+    max_displacement_cm: Option<f64>,
+    half_periods_survived: usize,
+}
+
+/// [`ReportJson`] of `report`, with the shake results if `shake_on` and the Markdown tables if
+/// `with_tables`.
 pub fn report_json(
     report: &vt_tasks::EvalReport,
     shake_on: bool,
     with_tables: bool,
-) -> serde_json::Value {
-    let mut objects = serde_json::Map::new();
-    for (name, r) in &report.objects {
-        let mut o = serde_json::json!({
-            "success_rate": r.success_rate,
-            "trials": r.trials,
-            "successes": r.successes,
-            "wall_s": r.wall_s,
-            "failures": r.results.iter().filter_map(|t| t.failure.map(|f| serde_json::json!({
-                "seed": t.seed,
-                "why": f,
-                "detail": t.detail,
-                "max_rise_m": t.max_rise_m,
-                "held_s": t.held_s,
-            }))).collect::<Vec<_>>(),
-        });
-        if let Some(a) = r.approach_success_rate {
-            o["approach_success_rate"] = a.into();
-        }
-        if shake_on {
-            o["shake"] = serde_json::json!(r.shake.iter().map(|s| serde_json::json!({
-                "axis": (["x", "y", "z"])[s.axis],
-                "seed": s.seed,
-                "fell": s.fell,
-                "max_displacement_cm": if s.fell { None } else { Some(s.max_displacement_m * 100.0) },
-                "half_periods_survived": s.half_periods_survived,
-            })).collect::<Vec<_>>());
-        }
-        objects.insert(name.clone(), o);
+) -> ReportJson<'_> {
+    let objects = report
+        .objects
+        .iter()
+        .map(|(name, r)| {
+            let o = ObjectJson {
+                success_rate: r.success_rate,
+                trials: r.trials,
+                successes: r.successes,
+                wall_s: r.wall_s,
+                failures: r
+                    .results
+                    .iter()
+                    .filter_map(|t| {
+                        t.failure.map(|why| FailureJson {
+                            seed: t.seed,
+                            why,
+                            detail: &t.detail,
+                            max_rise_m: t.max_rise_m,
+                            held_s: t.held_s,
+                        })
+                    })
+                    .collect(),
+                approach_success_rate: r.approach_success_rate,
+                shake: shake_on.then(|| {
+                    r.shake
+                        .iter()
+                        .map(|s| ShakeJson {
+                            axis: ["x", "y", "z"][s.axis.min(2)],
+                            seed: s.seed,
+                            fell: s.fell,
+                            max_displacement_cm: (!s.fell).then_some(s.max_displacement_m * 100.0),
+                            half_periods_survived: s.half_periods_survived,
+                        })
+                        .collect()
+                }),
+            };
+            (name.as_str(), o)
+        })
+        .collect();
+    ReportJson {
+        method: &report.method,
+        backend: &report.backend,
+        objects,
+        average_success_rate: report.average_success_rate,
+        table1_markdown: with_tables.then_some(report.table1_markdown.as_str()),
+        table2_markdown: with_tables.then_some(report.table2_markdown.as_str()),
     }
-    let mut out = serde_json::json!({
-        "method": report.method,
-        "backend": report.backend,
-        "objects": objects,
-        "average_success_rate": report.average_success_rate,
-    });
-    if with_tables {
-        out["table1_markdown"] = report.table1_markdown.clone().into();
-        out["table2_markdown"] = report.table2_markdown.clone().into();
-    }
-    out
 }

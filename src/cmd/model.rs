@@ -14,6 +14,22 @@ pub struct Args {
     pub json: bool,
 }
 
+/// What `model --json` prints (docs/design.md §6).
+#[derive(serde::Serialize)]
+struct ModelJson<'a, F: serde::Serialize, W: serde::Serialize> {
+    robot: &'a str,
+    /// Moving joints (DoFs).
+    joints: usize,
+    links: usize,
+    joint_names: &'a [&'a str],
+    fixed_joints: usize,
+    /// Links with no collision or inertia (pure frames, e.g. fingertip sites).
+    frames: &'a F,
+    root: &'a str,
+    total_mass_kg: f64,
+    warnings: &'a W,
+}
+
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let model = vt_sim::load_urdf(&args.urdf).with_context(|| "invalid robot model".to_string())?;
@@ -31,18 +47,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .filter_map(|l| l.inertial.as_ref().map(|i| i.mass))
         .sum();
     if args.json {
-        let out = serde_json::json!({
-            "robot": model.name,
-            "joints": names.len(),
-            "links": model.links.len(),
-            "joint_names": names,
-            "fixed_joints": model.joints.len() - names.len(),
-            "frames": frames,
-            "root": model.links[model.root.0].name,
-            "total_mass_kg": mass,
-            "warnings": model.warnings,
-        });
-        println!("{out}");
+        let out = ModelJson {
+            robot: &model.name,
+            joints: names.len(),
+            links: model.links.len(),
+            joint_names: &names,
+            fixed_joints: model.joints.len() - names.len(),
+            frames: &frames,
+            root: &model.links[model.root.0].name,
+            total_mass_kg: mass,
+            warnings: &model.warnings,
+        };
+        println!("{}", serde_json::to_string(&out)?);
     } else {
         println!(
             "robot `{}`: {} movable joints, {} links ({} pure frames), {:.3} kg, root `{}`",

@@ -100,7 +100,7 @@ pub fn run(args: Args, with_tables: bool) -> anyhow::Result<()> {
         vt_tasks::write_atomic(path, serde_json::to_string_pretty(&out)?.as_bytes())?;
     }
     if args.json {
-        println!("{out}");
+        println!("{}", serde_json::to_string(&out)?);
     } else {
         for (name, r) in &report.objects {
             println!(

@@ -52,6 +52,19 @@ pub struct Args {
     pub json: bool,
 }
 
+/// What `train --json` prints and a finished run keeps as `train.json` (docs/design.md §6): the
+/// run's [`vt_tasks::train::TrainReport`] and what identifies the run.
+#[derive(serde::Serialize)]
+struct TrainJson<'a> {
+    method: &'a str,
+    object: &'a str,
+    seed: u64,
+    /// Wall time of this process (a resumed run's `wall_s` continues the run's clock).
+    session_wall_s: f64,
+    #[serde(flatten)]
+    report: &'a vt_tasks::train::TrainReport,
+}
+
 /// The run's config: the run's own with `--resume`, else `--config`'s (or the defaults) with
 /// what the command line gives on top.
 fn config_of(args: &Args) -> anyhow::Result<TrainConfig> {
@@ -158,21 +171,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         },
     )?;
     bar.finish();
-    let out = serde_json::json!({
-        "run": report.run,
-        "method": cfg.method.name(),
-        "object": cfg.object,
-        "seed": cfg.seed,
-        "env_steps": report.env_steps,
-        "approach_env_steps": report.approach_env_steps,
-        "wall_s": report.wall_s,
-        "session_wall_s": t0.elapsed().as_secs_f64(),
-        "rollout_s": report.rollout_s,
-        "update_s": report.update_s,
-        "approach_success": report.approach_success,
-        "final_eval_success": report.final_eval_success,
-        "interrupted": report.interrupted,
-    });
+    let out = TrainJson {
+        method: cfg.method.name(),
+        object: &cfg.object,
+        seed: cfg.seed,
+        session_wall_s: t0.elapsed().as_secs_f64(),
+        report: &report,
+    };
     // A run trained to its budget says so in its own directory (what `sweep` and `report`
     // read), whether or not a sweep started it.
     if !report.interrupted {
@@ -182,7 +187,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         )?;
     }
     if args.json {
-        println!("{out}");
+        println!("{}", serde_json::to_string(&out)?);
     } else {
         eprintln!(
             "{} {} steps in {:.0} s -> {} (approach held-aside success {:.0}%){}",

@@ -256,7 +256,7 @@ impl<E: Env> ParallelEnv for SingleAgent<E> {
 /// The other direction of [`SingleAgent`]: a parallel env seen by one centralised agent
 /// (the paper's single-agent baselines SAPG/SAPPO): its observation is the parallel env's
 /// global `state()`, its action every agent's action concatenated in agent order (a box over
-/// their boxes), its reward the sum of the agents' rewards (DESIGN.md §4: "a single agent's
+/// their boxes), its reward the sum of the agents' rewards (docs/design.md §4: "a single agent's
 /// reward is the sum of the 7 agents' rewards"). Buffers are allocated once.
 pub struct TeamEnv<P: ParallelEnv> {
     env: P,

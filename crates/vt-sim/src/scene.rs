@@ -77,9 +77,9 @@ pub struct Placement {
     pub xy: [f64; 2],
     /// Nominal yaw about world z (rad) (default: 0).
     pub yaw: f64,
-    /// Half-width of the uniform noise on x and y (m) (default: 0.02; DESIGN.md §5).
+    /// Half-width of the uniform noise on x and y (m) (default: 0.02; docs/design.md §5).
     pub xy_noise: f64,
-    /// Half-width of the uniform noise on yaw (rad) (default: 15° = 0.2618; DESIGN.md §5).
+    /// Half-width of the uniform noise on yaw (rad) (default: 15° = 0.2618; docs/design.md §5).
     pub yaw_noise: f64,
     /// Extra height above the table (m) at which the object is released (default: 0.0005, so
     /// it settles without an initial overlap).

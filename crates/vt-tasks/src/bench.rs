@@ -8,7 +8,7 @@ use serde::Serialize;
 use std::time::Instant;
 use vt_sim::{Body, CommandMode, Contact, ObjectId, Simulator};
 
-/// Grasp stability measured during the timed hold (DESIGN.md §3 / issue 2, "Stability").
+/// Grasp stability measured during the timed hold (docs/design.md §3 / issue 2, "Stability").
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct StabilityReport {
     /// Height the object was lifted above its rest height before the hold (m).

@@ -7,14 +7,14 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RapierConfig {
-    /// Solver iterations (substeps) per step (default: 1; DESIGN.md §3: one substep is the
+    /// Solver iterations (substeps) per step (default: 1; docs/design.md §3: one substep is the
     /// main speed lever and kept grasps stable).
     pub solver_iterations: usize,
     /// PGS iterations inside each solver iteration (default: 4).
     pub pgs_iterations: usize,
     /// Stabilisation (position-correction) iterations per solver iteration (default: 1).
     pub stabilization_iterations: usize,
-    /// Contact spring natural frequency (Hz) (default: 400; DESIGN.md §3: rapier's default
+    /// Contact spring natural frequency (Hz) (default: 400; docs/design.md §3: rapier's default
     /// 30 Hz lets a ball sink 6.6 mm into the fingers).
     pub contact_natural_frequency: f32,
     /// Contact spring damping ratio (default: 1.0).
@@ -25,7 +25,7 @@ pub struct RapierConfig {
     /// carries a branch (a finger) (default: `None` = 1 / number of branches). The drivers and
     /// the base proxy together stand for the arm at the base: a contact stopping one of them is
     /// resisted with a realistic inertia, so its impulse fed back to the arm is realistic. (The
-    /// 100 kg drivers of DESIGN.md §3 track the palm exactly but turn any stiff finger contact,
+    /// 100 kg drivers of docs/design.md §3 track the palm exactly but turn any stiff finger contact,
     /// e.g. a fingertip on the table, into a 100 kg impulse on a 5 kg arm.)
     pub driver_share: Option<f32>,
     /// Treat the fingers' Coriolis and gyroscopic forces explicitly, as MuJoCo's `Euler` and

@@ -1,6 +1,6 @@
 //! [`RapierSim`]: the rapier3d backend of [`Simulator`].
 //!
-//! ## Design (ARCHITECTURE.md, "Simulation"; DESIGN.md §3)
+//! ## Design (ARCHITECTURE.md, "Simulation"; docs/design.md §3)
 //! The robot tree is split at the *base link* (the palm):
 //! - the joints from the root to the base link (arm + wrist) are the [`Carrier`], integrated by
 //!   our own reduced-coordinate model;

@@ -1,4 +1,4 @@
-//! The approach phase (paper, "The Approaching Phase"; DESIGN.md §4) as a single-agent
+//! The approach phase (paper, "The Approaching Phase"; docs/design.md §4) as a single-agent
 //! [`vt_marl::Env`], trained by NPG: from the scene's initial arm pose, bring the grasp point
 //! to the pre-grasp (the reference palm pose raised 5 cm, fingers extended) and stay there.
 //!
@@ -35,7 +35,7 @@ pub struct ApproachConfig {
     /// Step limit (control steps) [150 = 1.5 s: the farthest pre-grasp (~20 cm) is reached in
     /// ~0.6 s at the default Delta speed, then 31 steps inside].
     pub max_steps: usize,
-    /// Physics steps per control step [5: 10 ms at dt = 2 ms; DESIGN.md §4].
+    /// Physics steps per control step [5: 10 ms at dt = 2 ms; docs/design.md §4].
     pub control_steps: usize,
     /// α1: weight of the grasp point's distance to the pre-grasp (1/m) [10: 10 cm costs 1 per
     /// step].

@@ -1,4 +1,4 @@
-//! The grasp phase (paper, "The Grasping Phase"; DESIGN.md §4) as a 7-agent
+//! The grasp phase (paper, "The Grasping Phase"; docs/design.md §4) as a 7-agent
 //! [`vt_marl::ParallelEnv`]: arm (6 joints), wrist (2), thumb (5), index, middle, ring (4 each),
 //! little (5). It starts where the trained approach policy ends (its reset runs the approach
 //! driver from the scene's initial pose on the episode's placement), and includes the lift:
@@ -35,7 +35,7 @@ pub struct GraspConfig {
     /// Step limit (control steps) [300 = 3 s; the scripted executor descends, closes, lifts
     /// in 3.3 s from the pre-grasp, most of it waiting].
     pub max_steps: usize,
-    /// Physics steps per control step [5; DESIGN.md §4].
+    /// Physics steps per control step [5; docs/design.md §4].
     pub control_steps: usize,
     /// The object counts as lifted when its centre of mass is this far above rest (m) [0.10;
     /// the evaluation's lift height].

@@ -35,11 +35,11 @@ pub trait GraspPolicy {
     fn act(&mut self, obs: &Observation, commands: &mut [f32]) -> Result<Step>;
 }
 
-/// Evaluation protocol parameters (defaults: DESIGN.md §5).
+/// Evaluation protocol parameters (defaults: docs/design.md §5).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct EvalConfig {
-    /// Physics steps per control step (default: 5, i.e. 10 ms at dt = 2 ms; DESIGN.md §4).
+    /// Physics steps per control step (default: 5, i.e. 10 ms at dt = 2 ms; docs/design.md §4).
     pub control_steps: usize,
     /// Longest time the policy may take to lift the object (s) (default: 8).
     pub policy_timeout_s: f64,
@@ -90,7 +90,7 @@ impl Default for EvalConfig {
     }
 }
 
-/// Shake-test parameters (defaults: DESIGN.md §5).
+/// Shake-test parameters (defaults: docs/design.md §5).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ShakeConfig {
@@ -103,7 +103,7 @@ pub struct ShakeConfig {
     /// The link pushed (default: `forearm`, the arm's last link before the wrist).
     pub link: String,
     /// Objects whose column counts the half-periods survived, shaken past `duration_s` until
-    /// they drop or `count_cap` (DESIGN.md §5: within 3 s the bottle's count saturates at 12
+    /// they drop or `count_cap` (docs/design.md §5: within 3 s the bottle's count saturates at 12
     /// and no longer tells methods apart) (default: `water_bottle`). Their displacement is
     /// still measured over `duration_s`.
     pub counted: Vec<String>,
@@ -186,7 +186,7 @@ pub struct ObjectReport {
     /// Shake results (x, y, z) if the shake test ran.
     pub shake: Vec<ShakeResult>,
     /// For a learned policy: the fraction of the same placements on which its approach phase
-    /// alone succeeds (T_t > 30; DESIGN.md §4), `None` for the scripted executor.
+    /// alone succeeds (T_t > 30; docs/design.md §4), `None` for the scripted executor.
     pub approach_success_rate: Option<f64>,
 }
 

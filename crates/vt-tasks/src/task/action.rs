@@ -8,7 +8,7 @@ use crate::{Result, TaskError};
 use serde::{Deserialize, Serialize};
 use vt_sim::{JointKind, RobotModel};
 
-/// How an action in [−1, 1] becomes a joint's position target (DESIGN.md §2: `Position` mode
+/// How an action in [−1, 1] becomes a joint's position target (docs/design.md §2: `Position` mode
 /// by default). Each field documents the unit.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]

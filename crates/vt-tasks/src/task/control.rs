@@ -1,7 +1,7 @@
 //! The control step, what a policy observes, and the lift/hold/drop checks: one implementation
 //! used by the training environments ([`crate::ApproachEnv`], [`crate::GraspEnv`]) *and* by the
 //! evaluation harness ([`crate::eval`]), so that a policy is judged on exactly what it was
-//! trained on (DESIGN.md §4).
+//! trained on (docs/design.md §4).
 //!
 //! A control step ([`HandEpisode::advance`]) hands the 30 joint commands to the simulator and
 //! runs `control_steps` physics steps (default 5 × 2 ms = 10 ms), then reads everything a policy

@@ -26,9 +26,9 @@ pub struct SceneConfig {
     /// Nominal object position on the table, x and y (m) (default: [0, −0.2]: under the palm
     /// with ARTz near the middle of its range).
     pub object_xy: [f64; 2],
-    /// Uniform noise on the object's x and y at reset (m) (default: 0.02; DESIGN.md §5).
+    /// Uniform noise on the object's x and y at reset (m) (default: 0.02; docs/design.md §5).
     pub object_xy_noise: f64,
-    /// Uniform noise on the object's yaw at reset (rad) (default: 15° = 0.2618; DESIGN.md §5).
+    /// Uniform noise on the object's yaw at reset (rad) (default: 15° = 0.2618; docs/design.md §5).
     pub object_yaw_noise: f64,
     /// The simulator backend, by its name in [`crate::BACKENDS`] (default: `rapier`).
     pub backend: String,

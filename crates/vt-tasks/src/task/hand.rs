@@ -1,6 +1,6 @@
 //! What vt-tasks knows about the hand: which joints form which agent, which links sense touch,
 //! where the fingertips and the grasp point are. This is the only place in the workspace that
-//! names the Adroit hand's joints (DESIGN.md §2); everything else is generic.
+//! names the Adroit hand's joints (docs/design.md §2); everything else is generic.
 
 use crate::{Result, TaskError};
 use serde::{Deserialize, Serialize};
@@ -64,7 +64,7 @@ impl Part {
         !matches!(self, Part::Arm | Part::Wrist)
     }
 
-    /// The neighbouring fingers in the chain thumb–index–middle–ring–little (DESIGN.md §2).
+    /// The neighbouring fingers in the chain thumb–index–middle–ring–little (docs/design.md §2).
     pub fn adjacent(self) -> &'static [Part] {
         match self {
             Part::Thumb => &[Part::Index],

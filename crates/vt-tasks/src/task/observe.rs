@@ -2,7 +2,7 @@
 //! targets in the world ([`GraspTargets`]), the approach phase's observation
 //! ([`approach_obs`]), and the grasp phase's per-agent observations and global state
 //! ([`GraspObserver`]). One implementation, used by the training environments and by the
-//! learned policy in the harness (DESIGN.md §4).
+//! learned policy in the harness (docs/design.md §4).
 //!
 //! Units of the observation vectors: joint angles in rad (slides in m), distances in
 //! decimetres (`distance_scale` = 10 /m, so that the 5–20 cm the hand travels are O(1)
@@ -242,7 +242,7 @@ impl Tactile {
 }
 
 /// Per-agent observations and the global state of the grasp phase (paper, "The Grasping
-/// Phase", state space; DESIGN.md §4), agents in [`Part::ALL`] order.
+/// Phase", state space; docs/design.md §4), agents in [`Part::ALL`] order.
 ///
 /// * finger agent: `[visual | tactile | gate]` — visual = own joint angles, the adjacent
 ///   fingers' joint angles ([`Part::adjacent`]), fingertip → reference-target vector (3) and

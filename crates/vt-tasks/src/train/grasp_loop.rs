@@ -140,6 +140,11 @@ pub fn train_grasp(
         approach: approach.clone(),
         grasp: l.actors(),
     };
+    // A checkpoint: the learner, the latest actors, and those as the run's policy while no
+    // evaluation has selected one.
+    let save = |l: &dyn GraspLearner, best: f64| {
+        checkpoint(run, cfg, l.learner(), &actors_now(l), best < 0.0)
+    };
     while learner.env_steps() < g.env_steps {
         if best_eval >= g.stop_at {
             progress(Progress::Note(stopped_note(
@@ -187,22 +192,10 @@ pub fn train_grasp(
         }
         if steps >= next_ckpt {
             next_ckpt = next_multiple(steps, g.checkpoint_every);
-            checkpoint(
-                run,
-                cfg,
-                learner.learner(),
-                &actors_now(learner),
-                best_eval < 0.0,
-            )?;
+            save(learner, best_eval)?;
         }
     }
-    checkpoint(
-        run,
-        cfg,
-        learner.learner(),
-        &actors_now(learner),
-        best_eval < 0.0,
-    )?;
+    save(learner, best_eval)?;
     plot_curve(run, cfg)?;
     Ok(TrainReport {
         run: run.0.clone(),

@@ -78,6 +78,28 @@ pub trait OnPolicy: Learner + Sized {
     fn clone_demonstrations(&mut self) -> Result<f32>;
 }
 
+/// The [`OnPolicy`] methods NPG and PPO share by name: vt-marl gives both learners the same
+/// inherent `collect`, `update`, `policy`, `set_demonstrations` and `behaviour_clone`.
+macro_rules! inherent_on_policy_methods {
+    () => {
+        fn collect_batch(&mut self, copies: &mut Self::Copies) -> Result<()> {
+            Ok(self.collect(copies)?)
+        }
+        fn learn(&mut self) -> Result<UpdateStats> {
+            Ok(self.update()?)
+        }
+        fn actor(&self) -> Box<dyn Network> {
+            self.policy().box_clone()
+        }
+        fn demonstrations(&mut self, demos: Demonstrations) -> Result<()> {
+            Ok(self.set_demonstrations(demos)?)
+        }
+        fn clone_demonstrations(&mut self) -> Result<f32> {
+            Ok(self.behaviour_clone()?)
+        }
+    };
+}
+
 impl OnPolicy for Npg {
     type Copies = Vec<TeamGrasp>;
     fn build(cfg: &TrainConfig, spec: &vt_marl::EnvSpec) -> Result<Self> {
@@ -93,21 +115,7 @@ impl OnPolicy for Npg {
     fn envs(copies: &mut Self::Copies) -> Vec<&mut TeamGrasp> {
         copies.iter_mut().collect()
     }
-    fn collect_batch(&mut self, copies: &mut Self::Copies) -> Result<()> {
-        Ok(self.collect(copies)?)
-    }
-    fn learn(&mut self) -> Result<UpdateStats> {
-        Ok(self.update()?)
-    }
-    fn actor(&self) -> Box<dyn Network> {
-        self.policy().box_clone()
-    }
-    fn demonstrations(&mut self, demos: Demonstrations) -> Result<()> {
-        Ok(self.set_demonstrations(demos)?)
-    }
-    fn clone_demonstrations(&mut self) -> Result<f32> {
-        Ok(self.behaviour_clone()?)
-    }
+    inherent_on_policy_methods!();
 }
 
 impl OnPolicy for Ppo {
@@ -130,21 +138,7 @@ impl OnPolicy for Ppo {
     fn envs(copies: &mut Self::Copies) -> Vec<&mut TeamGrasp> {
         copies.envs_mut().collect()
     }
-    fn collect_batch(&mut self, copies: &mut Self::Copies) -> Result<()> {
-        Ok(self.collect(copies)?)
-    }
-    fn learn(&mut self) -> Result<UpdateStats> {
-        Ok(self.update()?)
-    }
-    fn actor(&self) -> Box<dyn Network> {
-        self.policy().box_clone()
-    }
-    fn demonstrations(&mut self, demos: Demonstrations) -> Result<()> {
-        Ok(self.set_demonstrations(demos)?)
-    }
-    fn clone_demonstrations(&mut self) -> Result<f32> {
-        Ok(self.behaviour_clone()?)
-    }
+    inherent_on_policy_methods!();
 }
 
 /// The single agent's policy network for `kind` (fresh, seeded from the run's seed): the

@@ -114,7 +114,7 @@ pub fn learning_curves(res: &SweepResults, object: &str, out: &Path) -> Result<b
 pub fn fig4(res: &SweepResults, out: &Path) -> Result<Vec<String>> {
     let mut methods = res.methods();
     if methods.is_empty() {
-        methods.push("vt-magic".into());
+        methods.push(Method::vt_magic().name().into());
     }
     let mut problems = Vec::new();
     let mut tiles = Vec::new();

@@ -221,9 +221,9 @@ fn orderings_row(res: &SweepResults) -> Option<String> {
     let rows: Vec<String> = res
         .methods()
         .iter()
-        .filter(|m| m.as_str() != "vt-magic")
+        .filter(|m| m.as_str() != Method::vt_magic().name())
         .filter_map(|m| {
-            let (a, b, n) = res.paired_average("vt-magic", m, None)?;
+            let (a, b, n) = res.paired_average(Method::vt_magic().name(), m, None)?;
             let mut cell = format!(
                 "{} {} ({:.1} vs {:.1} %, {}",
                 word(a, b),
@@ -232,7 +232,7 @@ fn orderings_row(res: &SweepResults) -> Option<String> {
                 b * 100.0,
                 objects(n)
             );
-            if let Some((a0, b0, n0)) = res.paired_average("vt-magic", m, Some(0)) {
+            if let Some((a0, b0, n0)) = res.paired_average(Method::vt_magic().name(), m, Some(0)) {
                 let _ = write!(
                     cell,
                     "; seed 0: {} {:.1} vs {:.1} %, {}",
@@ -391,7 +391,12 @@ fn index_markdown(
     let sweep_json: Option<serde_json::Value> = std::fs::read_to_string(sweep.0.join(SWEEP_JSON))
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok());
-    let mut md = format!("# Results of the sweep `{}`\n\n", sweep.0.display());
+    // The sweep folder's name, not its path: the index is committed and read on other machines.
+    let name = sweep.0.file_name().map_or_else(
+        || sweep.0.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    let mut md = format!("# Results of the sweep `{name}`\n\n");
     md += "| | |\n|---|---|\n";
     let _ = writeln!(
         md,
