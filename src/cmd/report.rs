@@ -27,6 +27,19 @@ pub struct Args {
     pub json: bool,
 }
 
+/// What `report --json` prints.
+#[derive(serde::Serialize)]
+struct ReportOutJson<'a, F: serde::Serialize, P: serde::Serialize> {
+    sweep: &'a std::path::Path,
+    out: &'a std::path::Path,
+    runs: usize,
+    evaluated: usize,
+    /// The files written.
+    files: &'a F,
+    /// What was left out, and why.
+    left_out: &'a P,
+}
+
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let ctx = ReportContext {
@@ -40,17 +53,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         tracing::warn!("left out: {p}");
     }
     if args.json {
-        println!(
-            "{}",
-            serde_json::json!({
-                "sweep": args.sweep,
-                "out": args.out,
-                "runs": s.runs,
-                "evaluated": s.evaluated,
-                "files": s.files,
-                "left_out": s.problems,
-            })
-        );
+        let out = ReportOutJson {
+            sweep: &args.sweep,
+            out: &args.out,
+            runs: s.runs,
+            evaluated: s.evaluated,
+            files: &s.files,
+            left_out: &s.problems,
+        };
+        println!("{}", serde_json::to_string(&out)?);
     } else {
         eprintln!(
             "report of {} runs ({} evaluated) -> {}",

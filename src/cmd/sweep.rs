@@ -143,6 +143,37 @@ fn unique<T: PartialEq>(v: Vec<T>) -> Vec<T> {
     out
 }
 
+/// The sweep's record of how it was started (`sweep.json`, read by `report`).
+#[derive(serde::Serialize)]
+struct SweepJson<'a> {
+    command: &'a str,
+    machine: String,
+    jobs: usize,
+    rayon_threads_per_run: usize,
+}
+
+/// What `sweep --json` prints.
+#[derive(serde::Serialize)]
+struct SweepOutJson<'a> {
+    sweep: &'a std::path::Path,
+    runs: usize,
+    finished: usize,
+    failed: Vec<FailedJson<'a>>,
+    /// Runs left to the processes that hold their locks.
+    locked: Vec<String>,
+    /// Whether Ctrl-C stopped it.
+    stopped: bool,
+}
+
+/// A run of the sweep that failed, and where its log is.
+#[derive(serde::Serialize)]
+struct FailedJson<'a> {
+    run: String,
+    phase: &'static str,
+    log: &'a std::path::Path,
+    why: &'a str,
+}
+
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     anyhow::ensure!(args.trials > 0, "--trials must be at least 1");
@@ -216,12 +247,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let command = super::command_line();
     vt_tasks::write_atomic(
         &args.out.join(SWEEP_JSON),
-        serde_json::to_string_pretty(&serde_json::json!({
-            "command": command,
-            "machine": super::machine(),
-            "jobs": jobs,
-            "rayon_threads_per_run": threads,
-        }))?
+        serde_json::to_string_pretty(&SweepJson {
+            command: &command,
+            machine: super::machine(),
+            jobs,
+            rayon_threads_per_run: threads,
+        })?
         .as_bytes(),
     )?;
     let count = |s: RunState| runs.iter().filter(|r| r.state == s).count();
@@ -491,28 +522,26 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         if stopped { ", stopped" } else { "" }
     );
     if args.json {
-        let f: Vec<_> = failed
-            .iter()
-            .map(|f| {
-                serde_json::json!({
-                    "run": runs[f.run].key.to_string(),
-                    "phase": match f.phase { Phase::Train => "train", Phase::Eval => "eval" },
-                    "log": f.log,
-                    "why": f.why,
+        let out = SweepOutJson {
+            sweep: &args.out,
+            runs: runs.len(),
+            finished,
+            failed: failed
+                .iter()
+                .map(|f| FailedJson {
+                    run: runs[f.run].key.to_string(),
+                    phase: match f.phase {
+                        Phase::Train => "train",
+                        Phase::Eval => "eval",
+                    },
+                    log: &f.log,
+                    why: &f.why,
                 })
-            })
-            .collect();
-        println!(
-            "{}",
-            serde_json::json!({
-                "sweep": args.out,
-                "runs": runs.len(),
-                "finished": finished,
-                "failed": f,
-                "locked": locked.iter().map(|&i| runs[i].key.to_string()).collect::<Vec<_>>(),
-                "stopped": stopped,
-            })
-        );
+                .collect(),
+            locked: locked.iter().map(|&i| runs[i].key.to_string()).collect(),
+            stopped,
+        };
+        println!("{}", serde_json::to_string(&out)?);
     }
     if !failed.is_empty() {
         let list: Vec<String> = failed
