@@ -10,7 +10,7 @@
 //! * [`grasp`] — reference grasps: the file, synthesis, quality metrics, the scripted executor,
 //!   the physics check;
 //! * [`eval`] — the paper's evaluation harness: success, hold, shake test, tables;
-//! * [`bench`] — `bench-sim`: physics throughput and the grasp's stability.
+//! * [`bench`](mod@bench) — `bench-sim`: physics throughput and the grasp's stability.
 //!
 //! The application (what the `vt-magic` CLI runs):
 //! * [`train`] — the method registry, configs, run directories, the one grasp-phase loop,

@@ -1,4 +1,4 @@
-//! The approach phase of a run (NPG, the paper's single agent; [`train_approach`]) and the
+//! The approach phase of a run (NPG, the paper's single agent; `train_approach`) and the
 //! cache of finished approach phases that runs of one object and seed share
 //! ([`ApproachCache`]).
 

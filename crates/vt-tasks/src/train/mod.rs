@@ -34,7 +34,7 @@
 //! * [`on_policy`] — the single-agent learners ([`OnPolicyAgent`]: NPG, PPO, with DAPG);
 //! * [`metrics`] — `metrics.csv`'s rows;
 //! * [`run`] — [`train`], [`eval_run`] and friends: what the CLI calls;
-//! * [`bench`] — `bench-train`.
+//! * [`bench`](mod@bench) — `bench-train`.
 
 pub mod approach;
 pub mod bench;
