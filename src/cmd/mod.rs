@@ -94,8 +94,8 @@ pub fn load_toml<T: serde::de::DeserializeOwned>(
 /// (`[scene] backend`).
 #[derive(clap::Args, Debug, Clone)]
 pub struct BackendArgs {
-    /// The simulator backend: rapier (the project's physics) or scripted (vt-sim's
-    /// physics-free dummy, for tests) [`vt_tasks::BACKENDS`].
+    /// The simulator backend, a name of vt-tasks' backend registry: rapier (the project's
+    /// physics) or scripted (vt-sim's physics-free dummy, for tests).
     #[arg(long, default_value = vt_tasks::DEFAULT_BACKEND)]
     pub backend: String,
 }

@@ -22,7 +22,7 @@ pub struct Args {
     /// How a mesh or URDF object is made (give the same as to `grasps synth`).
     #[command(flatten)]
     pub mesh: super::MeshArgs,
-    /// The simulator backend.
+    /// The simulator backend (with `--run`, the run's own config decides).
     #[command(flatten)]
     pub backend: super::BackendArgs,
     /// The PNG to write (atomically).

@@ -6,7 +6,7 @@
 set -u
 BIN=$1; OUT=$2; shift 2
 HERE=$(cd "$(dirname "$0")" && pwd)
-METHODS=${*:-vt-magic vt-magic-nf vt-magic-mlp sapg sappo vt-sapg vt-sappo}
+METHODS=${*:-vt-magic vt-magic-nf vt-magic-mlp sapg sappo vt-sapg vt-sappo vt-matd3}
 mkdir -p "$OUT"
 for m in $METHODS; do
   rm -rf "${OUT:?}/$m"

@@ -79,6 +79,14 @@ impl ScriptedSim {
     /// simulated. What the pipeline's non-rapier backend test runs on (vt-tasks' `scripted`
     /// backend).
     pub fn from_scene(spec: &SceneSpec) -> Result<Self> {
+        let dt = spec.physics.dt;
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(SimError::InvalidValue {
+                what: "physics.dt".into(),
+                value: dt as f64,
+                message: "must be a positive time step (s)".into(),
+            });
+        }
         let top = spec.table.as_ref().map_or(0.0, |t| t.top_z);
         let objects = spec
             .objects

@@ -299,6 +299,65 @@ fn rapier_and_scripted_backends_pass_conformance() {
     check_simulator(&mut dummy, 100).unwrap();
 }
 
+/// The pipeline builds its worlds from a scene spec and holds them boxed: the dummy built from
+/// the scene and a boxed rapier world pass the same check, and the dummy starts where the scene
+/// says (the object resting on the table, the joints at the scene's initial positions).
+#[test]
+fn worlds_built_from_a_scene_and_boxed_pass_conformance() {
+    let mut scene = lift_hand_scene()
+        .with_table(TableSpec {
+            top_z: 0.3,
+            ..Default::default()
+        })
+        .with_object(ball(0.05, 0.02), Placement::default());
+    let n = scene.robot.num_dofs();
+    let q0: Vec<f64> = (0..n).map(|i| 0.01 * i as f64).collect();
+    scene.initial_joint_positions = Some(q0.clone());
+    let mut dummy = ScriptedSim::from_scene(&scene).unwrap();
+    let mut q = vec![0.0f32; n];
+    dummy.joint_positions(&mut q).unwrap();
+    let (lo_hi, q0c): (Vec<_>, Vec<f32>) = scene
+        .robot
+        .dof_limits()
+        .into_iter()
+        .zip(&q0)
+        .map(|((lo, hi), v)| ((lo, hi), v.clamp(lo, hi) as f32))
+        .unzip();
+    assert_eq!(q, q0c, "limits {lo_hi:?}");
+    let z = dummy
+        .object_pose(vt_sim::ObjectId(0))
+        .unwrap()
+        .translation
+        .z;
+    // Resting on the table: its lowest point at the top (0.3 m) plus the release height.
+    let rest = 0.3 - scene.objects[0].0.min_z() + scene.objects[0].1.drop_height;
+    assert!(
+        (z as f64 - rest).abs() < 1e-6,
+        "object at z {z}, rest {rest}"
+    );
+    check_simulator(&mut dummy, 100).unwrap();
+    let mut boxed: Box<dyn Simulator> = Box::new(RapierSim::new(scene.clone()).unwrap());
+    check_simulator(&mut boxed, 200).unwrap();
+    scene.physics.dt = 0.0;
+    assert!(ScriptedSim::from_scene(&scene).is_err());
+}
+
+/// The settings a config written before the backend split names under `physics` are exactly
+/// rapier's own ([`vt_sim::RAPIER_ONLY_PHYSICS_KEYS`] is kept by hand beside `RapierConfig`).
+#[test]
+fn the_rapier_only_keys_are_the_rapier_configs_fields() {
+    let t = toml::Table::try_from(vt_sim::RapierConfig {
+        driver_share: Some(0.5),
+        ..Default::default()
+    })
+    .unwrap();
+    let mut fields: Vec<&str> = t.keys().map(|k| k.as_str()).collect();
+    let mut keys = vt_sim::RAPIER_ONLY_PHYSICS_KEYS.to_vec();
+    fields.sort();
+    keys.sort();
+    assert_eq!(fields, keys);
+}
+
 #[test]
 fn same_seed_same_world_other_seed_other_placement() {
     let scene = lift_hand_scene()

@@ -26,6 +26,8 @@ pub struct StabilityReport {
 /// What `vt-magic bench-sim --json` prints.
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchSimReport {
+    /// The backend measured (its [`Simulator::name`]).
+    pub backend: String,
     /// Physics steps per second of wall time, summed over threads.
     pub physics_steps_per_s: f64,
     /// Worlds (= threads).
@@ -252,6 +254,7 @@ pub fn bench_sim(
         stability.get_or_insert(st);
     }
     Ok(BenchSimReport {
+        backend: crate::backend(&cfg.backend)?.name.into(),
         physics_steps_per_s: steps as f64 / wall,
         threads,
         per_thread_steps_per_s: per,

@@ -74,7 +74,17 @@ fn text(w: csv::Writer<Vec<u8>>) -> Result<String> {
 /// Appends `row` to the file at `path`, with the header first if the file is new or empty;
 /// the file is rewritten atomically (a reader never sees half a row).
 pub fn append_row<T: Serialize>(path: &Path, row: &T) -> Result<()> {
-    let mut text = std::fs::read_to_string(path).unwrap_or_default();
+    let mut text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => String::new(),
+        // Unreadable is not empty: rewriting it would lose the rows already there.
+        Err(source) => {
+            return Err(TaskError::Io {
+                path: path.to_owned(),
+                source,
+            })
+        }
+    };
     let mut w = csv::WriterBuilder::new()
         .has_headers(text.is_empty())
         .from_writer(Vec::new());

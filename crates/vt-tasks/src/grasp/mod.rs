@@ -1,5 +1,6 @@
-//! Reference grasps: the file format, synthesis against the object's geometry, and the
-//! geometry they need.
+//! Reference grasps: the file format ([`ReferenceGrasp`]), synthesis against the object's
+//! geometry, the quality metrics ([`quality`]), the scripted executor ([`scripted`]) and the
+//! physics check that picks among synthesised candidates ([`select_by_physics`]).
 
 mod geometry;
 pub mod quality;

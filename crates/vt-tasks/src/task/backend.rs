@@ -33,8 +33,8 @@ pub const BACKENDS: &[BackendEntry] = &[
     },
 ];
 
-/// The default backend's name.
-pub const DEFAULT_BACKEND: &str = "rapier";
+/// The default backend's name: the first entry's.
+pub const DEFAULT_BACKEND: &str = BACKENDS[0].name;
 
 /// The entry named `name` (a one-line error listing the known ones).
 pub fn backend(name: &str) -> Result<&'static BackendEntry> {

@@ -228,8 +228,9 @@ impl TrainConfig {
     /// The config with what the method decides filled in: the tactile inputs
     /// ([`GraspConfig::tactile`]) and, for multi-agent methods, the finger actors (fusion, or
     /// the MLP matched to the fusion actor's parameter count). A user's own `Mlp` fingers are
-    /// kept (an experiment of theirs); MATD3 entries turn on the twin critics and the target
-    /// smoothing. Idempotent; `train` writes the resolved config.
+    /// kept (an experiment of theirs); the entry sets the twin critics (on for MATD3, off for
+    /// MADDPG) and MATD3's target smoothing (0.2 where the config has 0: MATD3 always smooths).
+    /// Idempotent; `train` writes the resolved config.
     pub fn resolved(&self) -> TrainConfig {
         let mut c = self.clone();
         c.grasp.tactile = c.method.tactile();
@@ -244,13 +245,13 @@ impl TrainConfig {
                     FingerNet::MatchedMlp(f.clone())
                 }
             };
-            if twin {
-                // MATD3: two critics, the minimum in the target, and TD3's target smoothing
-                // (σ 0.2, Fujimoto et al.) unless the config sets its own.
-                g.maddpg.twin_critics = true;
-                if g.maddpg.target_noise == 0.0 {
-                    g.maddpg.target_noise = 0.2;
-                }
+            // The entry decides the critics: MATD3's two (the minimum in the target) with TD3's
+            // target smoothing (σ 0.2, Fujimoto et al., when the config leaves it at 0), or
+            // MADDPG's one, whatever the config says (a vt-matd3 run's config given with
+            // `--method vt-magic` trains VT-MAGIC).
+            g.maddpg.twin_critics = twin;
+            if twin && g.maddpg.target_noise == 0.0 {
+                g.maddpg.target_noise = 0.2;
             }
         }
         c
@@ -317,7 +318,12 @@ impl TrainConfig {
         let cfg: TrainConfig = toml::Value::Table(merged)
             .try_into()
             .map_err(|e: toml::de::Error| bad("field".into(), e.message().to_string()))?;
-        cfg.validate()?;
+        // A value the file gave (or left at a default the file's other values rule out): the
+        // error names the file too.
+        cfg.validate().map_err(|e| match e {
+            TaskError::Invalid { what, message } => bad(what, message),
+            e => e,
+        })?;
         Ok(cfg)
     }
 
@@ -368,5 +374,59 @@ fn migrate_physics(user: &mut toml::Table) {
         for (k, v) in moved {
             r.entry(k).or_insert(v);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn load_text(text: &str) -> Result<TrainConfig> {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("c.toml");
+        std::fs::write(&path, text).unwrap();
+        TrainConfig::load(&path)
+    }
+
+    #[test]
+    fn a_config_from_before_the_backend_split_loads_with_its_rapier_settings_moved() {
+        let c = load_text("[scene.physics]\ndt = 0.001\npgs_iterations = 7\nccd_substeps = 0\n")
+            .unwrap();
+        assert_eq!(c.scene.physics.dt, 0.001);
+        assert_eq!(c.scene.rapier.pgs_iterations, 7);
+        assert_eq!(c.scene.rapier.ccd_substeps, 0);
+        // A value under [scene.rapier] wins over the old place.
+        let c =
+            load_text("[scene.physics]\npgs_iterations = 7\n[scene.rapier]\npgs_iterations = 3\n")
+                .unwrap();
+        assert_eq!(c.scene.rapier.pgs_iterations, 3);
+    }
+
+    #[test]
+    fn a_bad_value_is_an_error_naming_the_file_and_the_field() {
+        let e = load_text("[scene]\nbackend = \"mujoko\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("c.toml") && e.contains("mujoko"), "{e}");
+        let e = load_text("[grasp_training]\nenvs = 0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("c.toml") && e.contains("envs"), "{e}");
+    }
+
+    #[test]
+    fn the_method_entry_decides_the_critics() {
+        let mut c = TrainConfig {
+            method: Method::parse("vt-matd3").unwrap(),
+            ..TrainConfig::default()
+        };
+        let r = c.resolved();
+        assert!(r.grasp_training.maddpg.twin_critics);
+        assert_eq!(r.grasp_training.maddpg.target_noise, 0.2);
+        assert_eq!(r.resolved(), r, "idempotent");
+        // A MATD3 run's config given for VT-MAGIC trains VT-MAGIC's single critics.
+        c = r;
+        c.method = Method::vt_magic();
+        assert!(!c.resolved().grasp_training.maddpg.twin_critics);
     }
 }

@@ -49,6 +49,9 @@ pub trait GraspLearner {
     fn learner(&self) -> &dyn Learner;
     /// The same, mutable.
     fn learner_mut(&mut self) -> &mut dyn Learner;
+    /// A resumed run's training episodes so far (from its metrics), for a learner whose
+    /// checkpoint does not count them (the default: it does).
+    fn resumed_episodes(&mut self, _episodes: u64) {}
     /// Floating-point work of the updates since the learner was built or loaded (FLOPs, from
     /// the networks' architectures), where the learner counts it.
     fn update_flops(&self) -> Option<f64> {
@@ -113,9 +116,13 @@ pub fn train_grasp(
     let g = &cfg.grasp_training;
     let t0 = std::time::Instant::now();
     let mut wall0 = 0.0;
+    let mut last_eval: Option<f64> = None;
     if resume && run.grasp_learner().exists() {
         learner.learner_mut().load(&run.grasp_learner())?;
-        wall0 = truncate_metrics(&run.metrics(), learner.env_steps())?;
+        let tail = truncate_metrics(&run.metrics(), learner.env_steps())?;
+        wall0 = tail.wall_s;
+        last_eval = tail.eval_success;
+        learner.resumed_episodes(tail.episodes);
         progress(Progress::Note(format!(
             "resumed the grasp phase at {} env steps",
             learner.env_steps()
@@ -129,7 +136,6 @@ pub fn train_grasp(
     let mut next_log = next_multiple(learner.env_steps(), g.log_every);
     let mut next_ckpt = next_multiple(learner.env_steps(), g.checkpoint_every);
     let mut next_eval = next_multiple(learner.env_steps(), g.eval_every);
-    let mut last_eval: Option<f64> = None;
     // Policy selection (as in the approach phase): the iterates' success swings — measured on
     // the ball with MADDPG, held-aside success 0.8 at 70 k steps, 0.3 at 90 k — so the run
     // keeps the best.

@@ -174,9 +174,25 @@ impl Method {
         Method(&METHODS[0])
     }
 
+    /// The tables' name of the method called `name`: its entry's label, or for a name the
+    /// registry does not know (a sweep folder of a method since removed) the name in capitals.
+    pub fn label_of(name: &str) -> String {
+        Method::parse(name).map_or_else(|_| name.to_uppercase(), |m| m.0.label.to_string())
+    }
+
     /// Its registry entry.
     pub fn entry(self) -> &'static MethodEntry {
         self.0
+    }
+
+    /// Its name in the tables.
+    pub fn label(self) -> &'static str {
+        self.0.label
+    }
+
+    /// One line: what it is.
+    pub fn about(self) -> &'static str {
+        self.0.about
     }
 
     /// The CLI name.

@@ -82,7 +82,7 @@ pub struct Window {
 
 impl Window {
     /// An episode of the actors; one of the prior is only counted (it says nothing of them).
-    pub(crate) fn add(&mut self, l: &EpisodeLog) {
+    pub fn add(&mut self, l: &EpisodeLog) {
         if l.prior {
             self.prior += 1;
             self.prior_success += matches!(l.outcome, Some(GraspOutcome::Success)) as usize;
@@ -96,7 +96,7 @@ impl Window {
         self.outcome(l.outcome.as_ref(), l.approach_ok);
     }
     /// A single agent's episode: its outcome, team return and whether its approach succeeded.
-    pub(crate) fn add_team(&mut self, outcome: GraspOutcome, ret: f64, approach_ok: bool) {
+    pub fn add_team(&mut self, outcome: GraspOutcome, ret: f64, approach_ok: bool) {
         self.episodes += 1;
         self.team += ret;
         self.team_only = true;
@@ -112,7 +112,8 @@ impl Window {
         }
         self.approach_ok += approach_ok as usize;
     }
-    pub(crate) fn stats(&mut self, st: &vt_marl::UpdateStats) {
+    /// An update's diagnostics (`critic_loss` and `actor_loss`, where the learner reports them).
+    pub fn stats(&mut self, st: &vt_marl::UpdateStats) {
         for (k, v) in &st.values {
             match *k {
                 "critic_loss" => self.critic_loss += *v as f64,
@@ -123,19 +124,16 @@ impl Window {
         self.updates += 1;
     }
     /// Mean team return per agent (the team return / 7) of the window's episodes.
-    pub(crate) fn team_return(&self) -> f64 {
+    pub fn team_return(&self) -> f64 {
         self.team / 7.0 / self.episodes.max(1) as f64
     }
-    pub(crate) fn success(&self) -> f64 {
+    /// Fraction of the window's episodes that ended in a stable grasp.
+    pub fn success(&self) -> f64 {
         self.success as f64 / self.episodes.max(1) as f64
     }
-    pub(crate) fn row(
-        &self,
-        steps: u64,
-        wall: f64,
-        episodes: u64,
-        eval: Option<f64>,
-    ) -> MetricsRow {
+    /// The metrics row of the window at `steps` env steps, `wall` s, `episodes` so far, with the
+    /// latest held-aside success `eval`.
+    pub fn row(&self, steps: u64, wall: f64, episodes: u64, eval: Option<f64>) -> MetricsRow {
         let e = self.episodes.max(1) as f64;
         let r = |i: usize| (!self.team_only).then(|| Fixed(self.returns[i] / e));
         let u = self.updates.max(1) as f64;

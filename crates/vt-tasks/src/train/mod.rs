@@ -12,8 +12,11 @@
 //!   repeats on every row until the next evaluation, so the rows just after each multiple of
 //!   `eval_every` are the evaluations), critic/actor losses, the team return and the prior's
 //!   episodes; `curve.png`;
-//! * `policy.safetensors` — the actors only (approach + the 7 grasp actors), what `eval`,
-//!   `render` and `demo` load.
+//! * `policy.safetensors` — the actors only (approach + the 7 grasp actors, or the single
+//!   agent's one) of the best held-aside evaluation, what `eval`, `render` and `demo` load;
+//!   `policy_last.safetensors` — the latest actors; `selected.json` — which evaluation selected;
+//! * `train.json` — what `train --json` prints, once training reached its budget;
+//!   `.train.lock` — held while a trainer runs ([`crate::RunLock`]).
 //!
 //! Seeds: training episodes of the grasp phase are seeded with [`train_seed`] (≥ 2³², never an
 //! evaluation seed); the approach's NPG episodes come from vt-marl's `episode_seed` and the

@@ -161,7 +161,7 @@ impl Actors {
                 let spec = vt_marl::ParallelEnv::spec(&genv).clone();
                 grasp_networks(cfg, &spec)?.0
             }
-            kind => {
+            kind @ (LearnerKind::Npg | LearnerKind::Ppo) => {
                 let team = TeamEnv::new(genv);
                 let spec = vt_marl::Env::spec(&team).clone();
                 vec![super::on_policy::single_agent_policy(cfg, kind, &spec)?]

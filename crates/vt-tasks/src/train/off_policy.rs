@@ -468,7 +468,13 @@ impl OffPolicyTeam {
                 Box::new(NetActor(approach.box_clone())),
             )?);
         }
-        let spec = ParallelEnv::spec(&envs[0]).clone();
+        let Some(first) = envs.first() else {
+            return Err(crate::TaskError::Invalid {
+                what: "grasp_training.envs".into(),
+                message: "0 must be > 0".into(),
+            });
+        };
+        let spec = ParallelEnv::spec(first).clone();
         let (actors, critics) = grasp_networks(cfg, &spec)?;
         let mcfg = MaddpgConfig {
             seed: cfg.seed.wrapping_mul(31).wrapping_add(5),

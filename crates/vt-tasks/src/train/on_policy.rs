@@ -148,10 +148,14 @@ pub(crate) fn single_agent_policy(
     kind: LearnerKind,
     spec: &vt_marl::EnvSpec,
 ) -> Result<Box<dyn Network>> {
-    Ok(match kind {
-        LearnerKind::Ppo => <Ppo as OnPolicy>::build(cfg, spec)?.actor(),
-        _ => <Npg as OnPolicy>::build(cfg, spec)?.actor(),
-    })
+    match kind {
+        LearnerKind::Ppo => Ok(<Ppo as OnPolicy>::build(cfg, spec)?.actor()),
+        LearnerKind::Npg => Ok(<Npg as OnPolicy>::build(cfg, spec)?.actor()),
+        LearnerKind::Maddpg { .. } => Err(crate::TaskError::Invalid {
+            what: format!("method `{}`", cfg.method),
+            message: "has seven agents, not a single-agent policy".into(),
+        }),
+    }
 }
 
 /// An on-policy learner with its env copies, as the grasp loop drives it: a round is one batch
@@ -160,7 +164,8 @@ pub struct OnPolicyAgent<L: OnPolicy> {
     learner: L,
     copies: L::Copies,
     demo_steps: u64,
-    /// Episodes counted since this process built the agent (a resumed run's count restarts).
+    /// Episodes so far (vt-marl's NPG and PPO checkpoints do not count them: a resumed run
+    /// takes the count from its metrics, [`GraspLearner::resumed_episodes`]).
     episodes: u64,
 }
 
@@ -185,7 +190,13 @@ impl<L: OnPolicy> OnPolicyAgent<L> {
                 Box::new(NetActor(approach.box_clone())),
             )?));
         }
-        let spec = envs[0].spec().clone();
+        let Some(first) = envs.first() else {
+            return Err(crate::TaskError::Invalid {
+                what: "grasp_training.envs".into(),
+                message: "0 must be > 0".into(),
+            });
+        };
+        let spec = first.spec().clone();
         let mut learner = L::build(cfg, &spec)?;
         let (demos, demo_steps, demo_episodes) = single_agent_demos(cfg, setup, approach, &spec)?;
         if demos.is_none() && g.demo_episodes > 0 {
@@ -224,6 +235,9 @@ impl<L: OnPolicy> GraspLearner for OnPolicyAgent<L> {
     }
     fn episodes(&self) -> u64 {
         self.episodes
+    }
+    fn resumed_episodes(&mut self, episodes: u64) {
+        self.episodes = episodes;
     }
     fn round(&mut self, _cfg: &TrainConfig, window: &mut Window) -> Result<RoundTime> {
         let t = std::time::Instant::now();

@@ -69,16 +69,35 @@ impl RunDir {
     }
 }
 
+/// Where a resumed run's metrics continue from: the last kept row's wall time (its clock), its
+/// training episodes and its latest held-aside success.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct MetricsTail {
+    /// Wall time (s).
+    pub wall_s: f64,
+    /// Training episodes so far.
+    pub episodes: u64,
+    /// The latest periodic held-aside evaluation's success.
+    pub eval_success: Option<f64>,
+}
+
 /// Keeps the header and the rows of `metrics.csv` at `path` up to `upto` env steps; returns
-/// the last kept row's wall time (0 without one): where a resumed run's clock continues.
-pub(crate) fn truncate_metrics(path: &Path, upto: u64) -> Result<f64> {
+/// the last kept row's [`MetricsTail`] (zeros without one).
+pub(crate) fn truncate_metrics(path: &Path, upto: u64) -> Result<MetricsTail> {
+    // (Fields by name: the csv crate does not deserialise `#[serde(flatten)]`.)
     #[derive(Deserialize)]
-    struct Head {
+    struct Row {
         env_steps: u64,
         wall_s: f64,
+        episodes: u64,
+        eval_success: Option<f64>,
     }
-    let last = crate::csv_file::retain_rows(path, |r: &Head| r.env_steps <= upto)?;
-    Ok(last.map_or(0.0, |r| r.wall_s))
+    let last = crate::csv_file::retain_rows(path, |r: &Row| r.env_steps <= upto)?;
+    Ok(last.map_or_else(MetricsTail::default, |r| MetricsTail {
+        wall_s: r.wall_s,
+        episodes: r.episodes,
+        eval_success: r.eval_success,
+    }))
 }
 
 /// The best held-aside success so far (from `selected.json` on resume; −1 before any), and a

@@ -80,7 +80,7 @@ pub fn learning_curves(res: &SweepResults, object: &str, out: &Path) -> Result<b
         if s.is_empty() {
             continue;
         }
-        let label = format!("{} ({} seeds)", m.to_uppercase(), s.len());
+        let label = format!("{} ({} seeds)", Method::label_of(&m), s.len());
         success.push((label.clone(), mean_over_runs(&s)));
         team.push((label, mean_over_runs(&t)));
     }
@@ -144,7 +144,7 @@ pub fn fig4(res: &SweepResults, out: &Path) -> Result<Vec<String>> {
         rows.push(pretty(o));
         tiles.push(row);
     }
-    let columns: Vec<String> = methods.iter().map(|m| m.to_uppercase()).collect();
+    let columns: Vec<String> = methods.iter().map(|m| Method::label_of(m)).collect();
     image_grid(
         out,
         "Fig. 4: final learned grasps (placement 0)",

@@ -227,7 +227,7 @@ fn orderings_row(res: &SweepResults) -> Option<String> {
             let mut cell = format!(
                 "{} {} ({:.1} vs {:.1} %, {}",
                 word(a, b),
-                m.to_uppercase(),
+                Method::label_of(m),
                 a * 100.0,
                 b * 100.0,
                 objects(n)

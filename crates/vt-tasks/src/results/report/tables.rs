@@ -31,7 +31,7 @@ pub fn success_table(
     );
     let mut rows: Vec<Vec<String>> = Vec::new();
     for m in methods {
-        let _ = write!(md, " {} |", m.to_uppercase());
+        let _ = write!(md, " {} |", Method::label_of(m));
     }
     md += "\n|---|";
     md += &"---|".repeat(methods.len());
@@ -125,7 +125,7 @@ pub fn shake_table(res: &SweepResults, caption: &str, methods: &[String]) -> Tab
     for m in methods {
         for (axis, label) in ["x", "y", "z"].iter().enumerate() {
             let name = if axis == 0 {
-                m.to_uppercase()
+                Method::label_of(m)
             } else {
                 String::new()
             };
@@ -252,7 +252,13 @@ pub fn failure_table(res: &SweepResults, methods: &[String]) -> Table {
         if total.0 == 0 {
             continue;
         }
-        let _ = write!(md, "| {} | {} | {} |", m.to_uppercase(), total.0, total.1);
+        let _ = write!(
+            md,
+            "| {} | {} | {} |",
+            Method::label_of(m),
+            total.0,
+            total.1
+        );
         for n in total.2 {
             let _ = write!(md, " {n} |");
         }
